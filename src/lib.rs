@@ -1,0 +1,67 @@
+//! # hybridsim
+//!
+//! Simulation of hybrid systems — continuous flows, guards, jumps and timers
+//! — that finds every switching instant to the resolution of the time axis.
+//!
+//! Layers, each in its own module:
+//! [`tableau`] (Dormand–Prince 5(4) as data) → [`stepper`] (one accepted step
+//! with PI control) → [`dense`] (the step's interpolant) → [`locator`] (guard
+//! events on an interpolant) → [`simulator`] (modes, guards, jumps, time
+//! events, event iteration, Zeno and chattering detection) → [`trace`]
+//! (samples, events, statistics, outcome). Models reach the engine only
+//! through the traits in [`model`].
+//!
+//! ## Writing a model
+//!
+//! A ball that bounces off the floor `height = 0` with restitution 0.5:
+//!
+//! ```
+//! use hybridsim::model::{Cause, Guard, HybridModel};
+//! use hybridsim::{simulate, Outcome, SimOptions};
+//!
+//! struct Ball;
+//!
+//! impl HybridModel for Ball {
+//!     type Mode = u8; // one mode; any `Clone + PartialEq + Debug + Serialize`
+//!     fn dim(&self) -> usize { 2 }
+//!     fn flow(&self, _m: &u8, _t: f64, y: &[f64], dy: &mut [f64]) {
+//!         dy[0] = y[1];   // height' = velocity
+//!         dy[1] = -9.81;  // velocity' = −g
+//!     }
+//!     fn guards(&self, _m: &u8, guards: &mut Vec<Guard>) {
+//!         guards.clear();
+//!         guards.push(Guard::jump_set("floor")); // fires while g ≥ 0
+//!     }
+//!     fn eval_guards(&self, _m: &u8, _t: f64, y: &[f64], g: &mut [f64]) {
+//!         g[0] = (-y[0]).min(-y[1]); // height ≤ 0 and falling
+//!     }
+//!     fn jump(&self, m: &u8, _c: Cause<'_>, _t: f64, y: &mut [f64]) -> u8 {
+//!         y[1] = -0.5 * y[1];
+//!         *m
+//!     }
+//! }
+//!
+//! let trace = simulate(&Ball, 0, 0.0, &[1.0, 0.0], 2.0, &SimOptions::default()).unwrap();
+//! let t1 = (2.0_f64 / 9.81).sqrt(); // first impact, in closed form
+//! assert!((trace.events[0].t - t1).abs() < 1e-9);
+//! assert!(matches!(trace.outcome, Outcome::Completed { .. }));
+//! ```
+
+pub mod dense;
+pub mod locator;
+pub mod model;
+pub mod models;
+pub mod norm;
+pub mod options;
+pub mod problems;
+pub mod report;
+pub mod scenario;
+pub mod simulator;
+pub mod stepper;
+pub mod tableau;
+pub mod trace;
+
+pub use model::{Cause, Direction, Guard, GuardKind, HybridModel};
+pub use options::{EventOptions, OutputOptions, SimOptions, StepControl, Tolerance};
+pub use simulator::{simulate, SetupError};
+pub use trace::{EventKind, EventRecord, Outcome, SimError, Stats, Trace, Trajectory};

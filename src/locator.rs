@@ -1,0 +1,450 @@
+//! The event locator: finds the earliest change of domain of any guard
+//! inside one step, given only an interpolant of the guard vector.
+//!
+//! Contract (after SUNDIALS' `cvRcheck*` and DifferentialEquations.jl):
+//! - guards are sampled at `interp_points` evenly spaced points of the step,
+//!   the end included; between two samples on one side of the boundary, a
+//!   parabola through three consecutive samples flags a pair of crossings
+//!   hidden between them, and one extra evaluation at its vertex confirms it;
+//! - the earliest triggering interval of each guard is refined with the
+//!   Illinois method of the `roots` crate until the bracket is narrower than
+//!   `100·ε·(|t| + |h|)`, and the reported time is the *far* end of the
+//!   bracket, where the guard is already in its new domain — so it cannot fire
+//!   again right after the jump and no nudging is needed;
+//! - every guard whose refined time lies within that tolerance of the
+//!   earliest fires with it; the event time is the latest of their far ends.
+
+use crate::model::{Direction, GuardKind};
+use std::cell::Cell;
+
+/// Which side of its boundary a guard is on.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Side {
+    /// Jump set: `g < 0`; crossing: `g < 0`.
+    Low,
+    /// Jump set: `g ≥ 0` (inside); crossing: `g > 0`.
+    High,
+    /// Crossing guard that has been exactly zero since the segment began.
+    Unknown,
+}
+
+/// The side of `g` for a guard of kind `kind` whose last side was `last`.
+#[inline]
+pub fn side_of(kind: GuardKind, g: f64, last: Side) -> Side {
+    match kind {
+        GuardKind::JumpSet => {
+            if g >= 0.0 {
+                Side::High
+            } else {
+                Side::Low
+            }
+        }
+        GuardKind::Crossing(_) => {
+            if g > 0.0 {
+                Side::High
+            } else if g < 0.0 {
+                Side::Low
+            } else {
+                last
+            }
+        }
+    }
+}
+
+/// Whether the move `from → to` is an event for a guard of kind `kind`.
+#[inline]
+pub fn triggers(kind: GuardKind, from: Side, to: Side) -> bool {
+    use Side::*;
+    match (kind, from, to) {
+        (GuardKind::JumpSet, Low, High) => true,
+        (GuardKind::Crossing(Direction::Rising | Direction::Either), Low, High) => true,
+        (GuardKind::Crossing(Direction::Falling | Direction::Either), High, Low) => true,
+        _ => false,
+    }
+}
+
+/// The guards of the current mode with their values and sides at the
+/// current time.
+#[derive(Debug, Clone, Default)]
+pub struct GuardSet {
+    /// Kinds, in the model's order.
+    pub kinds: Vec<GuardKind>,
+    /// Values at the current time.
+    pub value: Vec<f64>,
+    /// Sides at the current time.
+    pub side: Vec<Side>,
+}
+
+impl GuardSet {
+    /// Number of guards.
+    pub fn len(&self) -> usize {
+        self.kinds.len()
+    }
+
+    /// Whether there are none.
+    pub fn is_empty(&self) -> bool {
+        self.kinds.is_empty()
+    }
+
+    /// Starts a flow segment: `value` has been filled; sides are set from it
+    /// (a crossing guard exactly at zero gets `Unknown`).
+    pub fn start_segment(&mut self) {
+        self.side.clear();
+        for (k, &g) in self.kinds.iter().zip(&self.value) {
+            self.side.push(side_of(*k, g, Side::Unknown));
+        }
+    }
+
+    /// Indices of the jump sets that hold now.
+    pub fn holding_jump_sets(&self, out: &mut Vec<usize>) {
+        out.clear();
+        for (i, k) in self.kinds.iter().enumerate() {
+            if *k == GuardKind::JumpSet && self.value[i] >= 0.0 {
+                out.push(i);
+            }
+        }
+    }
+}
+
+/// A non-finite guard value met while searching.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct NonFiniteGuard {
+    /// Time.
+    pub t: f64,
+    /// Index of the guard.
+    pub guard: usize,
+    /// The value.
+    pub value: f64,
+}
+
+/// Counters of the locator.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct LocatorStats {
+    /// Evaluations of the guard vector.
+    pub guard_evals: u64,
+    /// Root-refinement iterations.
+    pub root_iterations: u64,
+}
+
+/// Result of searching one step.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Search {
+    /// No guard triggered; the set now holds the values at the step end.
+    None,
+    /// Guards triggered; they are in [`Locator::fired`].
+    Event {
+        /// The event time: far end of the brackets.
+        t: f64,
+    },
+}
+
+/// Searches steps for guard events. Holds its scratch buffers, so a search
+/// does not allocate once the buffers have grown to the guard count.
+#[derive(Debug, Clone)]
+pub struct Locator {
+    interp_points: usize,
+    max_iterations: usize,
+    /// Sample times `τ_0..τ_m` of the current step.
+    taus: Vec<f64>,
+    /// Guard values, `(m + 1) × n_g`, row per sample.
+    samples: Vec<f64>,
+    scratch: Vec<f64>,
+    brackets: Vec<Bracket>,
+    fired: Vec<usize>,
+    stats: LocatorStats,
+}
+
+impl Locator {
+    /// A locator sampling `interp_points` points per step, refining with at
+    /// most `max_iterations` iterations per guard.
+    pub fn new(interp_points: usize, max_iterations: usize) -> Self {
+        Locator {
+            interp_points: interp_points.max(1),
+            max_iterations,
+            taus: Vec::new(),
+            samples: Vec::new(),
+            scratch: Vec::new(),
+            brackets: Vec::new(),
+            fired: Vec::new(),
+            stats: LocatorStats::default(),
+        }
+    }
+
+    /// Guards of the last event, ascending.
+    pub fn fired(&self) -> &[usize] {
+        &self.fired
+    }
+
+    /// Counters so far.
+    pub fn stats(&self) -> LocatorStats {
+        self.stats
+    }
+
+    /// The time tolerance of event location on a step `t_a → t_b`.
+    pub fn time_tolerance(t_a: f64, t_b: f64) -> f64 {
+        100.0 * f64::EPSILON * (t_b.abs() + (t_b - t_a).abs())
+    }
+
+    /// Searches `(t_a, t_b]`, where `set` holds the values and sides at `t_a`
+    /// and `eval(t, g)` writes the guard vector at `t` (from the step's dense
+    /// output).
+    pub fn search<G>(&mut self, set: &mut GuardSet, t_a: f64, t_b: f64, mut eval: G) -> Result<Search, NonFiniteGuard>
+    where
+        G: FnMut(f64, &mut [f64]),
+    {
+        let ng = set.len();
+        self.fired.clear();
+        if ng == 0 {
+            return Ok(Search::None);
+        }
+        let m = self.interp_points;
+        let h = t_b - t_a;
+        self.taus.clear();
+        self.taus.push(t_a);
+        for k in 1..m {
+            self.taus.push(t_a + h * (k as f64 / m as f64));
+        }
+        self.taus.push(t_b);
+        self.samples.resize((m + 1) * ng, 0.0);
+        self.scratch.resize(ng, 0.0);
+        self.samples[..ng].copy_from_slice(&set.value);
+        for k in 1..=m {
+            let row = &mut self.samples[k * ng..(k + 1) * ng];
+            eval(self.taus[k], row);
+            self.stats.guard_evals += 1;
+            if let Some(i) = row.iter().position(|g| !g.is_finite()) {
+                return Err(NonFiniteGuard {
+                    t: self.taus[k],
+                    guard: i,
+                    value: row[i],
+                });
+            }
+        }
+
+        // Earliest triggering bracket of each guard.
+        self.brackets.clear();
+        for i in 0..ng {
+            let kind = set.kinds[i];
+            let mut side = set.side[i];
+            let mut found = None;
+            for k in 1..=m {
+                let g_k = self.samples[k * ng + i];
+                let side_k = side_of(kind, g_k, side);
+                let g_prev = self.samples[(k - 1) * ng + i];
+                if triggers(kind, side, side_k) {
+                    found = Some(Bracket {
+                        guard: i,
+                        lo: (self.taus[k - 1], g_prev),
+                        hi: (self.taus[k], g_k),
+                        target: side_k,
+                    });
+                    break;
+                }
+                if side_k == side && side != Side::Unknown {
+                    if let Some(t_v) = self.hidden_excursion(i, ng, k, kind, side) {
+                        eval(t_v, &mut self.scratch);
+                        self.stats.guard_evals += 1;
+                        let g_v = self.scratch[i];
+                        if !g_v.is_finite() {
+                            return Err(NonFiniteGuard {
+                                t: t_v,
+                                guard: i,
+                                value: g_v,
+                            });
+                        }
+                        let side_v = side_of(kind, g_v, side);
+                        if triggers(kind, side, side_v) {
+                            found = Some(Bracket {
+                                guard: i,
+                                lo: (self.taus[k - 1], g_prev),
+                                hi: (t_v, g_v),
+                                target: side_v,
+                            });
+                            break;
+                        }
+                        if side_v != side && triggers(kind, side_v, side_k) {
+                            found = Some(Bracket {
+                                guard: i,
+                                lo: (t_v, g_v),
+                                hi: (self.taus[k], g_k),
+                                target: side_k,
+                            });
+                            break;
+                        }
+                    }
+                }
+                side = side_k;
+            }
+            match found {
+                Some(b) => self.brackets.push(b),
+                None => set.side[i] = side,
+            }
+        }
+        if self.brackets.is_empty() {
+            set.value.copy_from_slice(&self.samples[m * ng..]);
+            return Ok(Search::None);
+        }
+
+        // Refine in order of bracket start; later brackets cannot be earlier
+        // than a refined root once they start past it.
+        self.brackets
+            .sort_by(|a, b| a.lo.0.total_cmp(&b.lo.0).then(a.guard.cmp(&b.guard)));
+        let tol = Self::time_tolerance(t_a, t_b);
+        let mut roots: Vec<(usize, f64)> = Vec::with_capacity(self.brackets.len());
+        let mut earliest = f64::INFINITY;
+        let brackets = std::mem::take(&mut self.brackets);
+        for b in &brackets {
+            if b.lo.0 > earliest + tol {
+                break;
+            }
+            let t_i = self.refine(set.kinds[b.guard], b, tol, &mut eval)?;
+            earliest = earliest.min(t_i);
+            roots.push((b.guard, t_i));
+        }
+        self.brackets = brackets;
+        let mut t_event = earliest;
+        for &(i, t_i) in &roots {
+            if t_i <= earliest + tol {
+                self.fired.push(i);
+                t_event = t_event.max(t_i);
+            }
+        }
+        self.fired.sort_unstable();
+        Ok(Search::Event { t: t_event })
+    }
+
+    /// For guard `i` on the interval `[τ_{k−1}, τ_k]` where it stays on
+    /// `side`: the vertex of the parabola through three consecutive samples,
+    /// if it lies inside the interval and on the other side of the boundary.
+    fn hidden_excursion(&self, i: usize, ng: usize, k: usize, kind: GuardKind, side: Side) -> Option<f64> {
+        let m = self.taus.len() - 1;
+        let (a, b, c) = if k >= 2 {
+            (k - 2, k - 1, k)
+        } else if m >= 2 {
+            (k - 1, k, k + 1)
+        } else {
+            return None;
+        };
+        let (x0, x1, x2) = (self.taus[a], self.taus[b], self.taus[c]);
+        let (y0, y1, y2) = (
+            self.samples[a * ng + i],
+            self.samples[b * ng + i],
+            self.samples[c * ng + i],
+        );
+        let d01 = (y1 - y0) / (x1 - x0);
+        let d12 = (y2 - y1) / (x2 - x1);
+        let d012 = (d12 - d01) / (x2 - x0);
+        if d012 == 0.0 || !d012.is_finite() {
+            return None;
+        }
+        let t_v = 0.5 * (x0 + x1) - d01 / (2.0 * d012);
+        let (lo, hi) = (self.taus[k - 1], self.taus[k]);
+        if !(t_v > lo && t_v < hi) {
+            return None;
+        }
+        let p = y0 + d01 * (t_v - x0) + d012 * (t_v - x0) * (t_v - x1);
+        let crosses = match (kind, side) {
+            (GuardKind::JumpSet, Side::Low) => p >= 0.0,
+            (GuardKind::Crossing(_), Side::Low) => p > 0.0,
+            (GuardKind::Crossing(_), Side::High) => p < 0.0,
+            _ => false,
+        };
+        crosses.then_some(t_v)
+    }
+
+    /// Refines the bracket `[lo, hi]` of guard `i`, which is on the old side
+    /// at `lo` and on `target` at `hi`; returns the far end.
+    fn refine<G>(&mut self, kind: GuardKind, b: &Bracket, tol: f64, eval: &mut G) -> Result<f64, NonFiniteGuard>
+    where
+        G: FnMut(f64, &mut [f64]),
+    {
+        let Bracket {
+            guard: i,
+            lo: (lo, g_lo),
+            hi: (hi, g_hi),
+            target,
+        } = *b;
+        // The bracket is tracked here, independently of the root finder's
+        // own state: `near` is on the old side, `far` on the target side.
+        let near = Cell::new(lo);
+        let far = Cell::new(hi);
+        let near_phi = Cell::new(-g_lo.abs().max(f64::MIN_POSITIVE));
+        let far_phi = Cell::new(g_hi.abs().max(f64::MIN_POSITIVE));
+        let bad: Cell<Option<NonFiniteGuard>> = Cell::new(None);
+        let evals = Cell::new(0u64);
+        let scratch = &mut self.scratch;
+        // φ > 0 exactly on the target side, with |φ| = |g| for the secant.
+        let phi = |t: f64| -> f64 {
+            if t <= near.get() {
+                return near_phi.get();
+            }
+            if t >= far.get() {
+                return far_phi.get();
+            }
+            eval(t, scratch);
+            evals.set(evals.get() + 1);
+            let g = scratch[i];
+            if !g.is_finite() {
+                bad.set(Some(NonFiniteGuard { t, guard: i, value: g }));
+                // Stop the search: report this point as converged.
+                near.set(t);
+                far.set(t);
+                return f64::MIN_POSITIVE;
+            }
+            let magnitude = g.abs().max(f64::MIN_POSITIVE);
+            if side_of(kind, g, Side::Unknown) == target {
+                far.set(t);
+                far_phi.set(magnitude);
+                magnitude
+            } else {
+                near.set(t);
+                near_phi.set(-magnitude);
+                -magnitude
+            }
+        };
+        let mut convergency = BracketWidth {
+            near: &near,
+            far: &far,
+            tol,
+            max_iterations: self.max_iterations,
+        };
+        // Endpoint values from the samples give the secant its first slope.
+        let _ = roots::find_root_regula_falsi(lo, hi, phi, &mut convergency);
+        self.stats.guard_evals += evals.get();
+        self.stats.root_iterations += evals.get();
+        if let Some(b) = bad.get() {
+            return Err(b);
+        }
+        Ok(far.get())
+    }
+}
+
+/// A guard's earliest interval of change: `(t, g)` at both ends, the old
+/// side at `lo`, `target` at `hi`.
+#[derive(Debug, Clone, Copy)]
+struct Bracket {
+    guard: usize,
+    lo: (f64, f64),
+    hi: (f64, f64),
+    target: Side,
+}
+
+/// Stops the root finder on the width of the tracked bracket alone.
+struct BracketWidth<'a> {
+    near: &'a Cell<f64>,
+    far: &'a Cell<f64>,
+    tol: f64,
+    max_iterations: usize,
+}
+
+impl roots::Convergency<f64> for BracketWidth<'_> {
+    fn is_root_found(&mut self, _y: f64) -> bool {
+        false
+    }
+    fn is_converged(&mut self, _x1: f64, _x2: f64) -> bool {
+        self.far.get() - self.near.get() <= self.tol
+    }
+    fn is_iteration_limit_reached(&mut self, iter: usize) -> bool {
+        iter >= self.max_iterations
+    }
+}

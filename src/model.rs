@@ -1,0 +1,125 @@
+//! The model interface: the only way a model, built in or a user's, reaches
+//! the engine.
+//!
+//! A hybrid model has a continuous state `y ∈ ℝⁿ` and a discrete mode. In
+//! each mode the state flows by `dy/dt = flow(mode, t, y)`; guards `g(t, y)`
+//! watch for jumps; time events fire at instants known in advance; a jump
+//! maps `(mode, y(t⁻))` to `(mode⁺, y(t⁺))`. Hybrid time `(t, j)` counts jumps
+//! in `j`.
+
+use serde::Serialize;
+use std::borrow::Cow;
+use std::fmt::Debug;
+
+/// Which changes of sign of a crossing guard are events.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Direction {
+    /// From `g < 0` to `g > 0`.
+    Rising,
+    /// From `g > 0` to `g < 0`.
+    Falling,
+    /// Either.
+    Either,
+}
+
+/// How a guard value `g(t, y)` triggers a jump.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum GuardKind {
+    /// A jump set `{g ≥ 0}`: enabled while it holds. Checked as a level at
+    /// the start, after every jump and after every time event (so a set that
+    /// still holds after its jump fires again at the same instant); during
+    /// flow, located as the first time `g` enters it.
+    JumpSet,
+    /// An edge-triggered crossing of `g = 0`. The domain test looks at the
+    /// side of the boundary `g` is on (`g < 0` or `g > 0`); an exact zero
+    /// keeps the side last seen, so a guard that starts at zero (at `t0` or
+    /// after a jump) or touches zero without crossing fires nothing.
+    Crossing(Direction),
+}
+
+/// One guard of a mode.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize)]
+pub struct Guard {
+    /// A name for event logs and error messages.
+    pub name: Cow<'static, str>,
+    /// How it triggers.
+    pub kind: GuardKind,
+}
+
+impl Guard {
+    /// A jump set `{g ≥ 0}`.
+    pub fn jump_set(name: impl Into<Cow<'static, str>>) -> Self {
+        Guard {
+            name: name.into(),
+            kind: GuardKind::JumpSet,
+        }
+    }
+
+    /// A crossing of `g = 0` in direction `direction`.
+    pub fn crossing(name: impl Into<Cow<'static, str>>, direction: Direction) -> Self {
+        Guard {
+            name: name.into(),
+            kind: GuardKind::Crossing(direction),
+        }
+    }
+}
+
+/// What caused a jump.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Cause<'a> {
+    /// Guards of the current mode, by index into its guard list, ascending.
+    /// All of them changed domain at the same instant (or, for jump sets,
+    /// hold there).
+    Guards(&'a [usize]),
+    /// The mode's time event.
+    TimeEvent,
+}
+
+/// A hybrid model. Implement it to run your own system on the engine; see
+/// the crate documentation for a complete example.
+pub trait HybridModel {
+    /// The discrete mode. It may carry data (an index, a point, a deadline);
+    /// it is serialized into event logs as the model chooses.
+    type Mode: Clone + PartialEq + Debug + Serialize;
+
+    /// Dimension of the continuous state.
+    fn dim(&self) -> usize;
+
+    /// Writes `dy/dt` in `mode` at `(t, y)` into `dy` (length `dim`). Called
+    /// many times per step: it should not allocate.
+    fn flow(&self, mode: &Self::Mode, t: f64, y: &[f64], dy: &mut [f64]);
+
+    /// Replaces the contents of `guards` with the guards of `mode`. Called
+    /// once each time a mode is entered. Default: no guards.
+    fn guards(&self, mode: &Self::Mode, guards: &mut Vec<Guard>) {
+        let _ = mode;
+        guards.clear();
+    }
+
+    /// Writes the value of each guard of `mode` at `(t, y)` into `g`, in the
+    /// order of [`HybridModel::guards`]. Default: nothing (no guards).
+    fn eval_guards(&self, mode: &Self::Mode, t: f64, y: &[f64], g: &mut [f64]) {
+        let _ = (mode, t, y, g);
+    }
+
+    /// The instant of the next time event of `mode`, asked each time a mode
+    /// is entered at time `t` and after each time event. An instant `≤ t`
+    /// fires at once. Default: none.
+    fn time_event(&self, mode: &Self::Mode, t: f64) -> Option<f64> {
+        let _ = (mode, t);
+        None
+    }
+
+    /// The jump: given the mode, its cause, `t` and `y = y(t⁻)`, returns the
+    /// new mode and may overwrite `y` with `y(t⁺)`.
+    fn jump(&self, mode: &Self::Mode, cause: Cause<'_>, t: f64, y: &mut [f64]) -> Self::Mode;
+
+    /// An optional model-level label for a jump (such as `"switch"`), shown
+    /// in the event log beside the engine's kind. Default: none.
+    fn label(&self, from: &Self::Mode, to: &Self::Mode, cause: Cause<'_>) -> Option<Cow<'static, str>> {
+        let _ = (from, to, cause);
+        None
+    }
+}

@@ -1,0 +1,79 @@
+//! A ball falling under gravity and bouncing with restitution `e`: the
+//! classic Zeno system.
+
+use crate::model::{Cause, Guard, HybridModel};
+use serde::Serialize;
+
+/// State `y = (height, velocity)`; one mode; the jump set
+/// `{height ≤ 0 and velocity ≤ 0}` written as `min(−height, −velocity) ≥ 0`;
+/// the reset `velocity := −e·velocity`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct BouncingBall {
+    /// Gravitational acceleration `g > 0`.
+    pub gravity: f64,
+    /// Coefficient of restitution `e ∈ [0, 1)`.
+    pub restitution: f64,
+}
+
+/// The ball's only mode.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum BallMode {
+    /// Free flight.
+    Flight,
+}
+
+impl HybridModel for BouncingBall {
+    type Mode = BallMode;
+
+    fn dim(&self) -> usize {
+        2
+    }
+
+    fn flow(&self, _mode: &BallMode, _t: f64, y: &[f64], dy: &mut [f64]) {
+        dy[0] = y[1];
+        dy[1] = -self.gravity;
+    }
+
+    fn guards(&self, _mode: &BallMode, guards: &mut Vec<Guard>) {
+        guards.clear();
+        guards.push(Guard::jump_set("impact"));
+    }
+
+    fn eval_guards(&self, _mode: &BallMode, _t: f64, y: &[f64], g: &mut [f64]) {
+        g[0] = (-y[0]).min(-y[1]);
+    }
+
+    fn jump(&self, mode: &BallMode, _cause: Cause<'_>, _t: f64, y: &mut [f64]) -> BallMode {
+        y[1] = -self.restitution * y[1];
+        *mode
+    }
+}
+
+impl BouncingBall {
+    /// Closed-form impact times from height `h0 ≥ 0` and velocity `v0` at
+    /// `t = 0`: `t_1 = (v0 + sqrt(v0² + 2 g h0)) / g`, then intervals
+    /// `2 eᵏ |v_1| / g`.
+    pub fn impact_times(&self, h0: f64, v0: f64, n: usize) -> Vec<f64> {
+        let g = self.gravity;
+        let v1 = (v0 * v0 + 2.0 * g * h0).sqrt();
+        let mut t = (v0 + v1) / g;
+        let mut speed = v1;
+        let mut out = Vec::with_capacity(n);
+        for _ in 0..n {
+            out.push(t);
+            speed *= self.restitution;
+            t += 2.0 * speed / g;
+        }
+        out
+    }
+
+    /// Closed-form accumulation time of the impacts:
+    /// `t_1 + 2 e |v_1| / (g (1 − e))`.
+    pub fn accumulation_time(&self, h0: f64, v0: f64) -> f64 {
+        let g = self.gravity;
+        let e = self.restitution;
+        let v1 = (v0 * v0 + 2.0 * g * h0).sqrt();
+        (v0 + v1) / g + 2.0 * e * v1 / (g * (1.0 - e))
+    }
+}

@@ -1,0 +1,278 @@
+//! Option structs with documented defaults, validated once when a run starts.
+//!
+//! Notation: `rtol` and `atol` are the relative and absolute tolerances of the
+//! local error test `‖err_i / (atol_i + rtol_i·max(|y_i|, |y_new_i|))‖_rms ≤ 1`;
+//! `h` is a step size, `h_max` its upper bound, `h0` the first step.
+
+use serde::{Deserialize, Serialize};
+use thiserror::Error;
+
+/// A tolerance given once for all components or once per component.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(untagged)]
+pub enum Tolerance {
+    /// The same value for every component.
+    Scalar(f64),
+    /// One value per state component.
+    PerComponent(Vec<f64>),
+}
+
+impl Tolerance {
+    /// The tolerance of component `i` (callers have validated the length).
+    #[inline]
+    pub fn get(&self, i: usize) -> f64 {
+        match self {
+            Tolerance::Scalar(v) => *v,
+            Tolerance::PerComponent(v) => v[i],
+        }
+    }
+
+    /// Expands to one value per component.
+    pub fn expand(&self, dim: usize) -> Vec<f64> {
+        (0..dim).map(|i| self.get(i)).collect()
+    }
+
+    fn validate(&self, name: &'static str, dim: usize, allow_zero: bool) -> Result<(), OptionsError> {
+        let values: &[f64] = match self {
+            Tolerance::Scalar(v) => std::slice::from_ref(v),
+            Tolerance::PerComponent(v) => {
+                if v.len() != dim {
+                    return Err(OptionsError::ToleranceLength {
+                        field: name,
+                        expected: dim,
+                        found: v.len(),
+                    });
+                }
+                v
+            }
+        };
+        for &v in values {
+            let ok = v.is_finite() && (v > 0.0 || (allow_zero && v == 0.0));
+            if !ok {
+                return Err(OptionsError::Invalid {
+                    field: name,
+                    expected: if allow_zero {
+                        "a finite number ≥ 0"
+                    } else {
+                        "a finite number > 0"
+                    },
+                    value: v,
+                });
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Step-size control of the Dormand–Prince stepper.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct StepControl {
+    /// Relative tolerance (default 1e-8).
+    pub rtol: Tolerance,
+    /// Absolute tolerance (default 1e-10).
+    pub atol: Tolerance,
+    /// Largest step size (default: unbounded, i.e. the length of the run).
+    pub h_max: Option<f64>,
+    /// First step size (default: Hairer's automatic estimate).
+    pub h0: Option<f64>,
+    /// Largest number of attempted steps in one run (default 1 000 000).
+    pub max_steps: u64,
+}
+
+impl Default for StepControl {
+    fn default() -> Self {
+        StepControl {
+            rtol: Tolerance::Scalar(1e-8),
+            atol: Tolerance::Scalar(1e-10),
+            h_max: None,
+            h0: None,
+            max_steps: 1_000_000,
+        }
+    }
+}
+
+impl StepControl {
+    /// Checks every field against the state dimension `dim`.
+    pub fn validate(&self, dim: usize) -> Result<(), OptionsError> {
+        self.rtol.validate("rtol", dim, false)?;
+        self.atol.validate("atol", dim, true)?;
+        // A zero rtol with a zero atol would make the error weights vanish.
+        for i in 0..dim {
+            if self.rtol.get(i) < 100.0 * f64::EPSILON {
+                return Err(OptionsError::Invalid {
+                    field: "rtol",
+                    expected: "a value ≥ 100·machine epsilon (2.2e-14)",
+                    value: self.rtol.get(i),
+                });
+            }
+        }
+        positive_opt("h_max", self.h_max)?;
+        positive_opt("h0", self.h0)?;
+        if self.max_steps == 0 {
+            return Err(OptionsError::Invalid {
+                field: "max_steps",
+                expected: "at least 1",
+                value: 0.0,
+            });
+        }
+        Ok(())
+    }
+}
+
+/// Event detection, event iteration and Zeno detection.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct EventOptions {
+    /// Points per step at which guards are sampled on the dense output, the
+    /// step end included (default 4). A parabola through consecutive samples
+    /// also flags a pair of crossings hidden between two samples.
+    pub interp_points: usize,
+    /// Jumps allowed at one instant before the run stops with `Chattering`
+    /// (default 100).
+    pub max_jumps_per_instant: u64,
+    /// Largest number of jumps in one run (default: no limit).
+    pub max_jumps: Option<u64>,
+    /// Zeno test: the run stops when the intervals between jump instants have
+    /// decreased monotonically by at least this factor overall (default 1e-6)…
+    pub zeno_shrink: f64,
+    /// …over at least this many consecutive intervals (default 5).
+    pub zeno_min_intervals: usize,
+    /// Iteration limit of the root refinement of one guard (default 200).
+    pub max_root_iterations: usize,
+}
+
+impl Default for EventOptions {
+    fn default() -> Self {
+        EventOptions {
+            interp_points: 4,
+            max_jumps_per_instant: 100,
+            max_jumps: None,
+            zeno_shrink: 1e-6,
+            zeno_min_intervals: 5,
+            max_root_iterations: 200,
+        }
+    }
+}
+
+impl EventOptions {
+    /// Checks every field.
+    pub fn validate(&self) -> Result<(), OptionsError> {
+        if self.interp_points == 0 || self.interp_points > 1000 {
+            return Err(OptionsError::Invalid {
+                field: "interp_points",
+                expected: "an integer from 1 to 1000",
+                value: self.interp_points as f64,
+            });
+        }
+        if self.max_jumps_per_instant == 0 {
+            return Err(OptionsError::Invalid {
+                field: "max_jumps_per_instant",
+                expected: "at least 1",
+                value: 0.0,
+            });
+        }
+        if !(self.zeno_shrink > 0.0 && self.zeno_shrink < 1.0) {
+            return Err(OptionsError::Invalid {
+                field: "zeno_shrink",
+                expected: "a number in (0, 1)",
+                value: self.zeno_shrink,
+            });
+        }
+        if self.zeno_min_intervals < 2 {
+            return Err(OptionsError::Invalid {
+                field: "zeno_min_intervals",
+                expected: "at least 2",
+                value: self.zeno_min_intervals as f64,
+            });
+        }
+        if self.max_root_iterations < 10 {
+            return Err(OptionsError::Invalid {
+                field: "max_root_iterations",
+                expected: "at least 10",
+                value: self.max_root_iterations as f64,
+            });
+        }
+        Ok(())
+    }
+}
+
+/// What the trace records.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct OutputOptions {
+    /// Record a sample at every accepted step (default true).
+    pub steps: bool,
+    /// Spacing of a fixed output grid `t0 + k·dt`, sampled from the dense
+    /// output without extra right-hand-side evaluations (default: none).
+    pub dt: Option<f64>,
+}
+
+impl Default for OutputOptions {
+    fn default() -> Self {
+        OutputOptions { steps: true, dt: None }
+    }
+}
+
+impl OutputOptions {
+    /// Checks every field.
+    pub fn validate(&self) -> Result<(), OptionsError> {
+        positive_opt("dt", self.dt)
+    }
+}
+
+/// All options of one simulation run.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct SimOptions {
+    /// Step-size control.
+    pub step: StepControl,
+    /// Events.
+    pub events: EventOptions,
+    /// Recording.
+    pub output: OutputOptions,
+}
+
+impl SimOptions {
+    /// Checks every field against the state dimension `dim`.
+    pub fn validate(&self, dim: usize) -> Result<(), OptionsError> {
+        self.step.validate(dim)?;
+        self.events.validate()?;
+        self.output.validate()
+    }
+}
+
+fn positive_opt(field: &'static str, v: Option<f64>) -> Result<(), OptionsError> {
+    match v {
+        Some(x) if !(x.is_finite() && x > 0.0) => Err(OptionsError::Invalid {
+            field,
+            expected: "a finite number > 0",
+            value: x,
+        }),
+        _ => Ok(()),
+    }
+}
+
+/// An option value outside its domain.
+#[derive(Debug, Clone, PartialEq, Error)]
+pub enum OptionsError {
+    /// A field with a value outside its domain.
+    #[error("`{field}` must be {expected}, found {value}")]
+    Invalid {
+        /// The field's name.
+        field: &'static str,
+        /// What was expected.
+        expected: &'static str,
+        /// What was found.
+        value: f64,
+    },
+    /// A per-component tolerance of the wrong length.
+    #[error("`{field}` must have one value per state component ({expected}), found {found}")]
+    ToleranceLength {
+        /// The field's name.
+        field: &'static str,
+        /// The state dimension.
+        expected: usize,
+        /// The length given.
+        found: usize,
+    },
+}

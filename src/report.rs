@@ -1,0 +1,177 @@
+//! Turning a trace into what the command line prints and writes: the JSON
+//! summary, the event log, the trajectory CSV and a short human summary;
+//! and writing them atomically.
+
+use crate::scenario::{ModelSetup, Scenario};
+use crate::simulator::{simulate, SetupError};
+use crate::trace::{Outcome, Trace};
+use serde::Serialize;
+use serde_json::{json, Value};
+use std::fmt::{Debug, Write as _};
+use std::io;
+use std::path::Path;
+
+/// Everything one run of a scenario produces, ready to print or write.
+#[derive(Debug, Clone)]
+pub struct Report {
+    /// `completed`, `zeno`, `chattering` or `error`.
+    pub status: &'static str,
+    /// The JSON document of `--json` and `summary.json`.
+    pub summary: Value,
+    /// The event log (`events.json`).
+    pub events: Value,
+    /// The trajectory (`trajectory.csv`).
+    pub csv: String,
+    /// A few lines for a person.
+    pub human: String,
+}
+
+impl Report {
+    /// The process exit code for this outcome: 0 completed, 3 Zeno or
+    /// chattering, 4 a simulation error.
+    pub fn exit_code(&self) -> i32 {
+        match self.status {
+            "completed" => 0,
+            "zeno" | "chattering" => 3,
+            _ => 4,
+        }
+    }
+}
+
+/// Runs a validated scenario.
+pub fn run_scenario(scenario: &Scenario) -> Result<Report, SetupError> {
+    let names = scenario.setup.state_names();
+    let (t0, t_end, opts) = (scenario.t0, scenario.t_end, &scenario.options);
+    Ok(match &scenario.setup {
+        ModelSetup::BouncingBall { model, x0 } => {
+            let trace = simulate(model, crate::scenario::ball_mode0(), t0, x0, t_end, opts)?;
+            build(scenario, &trace, &names)
+        }
+        ModelSetup::Thermostat { model, x0, mode0 } => {
+            let trace = simulate(model, *mode0, t0, x0, t_end, opts)?;
+            build(scenario, &trace, &names)
+        }
+    })
+}
+
+/// Builds the report of a finished trace.
+pub fn build<M: Serialize + Debug>(scenario: &Scenario, trace: &Trace<M>, names: &[String]) -> Report {
+    let events = serde_json::to_value(&trace.events).unwrap_or(Value::Null);
+    let summary = json!({
+        "scenario": scenario.file.display().to_string(),
+        "model": scenario.setup.name(),
+        "description": scenario.description,
+        "outcome": trace.outcome,
+        "events": events,
+        "final": {
+            "t": trace.t_final,
+            "j": trace.j_final,
+            "x": trace.y_final,
+            "mode": trace.mode_final,
+        },
+        "stats": trace.stats,
+    });
+    let mut csv = Vec::new();
+    // Writing into a Vec cannot fail.
+    let _ = trace.trajectory.write_csv(&mut csv, names);
+    let csv = String::from_utf8(csv).unwrap_or_default();
+    Report {
+        status: trace.outcome.status(),
+        summary,
+        events,
+        csv,
+        human: human(scenario, trace, names),
+    }
+}
+
+fn human<M: Debug>(scenario: &Scenario, trace: &Trace<M>, names: &[String]) -> String {
+    let mut s = String::new();
+    let _ = writeln!(s, "{} ({})", scenario.setup.name(), scenario.file.display());
+    let _ = match &trace.outcome {
+        Outcome::Completed { t } => writeln!(s, "  outcome: completed at t = {t}"),
+        Outcome::Zeno { message, .. } | Outcome::Chattering { message, .. } | Outcome::Error { message, .. } => {
+            writeln!(s, "  outcome: {}: {message}", trace.outcome.status())
+        }
+    };
+    let n = trace.events.len();
+    let _ = writeln!(s, "  events: {n}");
+    let show = 5;
+    for (k, e) in trace.events.iter().enumerate() {
+        if k == show && n > 2 * show {
+            let _ = writeln!(s, "    … {} more …", n - 2 * show);
+        }
+        if k < show || k + show >= n || n <= 2 * show {
+            let what = e.label.as_deref().map(str::to_string).unwrap_or_else(|| {
+                if e.guards.is_empty() {
+                    "time event".into()
+                } else {
+                    e.guards.join("+")
+                }
+            });
+            let _ = writeln!(s, "    t = {:<22} j = {:<4} {what:<16} → {:?}", e.t, e.j, e.to);
+        }
+    }
+    let state: Vec<String> = trace
+        .y_final
+        .iter()
+        .enumerate()
+        .map(|(i, v)| format!("{} = {v:.6e}", names.get(i).map_or("?", |n| n)))
+        .collect();
+    let _ = writeln!(
+        s,
+        "  final: t = {}, mode {:?}, {}",
+        trace.t_final,
+        trace.mode_final,
+        state.join(", ")
+    );
+    let st = &trace.stats;
+    let _ = writeln!(
+        s,
+        "  stats: {} RHS evaluations, {} steps ({} rejected), {} guard evaluations, {} root iterations, {:.3} ms",
+        st.rhs_evals,
+        st.steps_accepted,
+        st.steps_rejected,
+        st.guard_evals,
+        st.root_iterations,
+        st.wall_s * 1e3
+    );
+    s
+}
+
+/// Writes `summary.json`, `events.json` and `trajectory.csv` into `dir`
+/// atomically: each is written to a temporary file first and all are renamed
+/// only when all were written, so a failure leaves no half-written file.
+pub fn write_dir(dir: &Path, report: &Report) -> io::Result<()> {
+    std::fs::create_dir_all(dir)?;
+    let summary = serde_json::to_string_pretty(&report.summary).map_err(io::Error::other)? + "\n";
+    let events = serde_json::to_string_pretty(&report.events).map_err(io::Error::other)? + "\n";
+    let files: [(&str, &[u8]); 3] = [
+        ("summary.json", summary.as_bytes()),
+        ("events.json", events.as_bytes()),
+        ("trajectory.csv", report.csv.as_bytes()),
+    ];
+    write_all_atomic(dir, &files)
+}
+
+/// Writes every `(name, bytes)` into `dir` atomically as a group.
+pub fn write_all_atomic(dir: &Path, files: &[(&str, &[u8])]) -> io::Result<()> {
+    let pid = std::process::id();
+    let mut written = Vec::new();
+    let result = (|| {
+        for (name, bytes) in files {
+            let tmp = dir.join(format!(".{name}.tmp-{pid}"));
+            written.push(tmp.clone());
+            std::fs::write(&tmp, bytes)?;
+        }
+        for ((name, _), tmp) in files.iter().zip(&written) {
+            std::fs::rename(tmp, dir.join(name))?;
+        }
+        Ok(())
+    })();
+    if result.is_err() {
+        for tmp in &written {
+            let _ = std::fs::remove_file(tmp);
+        }
+    }
+    result
+}

@@ -1,0 +1,323 @@
+//! The Dormand–Prince 5(4) stepper: one accepted step per call, PI step-size
+//! control, FSAL, and a restart after events. It knows nothing of guards.
+//!
+//! Why not `ode_solvers::Dopri5`: it integrates a whole interval and exposes
+//! no step-level API (its `solout` sees only step ends, and a stale state in
+//! Dense mode), and with `DVector` it allocates in every stage. The loop here
+//! works on slices and never allocates after construction. `ode_solvers`
+//! still supplies the PI controller (`controller::Controller`, Hairer's
+//! constants) and serves as the independent check in tests and benches.
+
+use crate::dense::DenseOutput;
+use crate::norm::{initial_step, weighted_rms};
+use crate::options::{OptionsError, StepControl};
+use crate::tableau::{A, C, E, ERROR_ORDER, STAGES};
+use ode_solvers::controller::Controller;
+use serde::Serialize;
+use thiserror::Error;
+
+/// Counters of the stepper.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize)]
+pub struct StepStats {
+    /// Right-hand-side evaluations.
+    pub rhs_evals: u64,
+    /// Accepted steps.
+    pub steps_accepted: u64,
+    /// Rejected steps (error test failed or non-finite values).
+    pub steps_rejected: u64,
+}
+
+/// Why the stepper cannot go on.
+#[derive(Debug, Clone, PartialEq, Error, Serialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum StepError {
+    /// The step size fell below the resolution of the time axis.
+    #[error("step size {h:e} underflows the time axis at t = {t}")]
+    StepSizeTooSmall {
+        /// Time reached.
+        t: f64,
+        /// The rejected step size.
+        h: f64,
+    },
+    /// The right-hand side returned a non-finite value.
+    #[error("non-finite derivative of component {component} at t = {t}")]
+    NonFiniteDerivative {
+        /// Time reached.
+        t: f64,
+        /// Index of the offending component.
+        component: usize,
+    },
+    /// The state became non-finite.
+    #[error("non-finite state component {component} at t = {t}")]
+    NonFiniteState {
+        /// Time reached.
+        t: f64,
+        /// Index of the offending component.
+        component: usize,
+    },
+    /// The step limit was reached.
+    #[error("step limit of {steps} steps reached at t = {t}")]
+    StepLimit {
+        /// Time reached.
+        t: f64,
+        /// Steps attempted.
+        steps: u64,
+    },
+}
+
+/// One accepted step `t_old → t_new`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Step {
+    /// Start of the step.
+    pub t_old: f64,
+    /// End of the step (equal to the requested stop time when clipped to it).
+    pub t_new: f64,
+}
+
+/// Dormand–Prince 5(4) with dense output, for states of a fixed dimension.
+pub struct Dopri5 {
+    dim: usize,
+    rtol: Vec<f64>,
+    atol: Vec<f64>,
+    h_max: f64,
+    h0: Option<f64>,
+    max_steps: u64,
+    controller: Controller<f64>,
+    t: f64,
+    y: Vec<f64>,
+    /// Stage derivatives; `k[0] = f(t, y)` at the current point (FSAL).
+    k: [Vec<f64>; STAGES],
+    y_stage: Vec<f64>,
+    /// After an accepted step: the state at the start of that step.
+    y_prev: Vec<f64>,
+    /// Proposed next step size; `None` until the first estimate.
+    h: Option<f64>,
+    dense: DenseOutput,
+    dense_valid: bool,
+    last_step: Option<Step>,
+    steps_attempted: u64,
+    stats: StepStats,
+}
+
+impl Dopri5 {
+    /// A stepper for states of dimension `dim`; `span` is the length of the
+    /// run, the default `h_max`.
+    pub fn new(dim: usize, control: &StepControl, span: f64) -> Result<Self, OptionsError> {
+        control.validate(dim)?;
+        let h_max = control
+            .h_max
+            .unwrap_or(f64::INFINITY)
+            .min(span.abs().max(f64::MIN_POSITIVE));
+        // Hairer's constants: β = 0.04, α = 1/5 − 0.75·β, step ratio in [0.2, 10], safety 0.9.
+        let controller = Controller::new(0.2 - 0.75 * 0.04, 0.04, 10.0, 0.2, h_max, 0.9, 1.0);
+        Ok(Dopri5 {
+            dim,
+            rtol: control.rtol.expand(dim),
+            atol: control.atol.expand(dim),
+            h_max,
+            h0: control.h0,
+            max_steps: control.max_steps,
+            controller,
+            t: 0.0,
+            y: vec![0.0; dim],
+            k: std::array::from_fn(|_| vec![0.0; dim]),
+            y_stage: vec![0.0; dim],
+            y_prev: vec![0.0; dim],
+            h: None,
+            dense: DenseOutput::new(dim),
+            dense_valid: false,
+            last_step: None,
+            steps_attempted: 0,
+            stats: StepStats::default(),
+        })
+    }
+
+    /// (Re)starts at `(t, y)`: recomputes the derivative there (the FSAL
+    /// value is stale after a jump) and keeps the proposed step size, so that
+    /// a restart after an event does not begin with a tiny step. The first
+    /// start estimates the step size (or takes `h0`).
+    pub fn restart<F>(&mut self, rhs: &mut F, t: f64, y: &[f64]) -> Result<(), StepError>
+    where
+        F: FnMut(f64, &[f64], &mut [f64]),
+    {
+        self.t = t;
+        self.y.copy_from_slice(y);
+        if let Some(component) = first_non_finite(y) {
+            return Err(StepError::NonFiniteState { t, component });
+        }
+        rhs(t, &self.y, &mut self.k[0]);
+        self.stats.rhs_evals += 1;
+        if let Some(component) = first_non_finite(&self.k[0]) {
+            return Err(StepError::NonFiniteDerivative { t, component });
+        }
+        if self.h.is_none() {
+            let h = match self.h0 {
+                Some(h0) => h0.min(self.h_max),
+                None => {
+                    let (k1, rest) = self.k.split_at_mut(1);
+                    self.stats.rhs_evals += 1;
+                    initial_step(
+                        rhs,
+                        t,
+                        &self.y,
+                        &k1[0],
+                        &mut self.y_stage,
+                        &mut rest[0],
+                        &self.rtol,
+                        &self.atol,
+                        ERROR_ORDER + 1,
+                        self.h_max,
+                    )
+                }
+            };
+            self.h = Some(h);
+        }
+        self.dense_valid = false;
+        self.last_step = None;
+        Ok(())
+    }
+
+    /// Current time.
+    pub fn t(&self) -> f64 {
+        self.t
+    }
+
+    /// Current state.
+    pub fn y(&self) -> &[f64] {
+        &self.y
+    }
+
+    /// Derivative at the current point.
+    pub fn dy(&self) -> &[f64] {
+        &self.k[0]
+    }
+
+    /// Proposed size of the next step.
+    pub fn h(&self) -> Option<f64> {
+        self.h
+    }
+
+    /// Counters so far.
+    pub fn stats(&self) -> StepStats {
+        self.stats
+    }
+
+    /// Takes one accepted step from the current time toward `t_stop`
+    /// (`t_stop > t`), never past it; when the step is clipped to `t_stop` the
+    /// new time equals `t_stop` bit for bit. Rejected attempts are retried
+    /// inside. `restart` must have been called first.
+    pub fn step<F>(&mut self, rhs: &mut F, t_stop: f64) -> Result<Step, StepError>
+    where
+        F: FnMut(f64, &[f64], &mut [f64]),
+    {
+        let mut h_prop = self.h.unwrap_or(1e-6).min(self.h_max);
+        let mut bad_component: Option<usize> = None;
+        loop {
+            let t = self.t;
+            let h_min = 16.0 * f64::EPSILON * t.abs().max(t_stop.abs());
+            if h_prop < h_min || h_prop == 0.0 {
+                return Err(match bad_component {
+                    Some(component) => StepError::NonFiniteDerivative { t, component },
+                    None => StepError::StepSizeTooSmall { t, h: h_prop },
+                });
+            }
+            if self.steps_attempted >= self.max_steps {
+                return Err(StepError::StepLimit {
+                    t,
+                    steps: self.steps_attempted,
+                });
+            }
+            self.steps_attempted += 1;
+            // Hairer's rule: stretch by up to 1 % rather than leave a sliver.
+            let clipped = t + 1.01 * h_prop >= t_stop;
+            let h = if clipped { t_stop - t } else { h_prop };
+            let t_new = if clipped { t_stop } else { t + h };
+            let err = self.attempt(rhs, t, h, t_new);
+            let mut h_new = h;
+            if err.is_finite() && self.controller.accept(err, h, &mut h_new) {
+                if let Some(component) = first_non_finite(&self.y_stage) {
+                    return Err(StepError::NonFiniteState { t: t_new, component });
+                }
+                self.stats.steps_accepted += 1;
+                // y_stage holds y_new; keep the old state for the dense output.
+                std::mem::swap(&mut self.y_prev, &mut self.y);
+                std::mem::swap(&mut self.y, &mut self.y_stage);
+                // FSAL: the last stage is the derivative at the new point.
+                self.k.swap(0, STAGES - 1);
+                self.t = t_new;
+                // A step shortened to hit t_stop says nothing against the
+                // longer step proposed before it: keep that proposal.
+                let next = if clipped { h_new.max(h_prop) } else { h_new };
+                self.h = Some(next.min(self.h_max));
+                self.dense_valid = false;
+                let step = Step { t_old: t, t_new };
+                self.last_step = Some(step);
+                return Ok(step);
+            }
+            self.stats.steps_rejected += 1;
+            if !err.is_finite() {
+                bad_component = self.k[1..].iter().find_map(|k| first_non_finite(k));
+                // The controller saw no usable error: shrink hard.
+                h_new = 0.1 * h;
+            } else {
+                bad_component = None;
+            }
+            h_prop = h_new;
+            self.h = Some(h_new);
+        }
+    }
+
+    /// Computes stages 2..7 for a step of size `h` and returns the error
+    /// norm; the new solution is left in `y_stage`.
+    fn attempt<F>(&mut self, rhs: &mut F, t: f64, h: f64, t_new: f64) -> f64
+    where
+        F: FnMut(f64, &[f64], &mut [f64]),
+    {
+        for s in 1..STAGES {
+            let (done, todo) = self.k.split_at_mut(s);
+            for i in 0..self.dim {
+                let mut acc = 0.0;
+                for (j, kj) in done.iter().enumerate() {
+                    acc += A[s][j] * kj[i];
+                }
+                self.y_stage[i] = self.y[i] + h * acc;
+            }
+            let ts = if s == STAGES - 1 { t_new } else { t + C[s] * h };
+            rhs(ts, &self.y_stage, &mut todo[0]);
+        }
+        self.stats.rhs_evals += (STAGES - 1) as u64;
+        // Error estimate into y_prev (free until acceptance).
+        for i in 0..self.dim {
+            let mut acc = 0.0;
+            for (s, k) in self.k.iter().enumerate() {
+                acc += E[s] * k[i];
+            }
+            self.y_prev[i] = h * acc;
+        }
+        weighted_rms(&self.y_prev, &self.y, &self.y_stage, &self.rtol, &self.atol)
+    }
+
+    /// The interpolant of the last accepted step, built on first use (steps
+    /// whose dense output nobody reads cost nothing extra). `None` before the
+    /// first step and right after a restart.
+    pub fn dense(&mut self) -> Option<&DenseOutput> {
+        let step = self.last_step?;
+        if !self.dense_valid {
+            // After the swaps: k[STAGES-1] is the old k1, k[0] the new f.
+            let k = &self.k;
+            self.dense.build(
+                step.t_old,
+                step.t_new,
+                &self.y_prev,
+                &self.y,
+                [&k[STAGES - 1], &k[1], &k[2], &k[3], &k[4], &k[5], &k[0]],
+            );
+            self.dense_valid = true;
+        }
+        Some(&self.dense)
+    }
+}
+
+fn first_non_finite(v: &[f64]) -> Option<usize> {
+    v.iter().position(|x| !x.is_finite())
+}

@@ -1,0 +1,278 @@
+//! What a run leaves behind: samples, the event log, statistics and the
+//! outcome. Everything serializes with serde; the trajectory also as CSV.
+
+use crate::stepper::StepError;
+use serde::Serialize;
+use std::borrow::Cow;
+use std::io::{self, Write};
+
+/// Where a trajectory sample comes from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum SampleKind {
+    /// The initial point.
+    Start,
+    /// The end of an accepted step.
+    Step,
+    /// A point of the fixed output grid (from the dense output).
+    Grid,
+    /// The left limit `y(t⁻)` of a jump, at hybrid time `(t, j)`.
+    PreJump,
+    /// The right limit `y(t⁺)` of a jump, at hybrid time `(t, j + 1)`.
+    PostJump,
+}
+
+impl SampleKind {
+    fn as_str(self) -> &'static str {
+        match self {
+            SampleKind::Start => "start",
+            SampleKind::Step => "step",
+            SampleKind::Grid => "grid",
+            SampleKind::PreJump => "pre_jump",
+            SampleKind::PostJump => "post_jump",
+        }
+    }
+}
+
+/// Samples of a hybrid arc, stored column-wise (`y` flattened row by row) so
+/// that recording does not allocate per sample.
+#[derive(Debug, Clone, Default, Serialize)]
+pub struct Trajectory {
+    /// State dimension.
+    pub dim: usize,
+    /// Times.
+    pub t: Vec<f64>,
+    /// Jump counters: the `j` of hybrid time `(t, j)`.
+    pub j: Vec<u64>,
+    /// Sample origins.
+    pub kind: Vec<SampleKind>,
+    /// States, `dim` values per sample.
+    pub y: Vec<f64>,
+}
+
+impl Trajectory {
+    /// An empty trajectory of dimension `dim`.
+    pub fn new(dim: usize) -> Self {
+        Trajectory {
+            dim,
+            ..Default::default()
+        }
+    }
+
+    /// Number of samples.
+    pub fn len(&self) -> usize {
+        self.t.len()
+    }
+
+    /// Whether there are no samples.
+    pub fn is_empty(&self) -> bool {
+        self.t.is_empty()
+    }
+
+    /// The state of sample `k`.
+    pub fn y_at(&self, k: usize) -> &[f64] {
+        &self.y[k * self.dim..(k + 1) * self.dim]
+    }
+
+    pub(crate) fn push(&mut self, t: f64, j: u64, kind: SampleKind, y: &[f64]) {
+        self.t.push(t);
+        self.j.push(j);
+        self.kind.push(kind);
+        self.y.extend_from_slice(y);
+    }
+
+    /// Writes `t,j,kind,<names...>` and one row per sample. Floats use
+    /// Rust's shortest round-trip form, so the CSV is exact and deterministic.
+    pub fn write_csv<W: Write>(&self, mut w: W, names: &[String]) -> io::Result<()> {
+        write!(w, "t,j,kind")?;
+        for i in 0..self.dim {
+            match names.get(i) {
+                Some(n) => write!(w, ",{n}")?,
+                None => write!(w, ",y{i}")?,
+            }
+        }
+        writeln!(w)?;
+        for k in 0..self.len() {
+            write!(w, "{:?},{},{}", self.t[k], self.j[k], self.kind[k].as_str())?;
+            for v in self.y_at(k) {
+                write!(w, ",{v:?}")?;
+            }
+            writeln!(w)?;
+        }
+        Ok(())
+    }
+}
+
+/// The engine's kind of an event.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum EventKind {
+    /// One or more guards changed domain (or a jump set holds).
+    Guard,
+    /// A time event.
+    Time,
+}
+
+/// One jump `(t, j) → (t, j + 1)`.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct EventRecord<M> {
+    /// Time of the jump.
+    pub t: f64,
+    /// Jump counter before the jump.
+    pub j: u64,
+    /// Engine kind.
+    pub kind: EventKind,
+    /// The model's label, if it gives one.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub label: Option<Cow<'static, str>>,
+    /// Names of the guards that fired together, in guard order (empty for a
+    /// time event).
+    pub guards: Vec<String>,
+    /// Mode before.
+    pub from: M,
+    /// Mode after.
+    pub to: M,
+    /// `y(t⁻)`.
+    pub y_minus: Vec<f64>,
+    /// `y(t⁺)`.
+    pub y_plus: Vec<f64>,
+}
+
+/// Counters of a run, kept by the engine around the model.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize)]
+pub struct Stats {
+    /// Right-hand-side (flow) evaluations.
+    pub rhs_evals: u64,
+    /// Accepted steps.
+    pub steps_accepted: u64,
+    /// Rejected steps.
+    pub steps_rejected: u64,
+    /// Evaluations of a mode's guard vector (all its guards at one point).
+    pub guard_evals: u64,
+    /// Iterations of the root refinement.
+    pub root_iterations: u64,
+    /// Jumps.
+    pub jumps: u64,
+    /// Wall-clock seconds of the run (not deterministic).
+    pub wall_s: f64,
+}
+
+/// Why the run ended with an error.
+#[derive(Debug, Clone, PartialEq, thiserror::Error, Serialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum SimError {
+    /// The stepper failed.
+    #[error(transparent)]
+    Step(#[from] StepError),
+    /// A guard returned a non-finite value.
+    #[error("guard `{guard}` is not finite ({value}) at t = {t}")]
+    NonFiniteGuard {
+        /// Time.
+        t: f64,
+        /// Guard name.
+        guard: String,
+        /// The value.
+        value: f64,
+    },
+    /// A jump produced a non-finite state.
+    #[error("the jump at t = {t} produced a non-finite state component {component}")]
+    NonFiniteReset {
+        /// Time.
+        t: f64,
+        /// Index of the component.
+        component: usize,
+    },
+    /// The model asked for a time event at a non-finite instant.
+    #[error("time event at a non-finite instant ({t_event}) requested at t = {t}")]
+    InvalidTimeEvent {
+        /// Current time.
+        t: f64,
+        /// Requested instant.
+        t_event: f64,
+    },
+    /// The jump limit of the run was reached.
+    #[error("jump limit of {jumps} jumps reached at t = {t}")]
+    JumpLimit {
+        /// Time.
+        t: f64,
+        /// Jumps made.
+        jumps: u64,
+    },
+}
+
+/// How a run ended.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+#[serde(tag = "status", rename_all = "snake_case")]
+pub enum Outcome<M> {
+    /// Reached `t_end`.
+    Completed {
+        /// The end time.
+        t: f64,
+    },
+    /// Jump instants accumulate: Zeno behaviour.
+    Zeno {
+        /// Time of the last jump.
+        t: f64,
+        /// Estimated accumulation time, from the ratio of the last intervals.
+        t_accumulation: f64,
+        /// Jumps made.
+        jumps: u64,
+        /// Human-readable summary.
+        message: String,
+    },
+    /// Too many jumps at one instant.
+    Chattering {
+        /// The instant.
+        t: f64,
+        /// Mode at that instant.
+        mode: M,
+        /// Guards that kept firing.
+        guards: Vec<String>,
+        /// Jumps made at that instant.
+        jumps: u64,
+        /// Human-readable summary.
+        message: String,
+    },
+    /// The run failed.
+    Error {
+        /// Time reached.
+        t: f64,
+        /// What went wrong.
+        error: SimError,
+        /// Human-readable summary.
+        message: String,
+    },
+}
+
+impl<M> Outcome<M> {
+    /// Short status word: `completed`, `zeno`, `chattering` or `error`.
+    pub fn status(&self) -> &'static str {
+        match self {
+            Outcome::Completed { .. } => "completed",
+            Outcome::Zeno { .. } => "zeno",
+            Outcome::Chattering { .. } => "chattering",
+            Outcome::Error { .. } => "error",
+        }
+    }
+}
+
+/// Everything a run produced.
+#[derive(Debug, Clone, Serialize)]
+pub struct Trace<M> {
+    /// Samples.
+    pub trajectory: Trajectory,
+    /// The event log, in order.
+    pub events: Vec<EventRecord<M>>,
+    /// Counters.
+    pub stats: Stats,
+    /// How it ended.
+    pub outcome: Outcome<M>,
+    /// Final time.
+    pub t_final: f64,
+    /// Final jump counter.
+    pub j_final: u64,
+    /// Final state.
+    pub y_final: Vec<f64>,
+    /// Final mode.
+    pub mode_final: M,
+}
