@@ -55,12 +55,12 @@ pub fn side_of(kind: GuardKind, g: f64, last: Side) -> Side {
 #[inline]
 pub fn triggers(kind: GuardKind, from: Side, to: Side) -> bool {
     use Side::*;
-    match (kind, from, to) {
-        (GuardKind::JumpSet, Low, High) => true,
-        (GuardKind::Crossing(Direction::Rising | Direction::Either), Low, High) => true,
-        (GuardKind::Crossing(Direction::Falling | Direction::Either), High, Low) => true,
-        _ => false,
-    }
+    matches!(
+        (kind, from, to),
+        (GuardKind::JumpSet, Low, High)
+            | (GuardKind::Crossing(Direction::Rising | Direction::Either), Low, High)
+            | (GuardKind::Crossing(Direction::Falling | Direction::Either), High, Low)
+    )
 }
 
 /// The guards of the current mode with their values and sides at the
@@ -402,14 +402,31 @@ impl Locator {
                 -magnitude
             }
         };
+        // A guard exactly at zero on the near end crosses right there: try
+        // the point one tolerance past it before any secant step (a secant
+        // from a zero value stalls).
+        let mut phi = phi;
+        if g_lo == 0.0 && hi - lo > tol {
+            phi(lo + tol);
+        }
         let mut convergency = BracketWidth {
             near: &near,
             far: &far,
             tol,
             max_iterations: self.max_iterations,
         };
-        // Endpoint values from the samples give the secant its first slope.
-        let _ = roots::find_root_regula_falsi(lo, hi, phi, &mut convergency);
+        if far.get() - near.get() > tol {
+            let _ = roots::find_root_regula_falsi(near.get(), far.get(), &mut phi, &mut convergency);
+        }
+        // Safeguard: Illinois can stall when one end's |g| is tiny next to
+        // the other's; bisection of the tracked bracket always finishes.
+        while far.get() - near.get() > tol && bad.get().is_none() {
+            let mid = 0.5 * (near.get() + far.get());
+            if mid <= near.get() || mid >= far.get() {
+                break;
+            }
+            phi(mid);
+        }
         self.stats.guard_evals += evals.get();
         self.stats.root_iterations += evals.get();
         if let Some(b) = bad.get() {

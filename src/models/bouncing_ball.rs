@@ -45,7 +45,7 @@ impl HybridModel for BouncingBall {
     }
 
     fn jump(&self, mode: &BallMode, _cause: Cause<'_>, _t: f64, y: &mut [f64]) -> BallMode {
-        y[1] = -self.restitution * y[1];
+        y[1] *= -self.restitution;
         *mode
     }
 }

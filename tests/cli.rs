@@ -1,0 +1,224 @@
+//! The `hybridsim` command as a user runs it.
+
+use serde_json::Value;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn bin() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_hybridsim"))
+}
+
+fn repo(path: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join(path)
+}
+
+fn run(args: &[&str]) -> Output {
+    bin().args(args).output().expect("the binary runs")
+}
+
+fn scratch(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("hybridsim-cli-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+fn json_of(out: &Output) -> Value {
+    serde_json::from_slice(&out.stdout).expect("stdout is one JSON document")
+}
+
+#[test]
+fn thermostat_scenario_completes_with_exit_code_0() {
+    let out = run(&["run", repo("models/thermostat.json").to_str().unwrap()]);
+    assert_eq!(out.status.code(), Some(0), "{}", String::from_utf8_lossy(&out.stderr));
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(text.contains("completed"), "{text}");
+}
+
+#[test]
+fn bouncing_ball_scenario_reports_zeno_with_exit_code_3() {
+    let out = run(&["run", repo("models/bouncing-ball.json").to_str().unwrap(), "--json"]);
+    assert_eq!(out.status.code(), Some(3));
+    let doc = json_of(&out);
+    assert_eq!(doc["outcome"]["status"], "zeno");
+    let t_acc = doc["outcome"]["t_accumulation"].as_f64().unwrap();
+    assert!((t_acc - 12.850588106340457).abs() < 1e-3, "t_accumulation {t_acc}");
+    assert!(doc["outcome"]["message"].as_str().unwrap().contains("Zeno"));
+}
+
+#[test]
+fn json_summary_has_the_documented_fields() {
+    let out = run(&["run", repo("models/thermostat.json").to_str().unwrap(), "--json"]);
+    let doc = json_of(&out);
+    assert_eq!(doc["outcome"]["status"], "completed");
+    let events = doc["events"].as_array().unwrap();
+    assert!(!events.is_empty());
+    for e in events {
+        for field in ["t", "j", "kind", "to"] {
+            assert!(e.get(field).is_some(), "event without `{field}`: {e}");
+        }
+    }
+    assert_eq!(events[0]["to"], "off");
+    assert_eq!(doc["final"]["t"], 20.0);
+    assert_eq!(doc["final"]["x"].as_array().unwrap().len(), 1);
+    for field in [
+        "rhs_evals",
+        "steps_accepted",
+        "steps_rejected",
+        "guard_evals",
+        "jumps",
+        "wall_s",
+    ] {
+        assert!(doc["stats"][field].is_number(), "stats without `{field}`");
+    }
+}
+
+fn without_wall_time(mut doc: Value) -> Value {
+    doc["stats"]["wall_s"] = Value::Null;
+    doc
+}
+
+#[test]
+fn two_runs_give_identical_json_apart_from_wall_time() {
+    let path = repo("models/bouncing-ball.json");
+    let a = without_wall_time(json_of(&run(&["run", path.to_str().unwrap(), "--json"])));
+    let b = without_wall_time(json_of(&run(&["run", path.to_str().unwrap(), "--json"])));
+    assert_eq!(serde_json::to_string(&a).unwrap(), serde_json::to_string(&b).unwrap());
+}
+
+#[test]
+fn out_dir_gets_summary_events_and_trajectory() {
+    let dir = scratch("out");
+    let path = repo("models/thermostat.json");
+    let out = run(&["run", path.to_str().unwrap(), "--out", dir.to_str().unwrap(), "--json"]);
+    assert_eq!(out.status.code(), Some(0));
+    let summary: Value = serde_json::from_slice(&std::fs::read(dir.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(without_wall_time(summary.clone()), without_wall_time(json_of(&out)));
+    let events: Value = serde_json::from_slice(&std::fs::read(dir.join("events.json")).unwrap()).unwrap();
+    assert_eq!(events, summary["events"]);
+    let csv = std::fs::read_to_string(dir.join("trajectory.csv")).unwrap();
+    let mut lines = csv.lines();
+    assert_eq!(lines.next(), Some("t,j,kind,temperature"));
+    let rows: Vec<&str> = lines.collect();
+    assert!(rows.iter().any(|r| r.contains(",pre_jump,")) && rows.iter().any(|r| r.contains(",grid,")));
+    // No temporary file is left behind.
+    let names: Vec<String> = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    assert_eq!(names.len(), 3, "{names:?}");
+}
+
+#[test]
+fn unwritable_out_dir_fails_cleanly() {
+    let dir = scratch("unwritable");
+    let blocker = dir.join("not-a-dir");
+    std::fs::write(&blocker, "a file").unwrap();
+    let out = run(&[
+        "run",
+        repo("models/thermostat.json").to_str().unwrap(),
+        "--out",
+        blocker.to_str().unwrap(),
+    ]);
+    assert_eq!(out.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("cannot write"));
+    assert_eq!(std::fs::read_to_string(&blocker).unwrap(), "a file");
+}
+
+/// Writes `text` as a scenario, runs it, and returns (exit code, stderr).
+fn run_bad(name: &str, text: &str) -> (Option<i32>, String, PathBuf) {
+    let dir = scratch(name);
+    let file = dir.join("scenario.json");
+    std::fs::write(&file, text).unwrap();
+    let out_dir = dir.join("out");
+    let out = run(&["run", file.to_str().unwrap(), "--out", out_dir.to_str().unwrap()]);
+    assert!(!out_dir.exists(), "bad input must not create output");
+    (
+        out.status.code(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+        file,
+    )
+}
+
+const BALL: &str =
+    r#"{"model": "bouncing-ball", "gravity": 9.81, "restitution": 0.8, "x0": [10.0, 0.0], "t_end": 20.0}"#;
+
+fn assert_bad(name: &str, text: &str, field: &str) {
+    let (code, stderr, file) = run_bad(name, text);
+    assert_eq!(code, Some(2), "{stderr}");
+    assert!(
+        stderr.contains(file.to_str().unwrap()),
+        "the message must name the file: {stderr}"
+    );
+    assert!(stderr.contains(field), "the message must name `{field}`: {stderr}");
+}
+
+#[test]
+fn missing_field_is_bad_input() {
+    assert_bad("missing", &BALL.replace(r#", "t_end": 20.0"#, ""), "t_end");
+}
+
+#[test]
+fn missing_model_parameter_is_bad_input() {
+    assert_bad("missing-gravity", &BALL.replace(r#""gravity": 9.81, "#, ""), "gravity");
+}
+
+#[test]
+fn wrong_type_is_bad_input() {
+    assert_bad("type", &BALL.replace("9.81", r#""strong""#), "gravity");
+}
+
+#[test]
+fn negative_tolerance_is_bad_input() {
+    assert_bad(
+        "rtol",
+        &BALL.replace("}", r#", "solver": {"rtol": -1e-6}}"#),
+        "solver.rtol",
+    );
+}
+
+#[test]
+fn unknown_model_is_bad_input() {
+    assert_bad("model", &BALL.replace("bouncing-ball", "pinball"), "model");
+}
+
+#[test]
+fn nan_in_x0_is_bad_input() {
+    assert_bad("nan", &BALL.replace("[10.0, 0.0]", "[NaN, 0.0]"), "x0");
+}
+
+#[test]
+fn huge_number_in_x0_is_bad_input() {
+    assert_bad("huge", &BALL.replace("[10.0, 0.0]", "[1e999, 0.0]"), "x0");
+}
+
+#[test]
+fn unknown_field_is_bad_input() {
+    assert_bad("unknown", &BALL.replace("}", r#", "gravityy": 1}"#), "gravityy");
+}
+
+#[test]
+fn unknown_solver_field_is_bad_input() {
+    assert_bad(
+        "unknown-solver",
+        &BALL.replace("}", r#", "solver": {"rtoll": 1e-6}}"#),
+        "rtoll",
+    );
+}
+
+#[test]
+fn wrong_state_length_is_bad_input() {
+    assert_bad("length", &BALL.replace("[10.0, 0.0]", "[10.0]"), "x0");
+}
+
+#[test]
+fn restitution_out_of_range_is_bad_input() {
+    assert_bad("restitution", &BALL.replace("0.8", "1.5"), "restitution");
+}
+
+#[test]
+fn missing_file_is_bad_input() {
+    let out = run(&["run", "/nonexistent/scenario.json"]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("/nonexistent/scenario.json"));
+}
