@@ -44,7 +44,11 @@
 //! let trace = simulate(&Ball, 0, 0.0, &[1.0, 0.0], 2.0, &SimOptions::default()).unwrap();
 //! let t1 = (2.0_f64 / 9.81).sqrt(); // first impact, in closed form
 //! assert!((trace.events[0].t - t1).abs() < 1e-9);
-//! assert!(matches!(trace.outcome, Outcome::Completed { .. }));
+//! // The impacts accumulate at t1·(1 + e)/(1 − e) = 3·t1 < 2: Zeno behaviour.
+//! match trace.outcome {
+//!     Outcome::Zeno { t_accumulation, .. } => assert!((t_accumulation - 3.0 * t1).abs() < 1e-3),
+//!     other => panic!("expected Zeno, got {other:?}"),
+//! }
 //! ```
 
 pub mod dense;

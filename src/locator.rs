@@ -226,6 +226,9 @@ impl Locator {
         for i in 0..ng {
             let kind = set.kinds[i];
             let mut side = set.side[i];
+            if side != Side::Unknown && stays_clear(&self.samples, ng, m, i, side) {
+                continue;
+            }
             let mut found = None;
             for k in 1..=m {
                 let g_k = self.samples[k * ng + i];
@@ -316,40 +319,55 @@ impl Locator {
     /// For guard `i` on the interval `[τ_{k−1}, τ_k]` where it stays on
     /// `side`: the vertex of the parabola through three consecutive samples,
     /// if it lies inside the interval and on the other side of the boundary.
+    /// The samples are evenly spaced, so in units `u = (t − τ_a)/Δτ` the
+    /// parabola is `p(u) = y0 + d1·u + (d2/2)·u(u − 1)` with first and second
+    /// differences `d1`, `d2`; the curvature test comes before any division.
+    #[inline]
     fn hidden_excursion(&self, i: usize, ng: usize, k: usize, kind: GuardKind, side: Side) -> Option<f64> {
         let m = self.taus.len() - 1;
-        let (a, b, c) = if k >= 2 {
-            (k - 2, k - 1, k)
+        let a = if k >= 2 {
+            k - 2
         } else if m >= 2 {
-            (k - 1, k, k + 1)
+            k - 1
         } else {
             return None;
         };
-        let (x0, x1, x2) = (self.taus[a], self.taus[b], self.taus[c]);
         let (y0, y1, y2) = (
             self.samples[a * ng + i],
-            self.samples[b * ng + i],
-            self.samples[c * ng + i],
+            self.samples[(a + 1) * ng + i],
+            self.samples[(a + 2) * ng + i],
         );
-        let d01 = (y1 - y0) / (x1 - x0);
-        let d12 = (y2 - y1) / (x2 - x1);
-        let d012 = (d12 - d01) / (x2 - x0);
-        if d012 == 0.0 || !d012.is_finite() {
+        let d1 = y1 - y0;
+        let d2 = y2 - 2.0 * y1 + y0;
+        // On u ∈ [0, 2], |p(u) − y1| ≤ (|y2 − y0| + |d2|)/2: a guard farther
+        // from zero than that cannot reach it (the common case, no division).
+        if 2.0 * y1.abs() > (y2 - y0).abs() + d2.abs() {
             return None;
         }
-        let t_v = 0.5 * (x0 + x1) - d01 / (2.0 * d012);
-        let (lo, hi) = (self.taus[k - 1], self.taus[k]);
-        if !(t_v > lo && t_v < hi) {
+        // Only a parabola bending toward the boundary can cross it.
+        let bends_toward = match (kind, side) {
+            (_, Side::Low) => d2 < 0.0,
+            (GuardKind::Crossing(_), Side::High) => d2 > 0.0,
+            _ => false,
+        };
+        if !bends_toward {
             return None;
         }
-        let p = y0 + d01 * (t_v - x0) + d012 * (t_v - x0) * (t_v - x1);
+        let u_v = 0.5 - d1 / d2;
+        // The interval [τ_{k−1}, τ_k] in units of u.
+        let (u_lo, u_hi) = if k >= 2 { (1.0, 2.0) } else { (0.0, 1.0) };
+        if !(u_v > u_lo && u_v < u_hi) {
+            return None;
+        }
+        let p = y0 + d1 * u_v + 0.5 * d2 * u_v * (u_v - 1.0);
         let crosses = match (kind, side) {
             (GuardKind::JumpSet, Side::Low) => p >= 0.0,
             (GuardKind::Crossing(_), Side::Low) => p > 0.0,
             (GuardKind::Crossing(_), Side::High) => p < 0.0,
             _ => false,
         };
-        crosses.then_some(t_v)
+        let dt = self.taus[a + 1] - self.taus[a];
+        crosses.then_some(self.taus[a] + u_v * dt)
     }
 
     /// Refines the bracket `[lo, hi]` of guard `i`, which is on the old side
@@ -433,6 +451,26 @@ impl Locator {
             return Err(b);
         }
         Ok(far.get())
+    }
+}
+
+/// Whether guard `i`'s samples all lie on `side` farther from zero than any
+/// parabola through three of them can reach: then no interval of the step can
+/// hold an event or a hidden excursion. (Each parabola stays within
+/// `(|y2 − y0| + |d2|)/2 ≤ 1.5·range` of its middle sample.)
+#[inline]
+fn stays_clear(samples: &[f64], ng: usize, m: usize, i: usize, side: Side) -> bool {
+    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+    for k in 0..=m {
+        let g = samples[k * ng + i];
+        lo = lo.min(g);
+        hi = hi.max(g);
+    }
+    let reach = 1.5 * (hi - lo);
+    match side {
+        Side::Low => hi < -reach,
+        Side::High => lo > reach,
+        Side::Unknown => false,
     }
 }
 

@@ -125,7 +125,7 @@ impl StepControl {
 #[serde(default, deny_unknown_fields)]
 pub struct EventOptions {
     /// Points per step at which guards are sampled on the dense output, the
-    /// step end included (default 4). A parabola through consecutive samples
+    /// step end included (default 3). A parabola through consecutive samples
     /// also flags a pair of crossings hidden between two samples.
     pub interp_points: usize,
     /// Jumps allowed at one instant before the run stops with `Chattering`
@@ -145,7 +145,7 @@ pub struct EventOptions {
 impl Default for EventOptions {
     fn default() -> Self {
         EventOptions {
-            interp_points: 4,
+            interp_points: 3,
             max_jumps_per_instant: 100,
             max_jumps: None,
             zeno_shrink: 1e-6,
@@ -214,10 +214,27 @@ impl Default for OutputOptions {
     }
 }
 
+/// Most grid points one run may ask for (a guard against a `dt` that would
+/// exhaust memory).
+pub const MAX_GRID_POINTS: f64 = 1e7;
+
 impl OutputOptions {
     /// Checks every field.
     pub fn validate(&self) -> Result<(), OptionsError> {
         positive_opt("dt", self.dt)
+    }
+
+    /// Checks that the grid over a run of length `span` stays within
+    /// [`MAX_GRID_POINTS`].
+    pub fn validate_span(&self, span: f64) -> Result<(), OptionsError> {
+        match self.dt {
+            Some(dt) if span / dt > MAX_GRID_POINTS => Err(OptionsError::Invalid {
+                field: "dt",
+                expected: "large enough for at most 10 000 000 grid points over the run",
+                value: dt,
+            }),
+            _ => Ok(()),
+        }
     }
 }
 

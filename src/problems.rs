@@ -68,8 +68,10 @@ impl Analytic for HarmonicOscillator {
 
 /// A smooth, nonlinear, non-stiff system of 39 states (the size of the
 /// parking supervisor on a 3×3 grid) for benchmarks: a ring of damped,
-/// coupled components with a periodic drive. Its solution is not known in
-/// closed form; it is compared between integrators.
+/// coupled components with a periodic drive. One transcendental function per
+/// component makes an evaluation cost about what the supervisor's does (its
+/// flow takes square roots, sines and cosines per candidate). Its solution is
+/// not known in closed form; it is compared between integrators.
 #[derive(Debug, Clone, Copy, Default)]
 pub struct SmoothRing;
 
@@ -94,7 +96,7 @@ impl Ode for SmoothRing {
         for i in 0..n {
             let next = y[(i + 1) % n];
             let prev = y[(i + n - 1) % n];
-            dy[i] = -(1.0 + 0.02 * i as f64) * y[i] + 0.5 * (next - prev) + 0.2 * next * prev + drive;
+            dy[i] = -(1.0 + 0.02 * i as f64) * y[i] + 0.5 * (next - prev) + 0.2 * (next * prev).sin() + drive;
         }
     }
 }

@@ -235,6 +235,7 @@ pub fn parse(file: &Path, bytes: &[u8]) -> Result<Scenario, ScenarioError> {
     section("solver", options.step.validate(dim))?;
     section("events", options.events.validate())?;
     section("output", options.output.validate())?;
+    section("output", options.output.validate_span(t_end - t0))?;
     Ok(Scenario {
         file: file.to_path_buf(),
         description,

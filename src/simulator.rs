@@ -69,6 +69,7 @@ pub fn simulate<M: HybridModel>(
     if !(t0.is_finite() && t_end.is_finite() && t_end > t0) {
         return Err(SetupError::Span { t0, t_end });
     }
+    options.output.validate_span(t_end - t0)?;
     if let Some(component) = y0.iter().position(|v| !v.is_finite()) {
         return Err(SetupError::NonFiniteInitialState {
             component,

@@ -273,26 +273,29 @@ impl Dopri5 {
     where
         F: FnMut(f64, &[f64], &mut [f64]),
     {
+        // Stage sums as axpy sweeps over whole vectors, which vectorize,
+        // skipping the tableau's zeros.
         for s in 1..STAGES {
             let (done, todo) = self.k.split_at_mut(s);
-            for i in 0..self.dim {
-                let mut acc = 0.0;
-                for (j, kj) in done.iter().enumerate() {
-                    acc += A[s][j] * kj[i];
+            let y_stage = &mut self.y_stage[..self.dim];
+            y_stage.copy_from_slice(&self.y[..self.dim]);
+            for (j, kj) in done.iter().enumerate() {
+                let a = A[s][j];
+                if a != 0.0 {
+                    axpy(h * a, kj, y_stage);
                 }
-                self.y_stage[i] = self.y[i] + h * acc;
             }
             let ts = if s == STAGES - 1 { t_new } else { t + C[s] * h };
-            rhs(ts, &self.y_stage, &mut todo[0]);
+            rhs(ts, y_stage, &mut todo[0]);
         }
         self.stats.rhs_evals += (STAGES - 1) as u64;
-        // Error estimate into y_prev (free until acceptance).
-        for i in 0..self.dim {
-            let mut acc = 0.0;
-            for (s, k) in self.k.iter().enumerate() {
-                acc += E[s] * k[i];
+        // Error estimate h·Σ e_s k_s into y_prev (free until acceptance).
+        let err = &mut self.y_prev[..self.dim];
+        err.fill(0.0);
+        for (s, k) in self.k.iter().enumerate() {
+            if E[s] != 0.0 {
+                axpy(h * E[s], k, err);
             }
-            self.y_prev[i] = h * acc;
         }
         weighted_rms(&self.y_prev, &self.y, &self.y_stage, &self.rtol, &self.atol)
     }
@@ -315,6 +318,14 @@ impl Dopri5 {
             self.dense_valid = true;
         }
         Some(&self.dense)
+    }
+}
+
+/// `y += a·x`.
+#[inline]
+fn axpy(a: f64, x: &[f64], y: &mut [f64]) {
+    for (yi, xi) in y.iter_mut().zip(x) {
+        *yi += a * xi;
     }
 }
 

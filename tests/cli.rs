@@ -222,3 +222,12 @@ fn missing_file_is_bad_input() {
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("/nonexistent/scenario.json"));
 }
+
+#[test]
+fn output_grid_too_fine_for_memory_is_bad_input() {
+    assert_bad(
+        "grid",
+        &BALL.replace("}", r#", "output": {"dt": 1e-300}}"#),
+        "output.dt",
+    );
+}
