@@ -65,6 +65,11 @@ pub mod stepper;
 pub mod tableau;
 pub mod trace;
 
+/// The README's examples, compiled and run as doctests.
+#[cfg(doctest)]
+#[doc = include_str!("../README.md")]
+pub struct ReadmeDoctests;
+
 pub use model::{Cause, Direction, Guard, GuardKind, HybridModel};
 pub use options::{EventOptions, OutputOptions, SimOptions, StepControl, Tolerance};
 pub use simulator::{simulate, SetupError};
