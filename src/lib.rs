@@ -57,6 +57,7 @@ pub mod model;
 pub mod models;
 pub mod norm;
 pub mod options;
+pub mod parking;
 pub mod problems;
 pub mod report;
 pub mod scenario;

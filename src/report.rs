@@ -7,7 +7,7 @@ use crate::simulator::{simulate, SetupError};
 use crate::trace::{Outcome, Trace};
 use serde::Serialize;
 use serde_json::{json, Value};
-use std::fmt::{Debug, Write as _};
+use std::fmt::Write as _;
 use std::io;
 use std::path::Path;
 
@@ -51,12 +51,82 @@ pub fn run_scenario(scenario: &Scenario) -> Result<Report, SetupError> {
             let trace = simulate(model, *mode0, t0, x0, t_end, opts)?;
             build(scenario, &trace, &names)
         }
+        ModelSetup::Parking(p) => {
+            let trace = simulate(&p.model, p.mode0.clone(), t0, &p.y0, t_end, opts)?;
+            let mut report = build(scenario, &trace, &names);
+            parking_report(&mut report, p, &trace, t0);
+            report
+        }
     })
 }
 
+/// One event as JSON: `kind` is the model's label where it gives one (for
+/// the supervisor: `switch`, `dwell_end`), else the engine's `cause`.
+fn event_json<M: Serialize>(e: &crate::trace::EventRecord<M>) -> Value {
+    let cause = match e.kind {
+        crate::trace::EventKind::Guard => "guard",
+        crate::trace::EventKind::Time => "time",
+    };
+    json!({
+        "t": e.t,
+        "j": e.j,
+        "kind": e.label.as_deref().unwrap_or(cause),
+        "cause": cause,
+        "guards": e.guards,
+        "from": e.from,
+        "to": e.to,
+        "y_minus": e.y_minus,
+        "y_plus": e.y_plus,
+    })
+}
+
+/// The supervisor's additions: the initial selection as the first event,
+/// the switch count, the last switch time, `x_u` and `σ` at the end, and the
+/// warnings of the setup.
+fn parking_report(
+    report: &mut Report,
+    p: &crate::parking::config::ParkingSetup,
+    trace: &Trace<crate::parking::SupervisorMode>,
+    t0: f64,
+) {
+    let initial = json!({"t": t0, "j": 0, "kind": "initial", "cause": "initial", "to": p.mode0});
+    let mut events = vec![initial];
+    events.extend(trace.events.iter().map(event_json));
+    let switches: Vec<f64> = trace
+        .events
+        .iter()
+        .filter(|e| e.label.as_deref() == Some("switch"))
+        .map(|e| e.t)
+        .collect();
+    let y = &trace.y_final;
+    report.events = Value::Array(events);
+    let summary = &mut report.summary;
+    summary["events"] = report.events.clone();
+    summary["final"]["x_u"] = json!([y[0], y[1], y[2]]);
+    summary["final"]["norm_x_u"] = json!((y[0] * y[0] + y[1] * y[1] + y[2] * y[2]).sqrt());
+    summary["final"]["sigma"] = json!(trace.mode_final.sigma);
+    summary["switches"] = json!(switches.len());
+    summary["last_switch_t"] = json!(switches.last());
+    summary["candidates"] = json!(p.model.candidates);
+    summary["p_true"] = json!(p.model.p_true);
+    summary["warnings"] = json!(p.warnings);
+    let last = switches.last().map_or("none".to_string(), |t| format!("t = {t}"));
+    let _ = writeln!(
+        report.human,
+        "  parking: {} switches, last {last}; final σ = ({}, {}); |x_u(t_end)| = {:.3e}",
+        switches.len(),
+        trace.mode_final.sigma[0],
+        trace.mode_final.sigma[1],
+        (y[0] * y[0] + y[1] * y[1] + y[2] * y[2]).sqrt()
+    );
+    for w in &p.warnings {
+        let _ = writeln!(report.human, "  warning: {w}");
+    }
+}
+
 /// Builds the report of a finished trace.
-pub fn build<M: Serialize + Debug>(scenario: &Scenario, trace: &Trace<M>, names: &[String]) -> Report {
-    let events = serde_json::to_value(&trace.events).unwrap_or(Value::Null);
+pub fn build<M: Serialize>(scenario: &Scenario, trace: &Trace<M>, names: &[String]) -> Report {
+    let events = Value::Array(trace.events.iter().map(event_json).collect());
     let summary = json!({
         "scenario": scenario.file.display().to_string(),
         "model": scenario.setup.name(),
@@ -84,7 +154,7 @@ pub fn build<M: Serialize + Debug>(scenario: &Scenario, trace: &Trace<M>, names:
     }
 }
 
-fn human<M: Debug>(scenario: &Scenario, trace: &Trace<M>, names: &[String]) -> String {
+fn human<M: Serialize>(scenario: &Scenario, trace: &Trace<M>, names: &[String]) -> String {
     let mut s = String::new();
     let _ = writeln!(s, "{} ({})", scenario.setup.name(), scenario.file.display());
     let _ = match &trace.outcome {
@@ -108,22 +178,23 @@ fn human<M: Debug>(scenario: &Scenario, trace: &Trace<M>, names: &[String]) -> S
                     e.guards.join("+")
                 }
             });
-            let _ = writeln!(s, "    t = {:<22} j = {:<4} {what:<16} → {:?}", e.t, e.j, e.to);
+            let to = serde_json::to_string(&e.to).unwrap_or_default();
+            let _ = writeln!(s, "    t = {:<22} j = {:<4} {what:<16} → {to}", e.t, e.j);
         }
     }
-    let state: Vec<String> = trace
+    let shown = 6;
+    let mut state: Vec<String> = trace
         .y_final
         .iter()
+        .take(shown)
         .enumerate()
         .map(|(i, v)| format!("{} = {v:.6e}", names.get(i).map_or("?", |n| n)))
         .collect();
-    let _ = writeln!(
-        s,
-        "  final: t = {}, mode {:?}, {}",
-        trace.t_final,
-        trace.mode_final,
-        state.join(", ")
-    );
+    if trace.y_final.len() > shown {
+        state.push(format!("… ({} components)", trace.y_final.len()));
+    }
+    let mode = serde_json::to_string(&trace.mode_final).unwrap_or_default();
+    let _ = writeln!(s, "  final: t = {}, mode {mode}, {}", trace.t_final, state.join(", "));
     let st = &trace.stats;
     let _ = writeln!(
         s,

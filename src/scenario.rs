@@ -8,7 +8,8 @@
 
 use crate::models::bouncing_ball::BallMode;
 use crate::models::{BouncingBall, Heater, Thermostat};
-use crate::options::{EventOptions, OptionsError, OutputOptions, SimOptions, StepControl};
+use crate::options::{EventOptions, OptionsError, OutputOptions, SimOptions, StepControl, Tolerance};
+use crate::parking::config::{ParkingFields, ParkingSetup};
 use serde::de::DeserializeOwned;
 use serde::Deserialize;
 use serde_json::{Map, Value};
@@ -38,7 +39,7 @@ impl fmt::Display for ScenarioError {
 impl std::error::Error for ScenarioError {}
 
 /// The names of the built-in models, as written in `"model"`.
-pub const MODELS: &[&str] = &["bouncing-ball", "thermostat"];
+pub const MODELS: &[&str] = &["bouncing-ball", "thermostat", "parking"];
 
 /// A built-in model with its initial condition.
 #[derive(Debug, Clone, PartialEq)]
@@ -60,6 +61,9 @@ pub enum ModelSetup {
         /// Initial mode.
         mode0: Heater,
     },
+    /// `"parking"`: the supervisor of Hespanha, Liberzon and Morse; see
+    /// [`ParkingFields`].
+    Parking(Box<ParkingSetup>),
 }
 
 impl ModelSetup {
@@ -68,6 +72,16 @@ impl ModelSetup {
         match self {
             ModelSetup::BouncingBall { .. } => "bouncing-ball",
             ModelSetup::Thermostat { .. } => "thermostat",
+            ModelSetup::Parking(_) => "parking",
+        }
+    }
+
+    /// Dimension of the continuous state.
+    pub fn dim(&self) -> usize {
+        match self {
+            ModelSetup::BouncingBall { .. } => 2,
+            ModelSetup::Thermostat { .. } => 1,
+            ModelSetup::Parking(p) => p.y0.len(),
         }
     }
 
@@ -76,6 +90,15 @@ impl ModelSetup {
         let names: &[&str] = match self {
             ModelSetup::BouncingBall { .. } => &["height", "velocity"],
             ModelSetup::Thermostat { .. } => &["temperature"],
+            ModelSetup::Parking(p) => {
+                let n = p.model.n();
+                let mut names: Vec<String> = ["x1", "x2", "theta"].iter().map(|s| s.to_string()).collect();
+                for k in 0..n {
+                    names.extend([format!("x_p{k}"), format!("y_p{k}"), format!("z_p{k}")]);
+                }
+                names.extend((0..n).map(|k| format!("pibar_p{k}")));
+                return names;
+            }
         };
         names.iter().map(|s| s.to_string()).collect()
     }
@@ -213,6 +236,11 @@ pub fn parse(file: &Path, bytes: &[u8]) -> Result<Scenario, ScenarioError> {
                 mode0: f.initial_mode,
             }
         }
+        "parking" => {
+            let f: ParkingFields = located(file, typed(rest))?;
+            let setup = located(file, f.validate(t0))?;
+            ModelSetup::Parking(Box::new(setup))
+        }
         other => {
             return Err(err(
                 Some("model".into()),
@@ -220,10 +248,21 @@ pub fn parse(file: &Path, bytes: &[u8]) -> Result<Scenario, ScenarioError> {
             ))
         }
     };
-    let dim = match &setup {
-        ModelSetup::BouncingBall { .. } => 2,
-        ModelSetup::Thermostat { .. } => 1,
-    };
+    let dim = setup.dim();
+    let mut options = options;
+    if let ModelSetup::Parking(p) = &setup {
+        // π̄_p ≥ π0 never decays: give it an absolute tolerance on its own
+        // scale (MODEL.md section 8), unless the user gave one per component.
+        if let Tolerance::Scalar(atol) = options.step.atol {
+            let mut per = vec![atol; dim];
+            if p.pi0 > 0.0 {
+                for k in 0..p.model.n() {
+                    per[p.model.perf(k)] = atol * p.pi0;
+                }
+            }
+            options.step.atol = Tolerance::PerComponent(per);
+        }
+    }
     let section = |name: &str, r: Result<(), OptionsError>| {
         r.map_err(|e| {
             let field = match &e {

@@ -1,0 +1,207 @@
+//! The parking scenario's own fields (those besides the common ones of
+//! [`crate::scenario`]), validated into a ready-to-run supervisor.
+
+use super::control::Regulation;
+use super::{EstimatorInit, GridSupervisor, SupervisorMode};
+use serde::Deserialize;
+
+/// The fields of a `"model": "parking"` scenario.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ParkingFields {
+    /// `"exact"` (12) or `"practical"` (25).
+    pub regulation: RegulationName,
+    /// The radius `r*` of practical regulation.
+    #[serde(default)]
+    pub r_star: Option<f64>,
+    /// The candidate set.
+    pub candidates: Candidates,
+    /// The true parameters `p*`.
+    pub p_true: Vec<f64>,
+    /// `0 < λ < 2`.
+    pub lambda: f64,
+    /// `h > 0`.
+    pub h: f64,
+    /// `δ > 0`.
+    pub delta: f64,
+    /// `π_p(0) ≥ 0` for every candidate.
+    pub pi0: f64,
+    /// The plant's initial pose `[x1, x2, θ]`.
+    pub x0: Vec<f64>,
+    /// `"plant"`, `"zero"` or one `[x_p, y_p, z_p]` per candidate.
+    pub estimator_init: EstimatorInitField,
+}
+
+/// The regulation's name.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum RegulationName {
+    /// Exact regulation.
+    Exact,
+    /// Practical regulation.
+    Practical,
+}
+
+/// The candidate set as written.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(rename_all = "snake_case", deny_unknown_fields)]
+pub enum Candidates {
+    /// `{"grid": [[p1 values], [p2 values]]}`.
+    Grid([Vec<f64>; 2]),
+}
+
+/// The estimators' start as written.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(untagged)]
+pub enum EstimatorInitField {
+    /// `"plant"` or `"zero"`.
+    Named(String),
+    /// One `[x_p, y_p, z_p]` per candidate.
+    Explicit(Vec<[f64; 3]>),
+}
+
+/// A validated parking setup.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ParkingSetup {
+    /// The model.
+    pub model: GridSupervisor,
+    /// The initial continuous state.
+    pub y0: Vec<f64>,
+    /// The initial mode: `σ := argmin π(0)`, `s` by rule 2.
+    pub mode0: SupervisorMode,
+    /// `π_p(0)`.
+    pub pi0: f64,
+    /// Warnings for the summary (the theorems' hypotheses that fail).
+    pub warnings: Vec<String>,
+}
+
+/// A field with a bad value: `(field path, message)`.
+pub type FieldError = (String, String);
+
+fn bad(field: &str, message: String) -> FieldError {
+    (field.to_string(), message)
+}
+
+fn finite_positive(field: &str, v: f64) -> Result<(), FieldError> {
+    if v.is_finite() && v > 0.0 {
+        Ok(())
+    } else {
+        Err(bad(field, format!("must be a finite number > 0, found {v}")))
+    }
+}
+
+impl ParkingFields {
+    /// Validates the fields into a supervisor starting at `t0`.
+    pub fn validate(self, t0: f64) -> Result<ParkingSetup, FieldError> {
+        if !(self.lambda > 0.0 && self.lambda < 2.0) {
+            return Err(bad(
+                "lambda",
+                format!("must satisfy 0 < lambda < 2, found {}", self.lambda),
+            ));
+        }
+        finite_positive("h", self.h)?;
+        finite_positive("delta", self.delta)?;
+        if !(self.pi0.is_finite() && self.pi0 >= 0.0) {
+            return Err(bad("pi0", format!("must be a finite number ≥ 0, found {}", self.pi0)));
+        }
+        let law = match (self.regulation, self.r_star) {
+            (RegulationName::Exact, None) => Regulation::Exact,
+            (RegulationName::Exact, Some(_)) => {
+                return Err(bad("r_star", "applies only to \"regulation\": \"practical\"".into()))
+            }
+            (RegulationName::Practical, Some(r)) => {
+                finite_positive("r_star", r)?;
+                Regulation::Practical { r_star: r }
+            }
+            (RegulationName::Practical, None) => {
+                return Err(bad(
+                    "r_star",
+                    "missing; practical regulation needs the radius r* > 0".into(),
+                ))
+            }
+        };
+        let Candidates::Grid([p1s, p2s]) = self.candidates;
+        for (name, values) in [("candidates.grid[0]", &p1s), ("candidates.grid[1]", &p2s)] {
+            if values.is_empty() {
+                return Err(bad(name, "must hold at least one value".into()));
+            }
+            for (i, &v) in values.iter().enumerate() {
+                finite_positive(&format!("{name}[{i}]"), v)?;
+            }
+        }
+        if self.p_true.len() != 2 {
+            return Err(bad(
+                "p_true",
+                format!("must be [p1*, p2*], found {} values", self.p_true.len()),
+            ));
+        }
+        for (i, &v) in self.p_true.iter().enumerate() {
+            finite_positive(&format!("p_true[{i}]"), v)?;
+        }
+        if self.x0.len() != 3 {
+            return Err(bad(
+                "x0",
+                format!("must be [x1, x2, theta], found {} values", self.x0.len()),
+            ));
+        }
+        if let Some(i) = self.x0.iter().position(|v| !v.is_finite()) {
+            return Err(bad(
+                &format!("x0[{i}]"),
+                format!("must be finite, found {}", self.x0[i]),
+            ));
+        }
+        let candidates = GridSupervisor::grid(&p1s, &p2s);
+        let n = candidates.len();
+        let init = match self.estimator_init {
+            EstimatorInitField::Named(s) if s == "plant" => EstimatorInit::Plant,
+            EstimatorInitField::Named(s) if s == "zero" => EstimatorInit::Zero,
+            EstimatorInitField::Named(s) => {
+                return Err(bad(
+                    "estimator_init",
+                    format!("unknown value \"{s}\"; expected \"plant\", \"zero\" or one [x_p, y_p, z_p] per candidate"),
+                ))
+            }
+            EstimatorInitField::Explicit(v) => {
+                if v.len() != n {
+                    return Err(bad(
+                        "estimator_init",
+                        format!("must hold one [x_p, y_p, z_p] per candidate ({n}), found {}", v.len()),
+                    ));
+                }
+                if let Some(k) = v.iter().position(|e| e.iter().any(|c| !c.is_finite())) {
+                    return Err(bad(&format!("estimator_init[{k}]"), "must be finite".into()));
+                }
+                EstimatorInit::Explicit(v)
+            }
+        };
+        let p_true = [self.p_true[0], self.p_true[1]];
+        let mut warnings = Vec::new();
+        if !candidates.contains(&p_true) {
+            warnings.push(format!(
+                "p_true = ({}, {}) is not a candidate of the grid: the hypothesis p* ∈ P of Theorems 1 and 5 fails",
+                p_true[0], p_true[1]
+            ));
+        }
+        if self.pi0 == 0.0 {
+            warnings.push("pi0 = 0: the hypothesis π_p(0) > 0 of Theorems 1 and 5 fails (expect chattering)".into());
+        }
+        let model = GridSupervisor {
+            candidates,
+            p_true,
+            lambda: self.lambda,
+            h: self.h,
+            delta: self.delta,
+            law,
+        };
+        let x_u = [self.x0[0], self.x0[1], self.x0[2]];
+        let y0 = model.initial_state(x_u, &init, self.pi0);
+        let mode0 = model.select(t0, &y0, 0);
+        Ok(ParkingSetup {
+            model,
+            y0,
+            mode0,
+            pi0: self.pi0,
+            warnings,
+        })
+    }
+}

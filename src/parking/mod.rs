@@ -1,0 +1,254 @@
+//! The estimator-based supervisor of Hespanha, Liberzon and Morse (1999)
+//! that parks a unicycle with unknown wheel parameters, on a finite grid of
+//! candidate parameters (Sections 3–4; MODEL.md sections 1–6). It reaches
+//! the engine only through [`HybridModel`].
+//!
+//! Continuous state, for `N` candidates in grid order (`p1` major):
+//! `[x1, x2, θ, (x_p, y_p, z_p) for each p, π̄_p for each p]`, dimension
+//! `3 + 4N`. The performance signals are integrated in the scale-free form
+//! `π̄_p = e^{λ(t − t_e)} π_p` (MODEL.md section 8), where the epoch `t_e`
+//! advances by a common rescaling every `300/λ` time units so that `π̄`
+//! never overflows; a common factor leaves every switching decision
+//! unchanged. The discrete mode is `(σ, s)` with the dwell deadline while
+//! `s = 0`.
+
+pub mod config;
+pub mod control;
+
+use crate::model::{Cause, Guard, HybridModel};
+use control::{brockett, candidate, Estimate, Regulation};
+use serde::Serialize;
+use std::borrow::Cow;
+
+/// The supervisor's discrete state.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct SupervisorMode {
+    /// The selected candidate `σ = (p1, p2)`.
+    pub sigma: [f64; 2],
+    /// Its index in grid order.
+    pub index: usize,
+    /// `s = 1`: regulate; `s = 0`: escape until the deadline.
+    pub s: u8,
+    /// The end of the dwell interval while `s = 0`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub deadline: Option<f64>,
+    /// Number of common rescalings of `π̄` so far.
+    #[serde(skip)]
+    pub epoch: u32,
+}
+
+/// How the estimators start.
+#[derive(Debug, Clone, PartialEq)]
+pub enum EstimatorInit {
+    /// Every estimator at the plant's `(x, y, z)`: `e_p(0) = 0`.
+    Plant,
+    /// Every estimator at 0.
+    Zero,
+    /// One `[x_p, y_p, z_p]` per candidate, in grid order.
+    Explicit(Vec<[f64; 3]>),
+}
+
+/// The supervisor on a finite grid `P = P1 × P2`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct GridSupervisor {
+    /// Candidates in grid order (`p1` major).
+    pub candidates: Vec<[f64; 2]>,
+    /// The true parameters `p*` (known to the plant, not to the supervisor).
+    pub p_true: [f64; 2],
+    /// Forgetting rate `0 < λ < 2` of the performance signals.
+    pub lambda: f64,
+    /// Hysteresis constant `h > 0`.
+    pub h: f64,
+    /// Dwell time `δ > 0` while `s = 0`.
+    pub delta: f64,
+    /// Exact or practical regulation.
+    pub law: Regulation,
+}
+
+/// Index of the first state of estimator `k`.
+#[inline]
+fn est(k: usize) -> usize {
+    3 + 3 * k
+}
+
+impl GridSupervisor {
+    /// The grid `p1s × p2s` in lexicographic order, `p1` major.
+    pub fn grid(p1s: &[f64], p2s: &[f64]) -> Vec<[f64; 2]> {
+        p1s.iter().flat_map(|&a| p2s.iter().map(move |&b| [a, b])).collect()
+    }
+
+    /// Number of candidates.
+    pub fn n(&self) -> usize {
+        self.candidates.len()
+    }
+
+    /// Index of the first performance signal.
+    #[inline]
+    pub fn perf(&self, k: usize) -> usize {
+        3 + 3 * self.n() + k
+    }
+
+    /// Time between common rescalings of `π̄` (`e^{300}` stays far from overflow).
+    pub fn rescale_period(&self) -> f64 {
+        300.0 / self.lambda
+    }
+
+    /// Estimator `k` with its error against the plant state in `y`.
+    #[inline]
+    pub fn estimate(&self, y: &[f64], k: usize) -> Estimate {
+        let b = brockett(y[0], y[1], y[2]);
+        let i = est(k);
+        Estimate {
+            x: y[i],
+            y: y[i + 1],
+            z: y[i + 2],
+            ex: y[i] - b.x,
+            ey: y[i + 1] - b.y,
+            ez: y[i + 2] - b.z,
+        }
+    }
+
+    /// The applied control `w = ρ_σ` in `mode` at `y`.
+    pub fn control(&self, mode: &SupervisorMode, y: &[f64]) -> [f64; 2] {
+        let b = brockett(y[0], y[1], y[2]);
+        let e = self.estimate(y, mode.index);
+        candidate(self.law, self.candidates[mode.index], &e, b.q, mode.s == 1)
+    }
+
+    /// `argmin_p π̄_p`, ties to the lowest index.
+    pub fn argmin(&self, y: &[f64]) -> usize {
+        let mut best = 0;
+        for k in 1..self.n() {
+            if y[self.perf(k)] < y[self.perf(best)] {
+                best = k;
+            }
+        }
+        best
+    }
+
+    /// The hysteresis guard `π̄_σ − (1 + h)·min_p π̄_p`.
+    pub fn hysteresis(&self, index: usize, y: &[f64]) -> f64 {
+        let min = y[self.perf(self.argmin(y))];
+        y[self.perf(index)] - (1.0 + self.h) * min
+    }
+
+    /// The mode selected at a switching instant `t`: `σ := argmin π` and `s`
+    /// by rule 2 (`r_σ ≠ 0 → s = 1`, else `s = 0` until `t + δ`).
+    pub fn select(&self, t: f64, y: &[f64], epoch: u32) -> SupervisorMode {
+        let index = self.argmin(y);
+        let r = self.estimate(y, index).r();
+        let (s, deadline) = if r != 0.0 { (1, None) } else { (0, Some(t + self.delta)) };
+        SupervisorMode {
+            sigma: self.candidates[index],
+            index,
+            s,
+            deadline,
+            epoch,
+        }
+    }
+
+    /// The initial state from the plant pose, the estimators' start and
+    /// `π_p(0) = pi0` for every candidate.
+    pub fn initial_state(&self, x_u: [f64; 3], init: &EstimatorInit, pi0: f64) -> Vec<f64> {
+        let mut y = vec![0.0; self.dim()];
+        y[..3].copy_from_slice(&x_u);
+        let b = brockett(x_u[0], x_u[1], x_u[2]);
+        for k in 0..self.n() {
+            let e = match init {
+                EstimatorInit::Plant => [b.x, b.y, b.z],
+                EstimatorInit::Zero => [0.0; 3],
+                EstimatorInit::Explicit(v) => v[k],
+            };
+            y[est(k)..est(k) + 3].copy_from_slice(&e);
+            let i = self.perf(k);
+            y[i] = pi0;
+        }
+        y
+    }
+
+    /// The true `π_p` from the stored `π̄_p` at time `t` in `mode`'s epoch.
+    pub fn pi(&self, mode_epoch: u32, t: f64, pi_bar: f64) -> f64 {
+        pi_bar * (-self.lambda * (t - mode_epoch as f64 * self.rescale_period())).exp()
+    }
+}
+
+impl HybridModel for GridSupervisor {
+    type Mode = SupervisorMode;
+
+    fn dim(&self) -> usize {
+        3 + 4 * self.n()
+    }
+
+    fn flow(&self, mode: &SupervisorMode, t: f64, y: &[f64], dy: &mut [f64]) {
+        let (sin, cos) = y[2].sin_cos();
+        let b = brockett(y[0], y[1], y[2]);
+        let w = self.control(mode, y);
+        // Plant (1) with the true parameters.
+        dy[0] = self.p_true[0] * w[0] * cos;
+        dy[1] = self.p_true[0] * w[0] * sin;
+        dy[2] = self.p_true[1] * w[1];
+        // Multi-estimator (8) and performance signals (18) in scaled form.
+        let scale = (self.lambda * (t - mode.epoch as f64 * self.rescale_period())).exp();
+        let n = self.n();
+        for (k, &p) in self.candidates.iter().enumerate() {
+            let f = control::f_p(p, w, b.q);
+            let g = control::g_p(p, w);
+            let i = est(k);
+            let (ex, ey, ez) = (y[i] - b.x, y[i + 1] - b.y, y[i + 2] - b.z);
+            dy[i] = -ex + f;
+            dy[i + 1] = -ey + g;
+            dy[i + 2] = -ez + b.x * g - b.y * f;
+            dy[3 + 3 * n + k] = scale * (ex * ex + ey * ey + ez * ez);
+        }
+    }
+
+    fn guards(&self, mode: &SupervisorMode, guards: &mut Vec<Guard>) {
+        guards.clear();
+        if mode.s == 1 {
+            guards.push(Guard::jump_set("hysteresis"));
+        }
+    }
+
+    fn eval_guards(&self, mode: &SupervisorMode, _t: f64, y: &[f64], g: &mut [f64]) {
+        if mode.s == 1 {
+            g[0] = self.hysteresis(mode.index, y);
+        }
+    }
+
+    fn time_event(&self, mode: &SupervisorMode, _t: f64) -> Option<f64> {
+        let rescale = (mode.epoch + 1) as f64 * self.rescale_period();
+        Some(mode.deadline.map_or(rescale, |d| d.min(rescale)))
+    }
+
+    fn jump(&self, mode: &SupervisorMode, cause: Cause<'_>, t: f64, y: &mut [f64]) -> SupervisorMode {
+        match cause {
+            Cause::Guards(_) => self.select(t, y, mode.epoch),
+            Cause::TimeEvent => match mode.deadline {
+                // Rule 3: s := 1 at the deadline, σ kept.
+                Some(d) if d <= t => SupervisorMode {
+                    s: 1,
+                    deadline: None,
+                    ..mode.clone()
+                },
+                _ => {
+                    let factor = (-self.lambda * self.rescale_period()).exp();
+                    for k in 0..self.n() {
+                        y[self.perf(k)] *= factor;
+                    }
+                    SupervisorMode {
+                        epoch: mode.epoch + 1,
+                        ..mode.clone()
+                    }
+                }
+            },
+        }
+    }
+
+    fn label(&self, from: &SupervisorMode, to: &SupervisorMode, cause: Cause<'_>) -> Option<Cow<'static, str>> {
+        Some(Cow::Borrowed(match cause {
+            Cause::Guards(_) => "switch",
+            Cause::TimeEvent if from.s == 0 && to.s == 1 => "dwell_end",
+            Cause::TimeEvent => "rescale",
+        }))
+    }
+}
