@@ -94,7 +94,7 @@ impl ModelSetup {
                 let n = p.model.n();
                 let mut names: Vec<String> = ["x1", "x2", "theta"].iter().map(|s| s.to_string()).collect();
                 for k in 0..n {
-                    names.extend([format!("x_p{k}"), format!("y_p{k}"), format!("z_p{k}")]);
+                    names.extend([format!("ex_p{k}"), format!("ey_p{k}"), format!("ez_p{k}")]);
                 }
                 names.extend((0..n).map(|k| format!("pibar_p{k}")));
                 return names;

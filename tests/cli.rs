@@ -17,7 +17,10 @@ fn run(args: &[&str]) -> Output {
 }
 
 fn scratch(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("hybridsim-cli-{}-{name}", std::process::id()));
+    // A counter keeps directories of tests running in parallel apart.
+    static NEXT: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+    let k = NEXT.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+    let dir = std::env::temp_dir().join(format!("hybridsim-cli-{}-{k}-{name}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).unwrap();
     dir
@@ -226,8 +229,122 @@ fn missing_file_is_bad_input() {
 #[test]
 fn output_grid_too_fine_for_memory_is_bad_input() {
     assert_bad(
-        "grid",
+        "output-grid",
         &BALL.replace("}", r#", "output": {"dt": 1e-300}}"#),
         "output.dt",
     );
+}
+
+const PARKING: &str = r#"{"model": "parking", "regulation": "exact",
+  "candidates": {"grid": [[0.5, 1.0], [0.5, 1.0]]}, "p_true": [1.0, 1.0],
+  "lambda": 0.5, "h": 0.1, "delta": 0.5, "pi0": 0.01, "x0": [1.0, 1.0, 0.5],
+  "estimator_init": "plant", "t_end": 1.0}"#;
+
+#[test]
+fn parking_template_is_valid() {
+    let (code, stderr, _) = {
+        let dir = scratch("parking-ok");
+        let file = dir.join("scenario.json");
+        std::fs::write(&file, PARKING).unwrap();
+        let out = run(&["run", file.to_str().unwrap()]);
+        (
+            out.status.code(),
+            String::from_utf8_lossy(&out.stderr).into_owned(),
+            file,
+        )
+    };
+    assert_eq!(code, Some(0), "{stderr}");
+}
+
+#[test]
+fn parking_lambda_of_2_is_bad_input() {
+    assert_bad(
+        "lambda",
+        &PARKING.replace(r#""lambda": 0.5"#, r#""lambda": 2.0"#),
+        "lambda",
+    );
+}
+
+#[test]
+fn parking_zero_hysteresis_is_bad_input() {
+    assert_bad("parking-h", &PARKING.replace(r#""h": 0.1"#, r#""h": 0"#), "`h`");
+}
+
+#[test]
+fn parking_empty_grid_is_bad_input() {
+    assert_bad(
+        "parking-grid",
+        &PARKING.replace("[[0.5, 1.0], [0.5, 1.0]]", "[[], [0.5, 1.0]]"),
+        "candidates.grid[0]",
+    );
+}
+
+#[test]
+fn parking_practical_without_r_star_is_bad_input() {
+    assert_bad(
+        "parking-r-star",
+        &PARKING.replace(r#""exact""#, r#""practical""#),
+        "r_star",
+    );
+}
+
+#[test]
+fn parking_negative_candidate_is_bad_input() {
+    assert_bad(
+        "negative-p",
+        &PARKING.replace("[[0.5, 1.0], [0.5, 1.0]]", "[[0.5, -1.0], [0.5, 1.0]]"),
+        "grid[0][1]",
+    );
+}
+
+#[test]
+fn parking_wrong_estimator_count_is_bad_input() {
+    assert_bad(
+        "estimators",
+        &PARKING.replace(r#""plant""#, "[[0, 0, 0]]"),
+        "estimator_init",
+    );
+}
+
+#[test]
+fn parking_p_true_off_the_grid_is_a_warning() {
+    let dir = scratch("parking-warning");
+    let file = dir.join("scenario.json");
+    std::fs::write(
+        &file,
+        PARKING.replace(r#""p_true": [1.0, 1.0]"#, r#""p_true": [0.8, 1.0]"#),
+    )
+    .unwrap();
+    let out = run(&["run", file.to_str().unwrap(), "--json"]);
+    assert_eq!(out.status.code(), Some(0));
+    let doc = json_of(&out);
+    let warnings = doc["warnings"].as_array().unwrap();
+    assert!(
+        warnings.iter().any(|w| w.as_str().unwrap().contains("not a candidate")),
+        "{warnings:?}"
+    );
+}
+
+#[test]
+fn golden_run_of_the_exact_parking_scenario() {
+    let golden: Value =
+        serde_json::from_slice(&std::fs::read(repo("tests/golden/parking-exact.json")).unwrap()).unwrap();
+    let out = run(&["run", repo("models/parking-exact.json").to_str().unwrap(), "--json"]);
+    assert_eq!(out.status.code(), Some(0));
+    let doc = json_of(&out);
+    let events = doc["events"].as_array().unwrap();
+    let want = golden["events"].as_array().unwrap();
+    let kinds = |v: &[Value]| {
+        v.iter()
+            .map(|e| e["kind"].as_str().unwrap().to_string())
+            .collect::<Vec<_>>()
+    };
+    assert_eq!(kinds(events), kinds(want), "event kinds and order");
+    for (k, (e, w)) in events.iter().zip(want).enumerate() {
+        assert_eq!(e["to"]["sigma"], w["sigma"], "event {k}: σ");
+        assert_eq!(e["to"]["s"], w["s"], "event {k}: s");
+        let (te, tw) = (e["t"].as_f64().unwrap(), w["t"].as_f64().unwrap());
+        assert!((te - tw).abs() < 1e-6, "event {k}: t = {te}, golden {tw}");
+    }
+    assert_eq!(doc["switches"], golden["switches"]);
 }

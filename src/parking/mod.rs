@@ -4,8 +4,13 @@
 //! the engine only through [`HybridModel`].
 //!
 //! Continuous state, for `N` candidates in grid order (`p1` major):
-//! `[x1, x2, θ, (x_p, y_p, z_p) for each p, π̄_p for each p]`, dimension
-//! `3 + 4N`. The performance signals are integrated in the scale-free form
+//! `[x1, x2, θ, (x̃_p, ỹ_p, z̃_p) for each p, π̄_p for each p]`, dimension
+//! `3 + 4N`. Each estimator is stored as its error `e_p = x_p − x_i`, a
+//! linear change of variables of (8) (`x_p = x_i + e_p` is what the
+//! supervisor sees): then `ė_{p*} = −e_{p*}` holds stage by stage, while the
+//! difference of two O(1) states would carry their O(h²) stage mismatch into
+//! `F(e_p)`, where `e^{λt}` amplifies it — measured: step sizes shrinking
+//! exponentially, 16 000 steps to t = 60 instead of 1 100. The performance signals are integrated in the scale-free form
 //! `π̄_p = e^{λ(t − t_e)} π_p` (MODEL.md section 8), where the epoch `t_e`
 //! advances by a common rescaling every `300/λ` time units so that `π̄`
 //! never overflows; a common factor leaves every switching decision
@@ -93,18 +98,19 @@ impl GridSupervisor {
         300.0 / self.lambda
     }
 
-    /// Estimator `k` with its error against the plant state in `y`.
+    /// Estimator `k` (`x_p = x_i + e_p`) with its error, from the state `y`.
     #[inline]
     pub fn estimate(&self, y: &[f64], k: usize) -> Estimate {
         let b = brockett(y[0], y[1], y[2]);
         let i = est(k);
+        let (ex, ey, ez) = (y[i], y[i + 1], y[i + 2]);
         Estimate {
-            x: y[i],
-            y: y[i + 1],
-            z: y[i + 2],
-            ex: y[i] - b.x,
-            ey: y[i + 1] - b.y,
-            ez: y[i + 2] - b.z,
+            x: b.x + ex,
+            y: b.y + ey,
+            z: b.z + ez,
+            ex,
+            ey,
+            ez,
         }
     }
 
@@ -154,11 +160,12 @@ impl GridSupervisor {
         y[..3].copy_from_slice(&x_u);
         let b = brockett(x_u[0], x_u[1], x_u[2]);
         for k in 0..self.n() {
-            let e = match init {
+            let x_p = match init {
                 EstimatorInit::Plant => [b.x, b.y, b.z],
                 EstimatorInit::Zero => [0.0; 3],
                 EstimatorInit::Explicit(v) => v[k],
             };
+            let e = [x_p[0] - b.x, x_p[1] - b.y, x_p[2] - b.z];
             y[est(k)..est(k) + 3].copy_from_slice(&e);
             let i = self.perf(k);
             y[i] = pi0;
@@ -187,17 +194,21 @@ impl HybridModel for GridSupervisor {
         dy[0] = self.p_true[0] * w[0] * cos;
         dy[1] = self.p_true[0] * w[0] * sin;
         dy[2] = self.p_true[1] * w[1];
-        // Multi-estimator (8) and performance signals (18) in scaled form.
+        // Multi-estimator (8) in error form: ė_p = ẋ_p − ẋ_i with
+        // ẋ_i = (u, v, x v − y u), u = f_{p*}, v = g_{p*} (4).
+        let u = control::f_p(self.p_true, w, b.q);
+        let v = control::g_p(self.p_true, w);
+        // Performance signals (18) in scaled form.
         let scale = (self.lambda * (t - mode.epoch as f64 * self.rescale_period())).exp();
         let n = self.n();
         for (k, &p) in self.candidates.iter().enumerate() {
-            let f = control::f_p(p, w, b.q);
-            let g = control::g_p(p, w);
+            let df = control::f_p(p, w, b.q) - u;
+            let dg = control::g_p(p, w) - v;
             let i = est(k);
-            let (ex, ey, ez) = (y[i] - b.x, y[i + 1] - b.y, y[i + 2] - b.z);
-            dy[i] = -ex + f;
-            dy[i + 1] = -ey + g;
-            dy[i + 2] = -ez + b.x * g - b.y * f;
+            let (ex, ey, ez) = (y[i], y[i + 1], y[i + 2]);
+            dy[i] = -ex + df;
+            dy[i + 1] = -ey + dg;
+            dy[i + 2] = -ez + b.x * dg - b.y * df;
             dy[3 + 3 * n + k] = scale * (ex * ex + ey * ey + ez * ez);
         }
     }

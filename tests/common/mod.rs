@@ -77,3 +77,49 @@ pub fn options(rtol: f64, atol: f64) -> hybridsim::SimOptions {
     o.step.atol = hybridsim::Tolerance::Scalar(atol);
     o
 }
+
+/// SplitMix64: a small, fixed-seed generator for reproducible random cases.
+pub struct SplitMix(pub u64);
+
+impl SplitMix {
+    pub fn next_u64(&mut self) -> u64 {
+        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        z ^ (z >> 31)
+    }
+
+    /// Uniform in `[lo, hi)`.
+    pub fn uniform(&mut self, lo: f64, hi: f64) -> f64 {
+        lo + (hi - lo) * (self.next_u64() >> 11) as f64 / (1u64 << 53) as f64
+    }
+}
+
+/// A parking scenario from a shipped file with some fields replaced.
+pub fn parking(file: &str, edits: serde_json::Value) -> hybridsim::scenario::Scenario {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("models")
+        .join(file);
+    let mut doc: serde_json::Value = serde_json::from_slice(&std::fs::read(&path).unwrap()).unwrap();
+    if let serde_json::Value::Object(map) = edits {
+        for (k, v) in map {
+            doc[k] = v;
+        }
+    }
+    hybridsim::scenario::parse(&path, &serde_json::to_vec(&doc).unwrap()).unwrap()
+}
+
+/// Runs a parking scenario; returns the setup and the trace.
+pub fn run_parking(
+    s: &hybridsim::scenario::Scenario,
+) -> (
+    hybridsim::parking::config::ParkingSetup,
+    hybridsim::Trace<hybridsim::parking::SupervisorMode>,
+) {
+    let hybridsim::scenario::ModelSetup::Parking(p) = &s.setup else {
+        panic!("not a parking scenario")
+    };
+    let trace = hybridsim::simulate(&p.model, p.mode0.clone(), s.t0, &p.y0, s.t_end, &s.options).unwrap();
+    ((**p).clone(), trace)
+}
