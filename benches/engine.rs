@@ -26,7 +26,11 @@ fn options() -> SimOptions {
             atol: Tolerance::Scalar(TOL),
             ..StepControl::default()
         },
-        output: hybridsim::OutputOptions { steps: false, dt: None },
+        output: hybridsim::OutputOptions {
+            steps: false,
+            dt: None,
+            refine: 0,
+        },
         ..SimOptions::default()
     }
 }

@@ -206,11 +206,18 @@ pub struct OutputOptions {
     /// Spacing of a fixed output grid `t0 + k·dt`, sampled from the dense
     /// output without extra right-hand-side evaluations (default: none).
     pub dt: Option<f64>,
+    /// Interior points per step from the dense output, evenly spaced, for
+    /// smooth plots of long steps (MATLAB's `Refine`; default 0).
+    pub refine: usize,
 }
 
 impl Default for OutputOptions {
     fn default() -> Self {
-        OutputOptions { steps: true, dt: None }
+        OutputOptions {
+            steps: true,
+            dt: None,
+            refine: 0,
+        }
     }
 }
 
@@ -221,7 +228,15 @@ pub const MAX_GRID_POINTS: f64 = 1e7;
 impl OutputOptions {
     /// Checks every field.
     pub fn validate(&self) -> Result<(), OptionsError> {
-        positive_opt("dt", self.dt)
+        positive_opt("dt", self.dt)?;
+        if self.refine > 100 {
+            return Err(OptionsError::Invalid {
+                field: "refine",
+                expected: "an integer from 0 to 100",
+                value: self.refine as f64,
+            });
+        }
+        Ok(())
     }
 
     /// Checks that the grid over a run of length `span` stays within

@@ -24,6 +24,8 @@ pub struct Report {
     pub csv: String,
     /// A few lines for a person.
     pub human: String,
+    /// Figures by file stem, rendered to SVG and PNG by [`write_dir`].
+    pub charts: Vec<(String, crate::figures::Chart)>,
 }
 
 impl Report {
@@ -100,6 +102,7 @@ fn parking_report(
         .collect();
     let y = &trace.y_final;
     report.events = Value::Array(events);
+    report.charts = crate::parking::figures::charts(&p.model, &p.mode0, trace, t0);
     let summary = &mut report.summary;
     summary["events"] = report.events.clone();
     summary["final"]["x_u"] = json!([y[0], y[1], y[2]]);
@@ -151,6 +154,29 @@ pub fn build<M: Serialize>(scenario: &Scenario, trace: &Trace<M>, names: &[Strin
         events,
         csv,
         human: human(scenario, trace, names),
+        charts: vec![("states".into(), states_chart(scenario, trace, names))],
+    }
+}
+
+/// Every state component against `t`, with the jump instants marked.
+fn states_chart<M>(scenario: &Scenario, trace: &Trace<M>, names: &[String]) -> crate::figures::Chart {
+    use crate::figures::{Chart, Series, PALETTE};
+    let tr = &trace.trajectory;
+    Chart {
+        title: format!("{}: state against time", scenario.setup.name()),
+        x_label: "t".into(),
+        y_label: "state".into(),
+        series: (0..tr.dim)
+            .map(|i| Series {
+                name: names.get(i).cloned().unwrap_or_else(|| format!("y{i}")),
+                points: (0..tr.len()).map(|k| (tr.t[k], tr.y_at(k)[i])).collect(),
+                color: PALETTE[i % PALETTE.len()],
+                width: 2,
+            })
+            .collect(),
+        markers: trace.events.iter().map(|e| e.t).collect(),
+        marker_name: format!("jump ({})", trace.events.len()),
+        ..Chart::default()
     }
 }
 
@@ -209,18 +235,25 @@ fn human<M: Serialize>(scenario: &Scenario, trace: &Trace<M>, names: &[String]) 
     s
 }
 
-/// Writes `summary.json`, `events.json` and `trajectory.csv` into `dir`
-/// atomically: each is written to a temporary file first and all are renamed
+/// Writes `summary.json`, `events.json`, `trajectory.csv` and the figures
+/// (`<stem>.svg`, `<stem>.png`) into `dir` atomically: each is written to a temporary file first and all are renamed
 /// only when all were written, so a failure leaves no half-written file.
 pub fn write_dir(dir: &Path, report: &Report) -> io::Result<()> {
     std::fs::create_dir_all(dir)?;
     let summary = serde_json::to_string_pretty(&report.summary).map_err(io::Error::other)? + "\n";
     let events = serde_json::to_string_pretty(&report.events).map_err(io::Error::other)? + "\n";
-    let files: [(&str, &[u8]); 3] = [
+    let mut rendered = Vec::new();
+    for (stem, chart) in &report.charts {
+        let (svg, png) = chart.render().map_err(io::Error::other)?;
+        rendered.push((format!("{stem}.svg"), svg.into_bytes()));
+        rendered.push((format!("{stem}.png"), png));
+    }
+    let mut files: Vec<(&str, &[u8])> = vec![
         ("summary.json", summary.as_bytes()),
         ("events.json", events.as_bytes()),
         ("trajectory.csv", report.csv.as_bytes()),
     ];
+    files.extend(rendered.iter().map(|(n, b)| (n.as_str(), b.as_slice())));
     write_all_atomic(dir, &files)
 }
 

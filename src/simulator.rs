@@ -230,7 +230,7 @@ impl<'a, M: HybridModel> Run<'a, M> {
             };
             match search {
                 Search::None => {
-                    self.emit_grid(step.t_new);
+                    self.emit_samples(step.t_old, step.t_new);
                     self.t = step.t_new;
                     self.y.copy_from_slice(self.stepper.y());
                     if self.options.output.steps {
@@ -243,7 +243,7 @@ impl<'a, M: HybridModel> Run<'a, M> {
                     }
                 }
                 Search::Event { t: t_event } => {
-                    self.emit_grid(t_event);
+                    self.emit_samples(step.t_old, t_event);
                     let dense = self.stepper.dense().expect("a step was just accepted");
                     dense.eval(t_event, &mut self.y);
                     self.t = t_event;
@@ -440,23 +440,47 @@ impl<'a, M: HybridModel> Run<'a, M> {
         None
     }
 
-    /// Emits the output grid points in `(previous, t_upper]` from the
-    /// dense output of the last step.
-    fn emit_grid(&mut self, t_upper: f64) {
-        let Some(dt) = self.options.output.dt else { return };
+    /// Emits, in time order, the output grid points in `(previous, t_upper]`
+    /// and `refine` evenly spaced interior points of the used part
+    /// `t_old → t_upper` of the last step, all from its dense output.
+    fn emit_samples(&mut self, t_old: f64, t_upper: f64) {
+        let refine = self.options.output.refine;
+        if self.options.output.dt.is_none() && refine == 0 {
+            return;
+        }
         let Some(dense) = self.stepper.dense() else { return };
+        let h = t_upper - t_old;
+        let mut r = 1;
         loop {
-            let mut t_g = self.t0 + self.grid_k as f64 * dt;
-            // A grid point that rounds just past t_end is t_end.
-            if (t_g - self.t_end).abs() <= 100.0 * f64::EPSILON * self.t_end.abs() {
-                t_g = self.t_end;
+            let t_r = (r <= refine)
+                .then(|| t_old + h * (r as f64 / (refine + 1) as f64))
+                .filter(|&t| t < t_upper);
+            let t_g = self.options.output.dt.and_then(|dt| {
+                let mut t_g = self.t0 + self.grid_k as f64 * dt;
+                // A grid point that rounds just past t_end is t_end.
+                if (t_g - self.t_end).abs() <= 100.0 * f64::EPSILON * self.t_end.abs() {
+                    t_g = self.t_end;
+                }
+                (t_g <= t_upper && t_g <= self.t_end).then_some(t_g)
+            });
+            let (t, kind) = match (t_r, t_g) {
+                (Some(a), Some(b)) if a < b => (a, SampleKind::Refine),
+                (_, Some(b)) => (b, SampleKind::Grid),
+                (Some(a), None) => (a, SampleKind::Refine),
+                (None, None) => return,
+            };
+            dense.eval(t, &mut self.y_dense);
+            self.trajectory.push(t, self.j, kind, &self.y_dense);
+            match kind {
+                SampleKind::Grid => {
+                    self.grid_k += 1;
+                    // A refine point at the same time is not repeated.
+                    if t_r == Some(t) {
+                        r += 1;
+                    }
+                }
+                _ => r += 1,
             }
-            if t_g > t_upper || t_g > self.t_end {
-                return;
-            }
-            dense.eval(t_g, &mut self.y_dense);
-            self.trajectory.push(t_g, self.j, SampleKind::Grid, &self.y_dense);
-            self.grid_k += 1;
         }
     }
 }

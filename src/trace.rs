@@ -16,6 +16,8 @@ pub enum SampleKind {
     Step,
     /// A point of the fixed output grid (from the dense output).
     Grid,
+    /// An interior point of a step (from the dense output), for smooth plots.
+    Refine,
     /// The left limit `y(t⁻)` of a jump, at hybrid time `(t, j)`.
     PreJump,
     /// The right limit `y(t⁺)` of a jump, at hybrid time `(t, j + 1)`.
@@ -28,6 +30,7 @@ impl SampleKind {
             SampleKind::Start => "start",
             SampleKind::Step => "step",
             SampleKind::Grid => "grid",
+            SampleKind::Refine => "refine",
             SampleKind::PreJump => "pre_jump",
             SampleKind::PostJump => "post_jump",
         }

@@ -109,7 +109,11 @@ fn out_dir_gets_summary_events_and_trajectory() {
         .unwrap()
         .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
         .collect();
-    assert_eq!(names.len(), 3, "{names:?}");
+    assert_eq!(
+        names.len(),
+        5,
+        "summary, events, trajectory and the states figure: {names:?}"
+    );
 }
 
 #[test]
@@ -347,4 +351,31 @@ fn golden_run_of_the_exact_parking_scenario() {
         assert!((te - tw).abs() < 1e-6, "event {k}: t = {te}, golden {tw}");
     }
     assert_eq!(doc["switches"], golden["switches"]);
+}
+
+#[test]
+fn parking_out_dir_gets_the_four_figures_as_svg_and_png() {
+    let dir = scratch("parking-figures");
+    let out = run(&[
+        "run",
+        repo("models/parking-exact.json").to_str().unwrap(),
+        "--out",
+        dir.to_str().unwrap(),
+    ]);
+    assert_eq!(out.status.code(), Some(0), "{}", String::from_utf8_lossy(&out.stderr));
+    for (stem, title) in [
+        ("states", "Plant state"),
+        ("sigma", "Selected candidate"),
+        ("performance", "Performance signals"),
+        ("path", "Path of the robot"),
+    ] {
+        let svg = std::fs::read_to_string(dir.join(format!("{stem}.svg"))).unwrap();
+        assert!(
+            svg.starts_with("<svg") && svg.contains(title),
+            "{stem}.svg lacks its title"
+        );
+        let png = std::fs::read(dir.join(format!("{stem}.png"))).unwrap();
+        assert_eq!(&png[..8], b"\x89PNG\r\n\x1a\n", "{stem}.png is not a PNG");
+        assert!(png.len() > 10_000, "{stem}.png looks empty");
+    }
 }

@@ -128,3 +128,22 @@ fn statistics_are_counted_by_the_engine() {
     assert!(st.rhs_evals >= 6 * (st.steps_accepted + st.steps_rejected));
     assert_eq!(trace.stats.jumps, 0);
 }
+
+#[test]
+fn refine_points_lie_inside_steps_and_follow_the_closed_form() {
+    let mut o = options(1e-9, 1e-11);
+    o.output.refine = 3;
+    let trace = simulate(&ROOM, Heater::On, 0.0, &[20.0], 0.4, &o).unwrap();
+    let tr = &trace.trajectory;
+    let refine = samples_of(&trace, SampleKind::Refine);
+    let steps = samples_of(&trace, SampleKind::Step);
+    assert_eq!(refine.len(), 3 * steps.len());
+    assert!(
+        tr.t.windows(2).all(|w| w[0] < w[1]),
+        "samples must be strictly increasing in t here"
+    );
+    for i in refine {
+        let want = 30.0 - 10.0 * (-0.5 * tr.t[i]).exp();
+        assert!((tr.y_at(i)[0] - want).abs() < 1e-7);
+    }
+}

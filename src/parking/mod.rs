@@ -19,6 +19,7 @@
 
 pub mod config;
 pub mod control;
+pub mod figures;
 
 use crate::model::{Cause, Guard, HybridModel};
 use control::{brockett, candidate, Estimate, Regulation};
