@@ -163,12 +163,13 @@ impl Chart {
             ($chart:expr) => {{
                 let mut chart = $chart;
                 let log_y = self.log_y;
-                let y_fmt = move |v: &f64| if log_y { format!("{v:.0e}") } else { format!("{v}") };
+                let y_fmt = move |v: &f64| if log_y { format!("{v:.0e}") } else { tick(*v) };
                 chart
                     .configure_mesh()
                     .x_desc(self.x_label.as_str())
                     .y_desc(self.y_label.as_str())
                     .y_label_formatter(&y_fmt)
+                    .x_label_formatter(&|v: &f64| tick(*v))
                     .label_style(("sans-serif", 15))
                     .axis_desc_style(("sans-serif", 17))
                     .bold_line_style(RGBColor(225, 225, 225))
@@ -227,6 +228,19 @@ impl Chart {
             finish!(builder.build_cartesian_2d(x0..x1, y0..y1).map_err(err)?);
         }
         Ok(())
+    }
+}
+
+/// A tick label without the noise of binary fractions (`1.7999999999998`).
+fn tick(v: f64) -> String {
+    let a = v.abs();
+    if a == 0.0 {
+        "0".into()
+    } else if (1e-3..1e6).contains(&a) {
+        let s = format!("{v:.6}");
+        s.trim_end_matches('0').trim_end_matches('.').to_string()
+    } else {
+        format!("{v:.2e}")
     }
 }
 

@@ -273,29 +273,50 @@ impl Dopri5 {
     where
         F: FnMut(f64, &[f64], &mut [f64]),
     {
-        // Stage sums as axpy sweeps over whole vectors, which vectorize,
-        // skipping the tableau's zeros.
+        // Each stage sum is one fused pass over the components with the
+        // stage's coefficients fixed at compile time (the tableau's zeros
+        // drop out), rather than one sweep per term.
         for s in 1..STAGES {
             let (done, todo) = self.k.split_at_mut(s);
-            let y_stage = &mut self.y_stage[..self.dim];
-            y_stage.copy_from_slice(&self.y[..self.dim]);
-            for (j, kj) in done.iter().enumerate() {
-                let a = A[s][j];
-                if a != 0.0 {
-                    axpy(h * a, kj, y_stage);
-                }
+            let (y, out) = (&self.y[..self.dim], &mut self.y_stage[..self.dim]);
+            let k = |j: usize| &done[j][..];
+            match s {
+                1 => combine(y, h, [A[1][0]], [k(0)], out),
+                2 => combine(y, h, [A[2][0], A[2][1]], [k(0), k(1)], out),
+                3 => combine(y, h, [A[3][0], A[3][1], A[3][2]], [k(0), k(1), k(2)], out),
+                4 => combine(
+                    y,
+                    h,
+                    [A[4][0], A[4][1], A[4][2], A[4][3]],
+                    [k(0), k(1), k(2), k(3)],
+                    out,
+                ),
+                5 => combine(
+                    y,
+                    h,
+                    [A[5][0], A[5][1], A[5][2], A[5][3], A[5][4]],
+                    [k(0), k(1), k(2), k(3), k(4)],
+                    out,
+                ),
+                // A[6][1] = 0.
+                _ => combine(
+                    y,
+                    h,
+                    [A[6][0], A[6][2], A[6][3], A[6][4], A[6][5]],
+                    [k(0), k(2), k(3), k(4), k(5)],
+                    out,
+                ),
             }
             let ts = if s == STAGES - 1 { t_new } else { t + C[s] * h };
-            rhs(ts, y_stage, &mut todo[0]);
+            rhs(ts, &self.y_stage, &mut todo[0]);
         }
         self.stats.rhs_evals += (STAGES - 1) as u64;
-        // Error estimate h·Σ e_s k_s into y_prev (free until acceptance).
+        // Error estimate h·Σ e_s k_s into y_prev (free until acceptance); E[1] = 0.
+        let k = &self.k;
         let err = &mut self.y_prev[..self.dim];
-        err.fill(0.0);
-        for (s, k) in self.k.iter().enumerate() {
-            if E[s] != 0.0 {
-                axpy(h * E[s], k, err);
-            }
+        for i in 0..self.dim {
+            err[i] = h
+                * (E[0] * k[0][i] + E[2] * k[2][i] + E[3] * k[3][i] + E[4] * k[4][i] + E[5] * k[5][i] + E[6] * k[6][i]);
         }
         weighted_rms(&self.y_prev, &self.y, &self.y_stage, &self.rtol, &self.atol)
     }
@@ -321,11 +342,17 @@ impl Dopri5 {
     }
 }
 
-/// `y += a·x`.
-#[inline]
-fn axpy(a: f64, x: &[f64], y: &mut [f64]) {
-    for (yi, xi) in y.iter_mut().zip(x) {
-        *yi += a * xi;
+/// `out = y + h·Σ_j a_j k_j` in one pass.
+#[inline(always)]
+fn combine<const S: usize>(y: &[f64], h: f64, a: [f64; S], k: [&[f64]; S], out: &mut [f64]) {
+    let n = out.len();
+    let (y, k) = (&y[..n], k.map(|kj| &kj[..n]));
+    for i in 0..n {
+        let mut acc = 0.0;
+        for j in 0..S {
+            acc += a[j] * k[j][i];
+        }
+        out[i] = y[i] + h * acc;
     }
 }
 

@@ -17,6 +17,10 @@ pub struct Brockett {
     pub z: f64,
     /// `q = x1 sin θ − x2 cos θ`.
     pub q: f64,
+    /// `sin θ`, kept for the plant's flow.
+    pub sin: f64,
+    /// `cos θ`.
+    pub cos: f64,
 }
 
 /// Coordinates (2) of the plant state `(x1, x2, θ)`.
@@ -30,6 +34,8 @@ pub fn brockett(x1: f64, x2: f64, theta: f64) -> Brockett {
         y: theta,
         z: 2.0 * q - theta * x,
         q,
+        sin: s,
+        cos: c,
     }
 }
 

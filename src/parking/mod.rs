@@ -22,7 +22,7 @@ pub mod control;
 pub mod figures;
 
 use crate::model::{Cause, Guard, HybridModel};
-use control::{brockett, candidate, Estimate, Regulation};
+use control::{brockett, candidate, Brockett, Estimate, Regulation};
 use serde::Serialize;
 use std::borrow::Cow;
 
@@ -102,7 +102,12 @@ impl GridSupervisor {
     /// Estimator `k` (`x_p = x_i + e_p`) with its error, from the state `y`.
     #[inline]
     pub fn estimate(&self, y: &[f64], k: usize) -> Estimate {
-        let b = brockett(y[0], y[1], y[2]);
+        self.estimate_at(y, k, &brockett(y[0], y[1], y[2]))
+    }
+
+    /// [`Self::estimate`] with the plant's coordinates `b` already computed.
+    #[inline]
+    pub fn estimate_at(&self, y: &[f64], k: usize, b: &Brockett) -> Estimate {
         let i = est(k);
         let (ex, ey, ez) = (y[i], y[i + 1], y[i + 2]);
         Estimate {
@@ -117,8 +122,13 @@ impl GridSupervisor {
 
     /// The applied control `w = ρ_σ` in `mode` at `y`.
     pub fn control(&self, mode: &SupervisorMode, y: &[f64]) -> [f64; 2] {
-        let b = brockett(y[0], y[1], y[2]);
-        let e = self.estimate(y, mode.index);
+        self.control_at(mode, y, &brockett(y[0], y[1], y[2]))
+    }
+
+    /// [`Self::control`] with the plant's coordinates `b` already computed.
+    #[inline]
+    pub fn control_at(&self, mode: &SupervisorMode, y: &[f64], b: &Brockett) -> [f64; 2] {
+        let e = self.estimate_at(y, mode.index, b);
         candidate(self.law, self.candidates[mode.index], &e, b.q, mode.s == 1)
     }
 
@@ -188,12 +198,11 @@ impl HybridModel for GridSupervisor {
     }
 
     fn flow(&self, mode: &SupervisorMode, t: f64, y: &[f64], dy: &mut [f64]) {
-        let (sin, cos) = y[2].sin_cos();
         let b = brockett(y[0], y[1], y[2]);
-        let w = self.control(mode, y);
+        let w = self.control_at(mode, y, &b);
         // Plant (1) with the true parameters.
-        dy[0] = self.p_true[0] * w[0] * cos;
-        dy[1] = self.p_true[0] * w[0] * sin;
+        dy[0] = self.p_true[0] * w[0] * b.cos;
+        dy[1] = self.p_true[0] * w[0] * b.sin;
         dy[2] = self.p_true[1] * w[1];
         // Multi-estimator (8) in error form: ė_p = ẋ_p − ẋ_i with
         // ẋ_i = (u, v, x v − y u), u = f_{p*}, v = g_{p*} (4).

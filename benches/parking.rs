@@ -1,0 +1,71 @@
+//! The shipped exact-regulation parking scenario (3×3 grid, t_end 30) at
+//! rtol 1e-8 and 1e-10: time per run, RHS evaluations, and the share of the
+//! time spent in the right-hand side (the same number of flow evaluations at
+//! states of the run, timed alone).
+//!
+//! Run: `cargo bench --bench parking`.
+
+use criterion::{black_box, criterion_group, criterion_main, Criterion};
+use hybridsim::scenario::{self, ModelSetup, Scenario};
+use hybridsim::{simulate, HybridModel, Tolerance};
+use std::path::Path;
+
+fn load(rtol: f64) -> Scenario {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("models/parking-exact.json");
+    let mut s = scenario::load(&path).expect("the shipped scenario is valid");
+    s.options.step.rtol = Tolerance::Scalar(rtol);
+    // The scenario's per-component atol (π̄ scaled by π0) moves with rtol.
+    let scale = rtol / 1e-10;
+    if let Tolerance::PerComponent(v) = &mut s.options.step.atol {
+        v.iter_mut().for_each(|a| *a *= scale);
+    }
+    s
+}
+
+fn bench(c: &mut Criterion) {
+    let mut g = c.benchmark_group("parking_exact_3x3_t30");
+    for rtol in [1e-8, 1e-10] {
+        let s = load(rtol);
+        let ModelSetup::Parking(p) = &s.setup else {
+            unreachable!()
+        };
+        let trace = simulate(&p.model, p.mode0.clone(), s.t0, &p.y0, s.t_end, &s.options).unwrap();
+        let st = trace.stats;
+        eprintln!(
+            "parking rtol {rtol:e}: {} RHS evaluations, {} steps ({} rejected), {} guard evaluations, {} switches",
+            st.rhs_evals,
+            st.steps_accepted,
+            st.steps_rejected,
+            st.guard_evals,
+            trace
+                .events
+                .iter()
+                .filter(|e| e.label.as_deref() == Some("switch"))
+                .count()
+        );
+        g.bench_function(format!("run_rtol_{rtol:e}"), |b| {
+            b.iter(|| {
+                black_box(simulate(&p.model, p.mode0.clone(), s.t0, black_box(&p.y0), s.t_end, &s.options).unwrap())
+            })
+        });
+        let states: Vec<Vec<f64>> = (0..trace.trajectory.len())
+            .map(|k| trace.trajectory.y_at(k).to_vec())
+            .collect();
+        let mode = trace.mode_final.clone();
+        let n = st.rhs_evals as usize;
+        g.bench_function(format!("rhs_only_rtol_{rtol:e}"), |b| {
+            let mut dy = vec![0.0; p.model.dim()];
+            b.iter(|| {
+                for k in 0..n {
+                    let y = &states[k % states.len()];
+                    p.model.flow(&mode, black_box(k as f64 * 1e-3), black_box(y), &mut dy);
+                    black_box(&dy);
+                }
+            })
+        });
+    }
+    g.finish();
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);
