@@ -269,6 +269,7 @@ impl Dopri5 {
 
     /// Computes stages 2..7 for a step of size `h` and returns the error
     /// norm; the new solution is left in `y_stage`.
+    #[allow(clippy::needless_range_loop)] // stage and component indices mirror the tableau
     fn attempt<F>(&mut self, rhs: &mut F, t: f64, h: f64, t_new: f64) -> f64
     where
         F: FnMut(f64, &[f64], &mut [f64]),
