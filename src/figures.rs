@@ -6,6 +6,9 @@ use plotters::coord::Shift;
 use plotters::prelude::*;
 use std::sync::Once;
 
+/// An arrow `(from, to)` in data coordinates.
+pub type Arrow = ((f64, f64), (f64, f64));
+
 /// One line of a chart.
 #[derive(Debug, Clone)]
 pub struct Series {
@@ -35,8 +38,8 @@ pub struct Chart {
     pub markers: Vec<f64>,
     /// Legend entry of the markers.
     pub marker_name: String,
-    /// Short arrows `(from, to)` in data coordinates (e.g. headings).
-    pub arrows: Vec<((f64, f64), (f64, f64))>,
+    /// Short arrows in data coordinates (e.g. headings).
+    pub arrows: Vec<Arrow>,
     /// Labelled dots (e.g. a start point).
     pub dots: Vec<(String, (f64, f64), RGBColor)>,
     /// Logarithmic vertical axis.
@@ -99,14 +102,37 @@ impl Chart {
             self.draw(&root).map_err(fail)?;
             root.present().map_err(|e| fail(e.to_string()))?;
         }
-        let mut png = Vec::new();
+        Ok((svg, encode_png(&rgb, SIZE).map_err(fail)?))
+    }
+
+    /// Renders several charts side by side (`cols` per row) as one figure.
+    pub fn render_panels(charts: &[Chart], cols: usize) -> Result<(String, Vec<u8>), FigureError> {
+        register_font();
+        let cols = cols.max(1);
+        let rows = charts.len().div_ceil(cols).max(1);
+        let size = (SIZE.0 * cols as u32, SIZE.1 * rows as u32);
+        let title = charts.iter().map(|c| c.title.as_str()).collect::<Vec<_>>().join(" | ");
+        let fail = |message: String| FigureError {
+            title: title.clone(),
+            message,
+        };
+        let mut svg = String::new();
         {
-            use image::ImageEncoder;
-            image::codecs::png::PngEncoder::new(&mut png)
-                .write_image(&rgb, SIZE.0, SIZE.1, image::ColorType::Rgb8)
-                .map_err(|e| fail(e.to_string()))?;
+            let root = SVGBackend::with_string(&mut svg, size).into_drawing_area();
+            for (area, chart) in root.split_evenly((rows, cols)).iter().zip(charts) {
+                chart.draw(area).map_err(fail)?;
+            }
+            root.present().map_err(|e| fail(e.to_string()))?;
         }
-        Ok((svg, png))
+        let mut rgb = vec![0u8; (size.0 * size.1 * 3) as usize];
+        {
+            let root = BitMapBackend::with_buffer(&mut rgb, size).into_drawing_area();
+            for (area, chart) in root.split_evenly((rows, cols)).iter().zip(charts) {
+                chart.draw(area).map_err(fail)?;
+            }
+            root.present().map_err(|e| fail(e.to_string()))?;
+        }
+        Ok((svg, encode_png(&rgb, size).map_err(fail)?))
     }
 
     fn bounds(&self) -> Option<((f64, f64), (f64, f64))> {
@@ -229,6 +255,16 @@ impl Chart {
         }
         Ok(())
     }
+}
+
+/// Encodes an RGB buffer as PNG.
+fn encode_png(rgb: &[u8], size: (u32, u32)) -> Result<Vec<u8>, String> {
+    use image::ImageEncoder;
+    let mut png = Vec::new();
+    image::codecs::png::PngEncoder::new(&mut png)
+        .write_image(rgb, size.0, size.1, image::ColorType::Rgb8)
+        .map_err(|e| e.to_string())?;
+    Ok(png)
 }
 
 /// A tick label without the noise of binary fractions (`1.7999999999998`).

@@ -52,6 +52,7 @@
 //! ```
 
 pub mod dense;
+pub mod fig4;
 pub mod figures;
 pub mod locator;
 pub mod model;

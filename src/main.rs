@@ -30,13 +30,68 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// Reproduce Fig. 4 of Hespanha, Liberzon and Morse (1999): exact and
+    /// practical regulation over the box of candidates, side by side, both
+    /// paths, and an animation (SVG with SMIL).
+    Fig4 {
+        /// Directory for fig4.svg/png, paths.svg/png, animation.svg, fig4.json
+        /// and each run's outputs in exact/ and practical/.
+        #[arg(long, value_name = "DIR", default_value = "out/fig4")]
+        out: PathBuf,
+        /// The exact-law scenario (default: the shipped models/fig4-exact.json).
+        #[arg(long, value_name = "FILE")]
+        exact: Option<PathBuf>,
+        /// The practical-law scenario (default: the shipped models/fig4-practical.json).
+        #[arg(long, value_name = "FILE")]
+        practical: Option<PathBuf>,
+        /// Print the comparison as JSON.
+        #[arg(long)]
+        json: bool,
+    },
 }
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
     match cli.command {
         Command::Run { scenario, out, json } => run(&scenario, out.as_deref(), json),
+        Command::Fig4 {
+            out,
+            exact,
+            practical,
+            json,
+        } => fig4(&out, exact.as_deref(), practical.as_deref(), json),
     }
+}
+
+fn fig4(
+    out: &std::path::Path,
+    exact: Option<&std::path::Path>,
+    practical: Option<&std::path::Path>,
+    json: bool,
+) -> ExitCode {
+    use hybridsim::fig4;
+    let loaded = fig4::load(exact, fig4::EXACT, "models/fig4-exact.json")
+        .and_then(|e| Ok((e, fig4::load(practical, fig4::PRACTICAL, "models/fig4-practical.json")?)))
+        .and_then(|(e, p)| fig4::run(e, p));
+    let fig = match loaded {
+        Ok(f) => f,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return ExitCode::from(2);
+        }
+    };
+    if let Err(e) = fig.write(out) {
+        eprintln!("error: cannot write the results into {}: {e}", out.display());
+        return ExitCode::from(1);
+    }
+    if json {
+        println!("{}", serde_json::to_string_pretty(&fig.summary()).unwrap_or_default());
+    } else {
+        print!("{}", fig.human());
+        println!("  written to {}", out.display());
+    }
+    let worst = fig.exact.report.exit_code().max(fig.practical.report.exit_code());
+    ExitCode::from(worst as u8)
 }
 
 fn run(path: &std::path::Path, out: Option<&std::path::Path>, json: bool) -> ExitCode {

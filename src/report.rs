@@ -56,10 +56,46 @@ pub fn run_scenario(scenario: &Scenario) -> Result<Report, SetupError> {
         ModelSetup::Parking(p) => {
             let trace = simulate(&p.model, p.mode0.clone(), t0, &p.y0, t_end, opts)?;
             let mut report = build(scenario, &trace, &names);
-            parking_report(&mut report, p, &trace, t0);
+            report.charts = crate::parking::figures::charts(&p.model, &p.mode0, &trace, t0);
+            let ctx = ParkingContext {
+                mode0: &p.mode0,
+                t0,
+                warnings: &p.warnings,
+                candidate_set: ("candidates", json!(p.model.candidates)),
+                p_true: p.model.p_true,
+            };
+            parking_report(&mut report, ctx, &trace);
             report
         }
+        ModelSetup::ParkingBox(p) => run_box(scenario, p)?.0,
     })
+}
+
+/// Runs a box scenario; returns its report and its trace.
+pub fn run_box(
+    scenario: &Scenario,
+    p: &crate::parking::config::BoxSetup,
+) -> Result<(Report, Trace<crate::parking::shared::BoxMode>), SetupError> {
+    let names = scenario.setup.state_names();
+    let trace = simulate(
+        &p.model,
+        p.mode0.clone(),
+        scenario.t0,
+        &p.y0,
+        scenario.t_end,
+        &scenario.options,
+    )?;
+    let mut report = build(scenario, &trace, &names);
+    report.charts = crate::parking::figures::box_charts(&p.model, &p.mode0, &trace, scenario.t0);
+    let ctx = ParkingContext {
+        mode0: &p.mode0,
+        t0: scenario.t0,
+        warnings: &p.warnings,
+        candidate_set: ("box", json!(p.model.bounds)),
+        p_true: p.model.p_true,
+    };
+    parking_report(&mut report, ctx, &trace);
+    Ok((report, trace))
 }
 
 /// One event as JSON: `kind` is the model's label where it gives one (for
@@ -82,16 +118,29 @@ fn event_json<M: Serialize>(e: &crate::trace::EventRecord<M>) -> Value {
     })
 }
 
+/// What the supervisor's report needs beside its trace.
+pub struct ParkingContext<'a, M> {
+    /// The initial mode (the selection at `t0`).
+    pub mode0: &'a M,
+    /// The start time.
+    pub t0: f64,
+    /// Warnings of the setup.
+    pub warnings: &'a [String],
+    /// The candidate set, as JSON (`candidates` of a grid or `box`).
+    pub candidate_set: (&'static str, Value),
+    /// `p*`.
+    pub p_true: [f64; 2],
+}
+
 /// The supervisor's additions: the initial selection as the first event,
 /// the switch count, the last switch time, `x_u` and `σ` at the end, and the
 /// warnings of the setup.
-fn parking_report(
+fn parking_report<M: Serialize + crate::parking::SupervisorState>(
     report: &mut Report,
-    p: &crate::parking::config::ParkingSetup,
-    trace: &Trace<crate::parking::SupervisorMode>,
-    t0: f64,
+    ctx: ParkingContext<'_, M>,
+    trace: &Trace<M>,
 ) {
-    let initial = json!({"t": t0, "j": 0, "kind": "initial", "cause": "initial", "to": p.mode0});
+    let initial = json!({"t": ctx.t0, "j": 0, "kind": "initial", "cause": "initial", "to": ctx.mode0});
     let mut events = vec![initial];
     events.extend(trace.events.iter().map(event_json));
     let switches: Vec<f64> = trace
@@ -101,28 +150,28 @@ fn parking_report(
         .map(|e| e.t)
         .collect();
     let y = &trace.y_final;
+    let norm = (y[0] * y[0] + y[1] * y[1] + y[2] * y[2]).sqrt();
+    let sigma = trace.mode_final.sigma();
     report.events = Value::Array(events);
-    report.charts = crate::parking::figures::charts(&p.model, &p.mode0, trace, t0);
     let summary = &mut report.summary;
     summary["events"] = report.events.clone();
     summary["final"]["x_u"] = json!([y[0], y[1], y[2]]);
-    summary["final"]["norm_x_u"] = json!((y[0] * y[0] + y[1] * y[1] + y[2] * y[2]).sqrt());
-    summary["final"]["sigma"] = json!(trace.mode_final.sigma);
+    summary["final"]["norm_x_u"] = json!(norm);
+    summary["final"]["sigma"] = json!(sigma);
     summary["switches"] = json!(switches.len());
     summary["last_switch_t"] = json!(switches.last());
-    summary["candidates"] = json!(p.model.candidates);
-    summary["p_true"] = json!(p.model.p_true);
-    summary["warnings"] = json!(p.warnings);
+    summary[ctx.candidate_set.0] = ctx.candidate_set.1;
+    summary["p_true"] = json!(ctx.p_true);
+    summary["warnings"] = json!(ctx.warnings);
     let last = switches.last().map_or("none".to_string(), |t| format!("t = {t}"));
     let _ = writeln!(
         report.human,
-        "  parking: {} switches, last {last}; final σ = ({}, {}); |x_u(t_end)| = {:.3e}",
+        "  parking: {} switches, last {last}; final σ = ({}, {}); |x_u(t_end)| = {norm:.3e}",
         switches.len(),
-        trace.mode_final.sigma[0],
-        trace.mode_final.sigma[1],
-        (y[0] * y[0] + y[1] * y[1] + y[2] * y[2]).sqrt()
+        sigma[0],
+        sigma[1],
     );
-    for w in &p.warnings {
+    for w in ctx.warnings {
         let _ = writeln!(report.human, "  warning: {w}");
     }
 }

@@ -9,7 +9,7 @@
 use crate::models::bouncing_ball::BallMode;
 use crate::models::{BouncingBall, Heater, Thermostat};
 use crate::options::{EventOptions, OptionsError, OutputOptions, SimOptions, StepControl, Tolerance};
-use crate::parking::config::{ParkingFields, ParkingSetup};
+use crate::parking::config::{BoxSetup, ParkingFields, ParkingSetup, Validated};
 use serde::de::DeserializeOwned;
 use serde::Deserialize;
 use serde_json::{Map, Value};
@@ -64,6 +64,8 @@ pub enum ModelSetup {
     /// `"parking"`: the supervisor of Hespanha, Liberzon and Morse; see
     /// [`ParkingFields`].
     Parking(Box<ParkingSetup>),
+    /// `"parking"` with `"candidates": {"box": ...}`: state sharing.
+    ParkingBox(Box<BoxSetup>),
 }
 
 impl ModelSetup {
@@ -72,7 +74,7 @@ impl ModelSetup {
         match self {
             ModelSetup::BouncingBall { .. } => "bouncing-ball",
             ModelSetup::Thermostat { .. } => "thermostat",
-            ModelSetup::Parking(_) => "parking",
+            ModelSetup::Parking(_) | ModelSetup::ParkingBox(_) => "parking",
         }
     }
 
@@ -82,6 +84,7 @@ impl ModelSetup {
             ModelSetup::BouncingBall { .. } => 2,
             ModelSetup::Thermostat { .. } => 1,
             ModelSetup::Parking(p) => p.y0.len(),
+            ModelSetup::ParkingBox(p) => p.y0.len(),
         }
     }
 
@@ -99,6 +102,25 @@ impl ModelSetup {
                 names.extend((0..n).map(|k| format!("pibar_p{k}")));
                 return names;
             }
+            ModelSetup::ParkingBox(_) => &[
+                "x1",
+                "x2",
+                "theta",
+                "xhat1_minus_x",
+                "xhat2",
+                "xhat3",
+                "yhat1_minus_y",
+                "yhat2",
+                "zhat1_minus_z",
+                "zhat2",
+                "zhat3",
+                "pibar0",
+                "pibar1",
+                "pibar2",
+                "pibar11",
+                "pibar12",
+                "pibar22",
+            ],
         };
         names.iter().map(|s| s.to_string()).collect()
     }
@@ -239,7 +261,10 @@ pub fn parse(file: &Path, bytes: &[u8]) -> Result<Scenario, ScenarioError> {
         "parking" => {
             let f: ParkingFields = located(file, typed(rest))?;
             let setup = located(file, f.validate(t0))?;
-            ModelSetup::Parking(Box::new(setup))
+            match setup {
+                Validated::Grid(g) => ModelSetup::Parking(Box::new(g)),
+                Validated::Box(b) => ModelSetup::ParkingBox(Box::new(b)),
+            }
         }
         other => {
             return Err(err(
@@ -250,18 +275,22 @@ pub fn parse(file: &Path, bytes: &[u8]) -> Result<Scenario, ScenarioError> {
     };
     let dim = setup.dim();
     let mut options = options;
-    if let ModelSetup::Parking(p) = &setup {
-        // π̄_p ≥ π0 never decays: give it an absolute tolerance on its own
-        // scale (MODEL.md section 8), unless the user gave one per component.
-        if let Tolerance::Scalar(atol) = options.step.atol {
-            let mut per = vec![atol; dim];
-            if p.pi0 > 0.0 {
-                for k in 0..p.model.n() {
-                    per[p.model.perf(k)] = atol * p.pi0;
-                }
+    // π̄_p ≥ π0 never decays: give the performance components an absolute
+    // tolerance on their own scale (MODEL.md section 8), unless the user gave
+    // one per component.
+    let perf: Option<(f64, Vec<usize>)> = match &setup {
+        ModelSetup::Parking(p) => Some((p.pi0, (0..p.model.n()).map(|k| p.model.perf(k)).collect())),
+        ModelSetup::ParkingBox(p) => Some((p.pi0, (0..6).map(|m| crate::parking::shared::PI + m).collect())),
+        _ => None,
+    };
+    if let (Some((pi0, idx)), Tolerance::Scalar(atol)) = (perf, &options.step.atol) {
+        let mut per = vec![*atol; dim];
+        if pi0 > 0.0 {
+            for i in idx {
+                per[i] = atol * pi0;
             }
-            options.step.atol = Tolerance::PerComponent(per);
         }
+        options.step.atol = Tolerance::PerComponent(per);
     }
     let section = |name: &str, r: Result<(), OptionsError>| {
         r.map_err(|e| {

@@ -379,3 +379,98 @@ fn parking_out_dir_gets_the_four_figures_as_svg_and_png() {
         assert!(png.len() > 10_000, "{stem}.png looks empty");
     }
 }
+
+#[test]
+fn fig4_command_writes_the_figure_the_paths_and_the_animation() {
+    let dir = scratch("fig4");
+    let out = run(&["fig4", "--out", dir.to_str().unwrap(), "--json"]);
+    assert_eq!(out.status.code(), Some(0), "{}", String::from_utf8_lossy(&out.stderr));
+    let doc = json_of(&out);
+    for law in ["exact", "practical"] {
+        assert!(doc[law]["switches"].as_u64().is_some(), "{law}: switch count");
+        assert!(
+            doc[law]["entry_for_good"].as_f64().is_some(),
+            "{law}: neighbourhood entry"
+        );
+        assert_eq!(doc[law]["final_sigma"].as_array().unwrap().len(), 2);
+        for file in ["summary.json", "states.png", "sigma_path.svg", "performance.png"] {
+            assert!(dir.join(law).join(file).exists(), "{law}/{file}");
+        }
+    }
+    for file in [
+        "fig4.svg",
+        "fig4.png",
+        "paths.svg",
+        "paths.png",
+        "animation.svg",
+        "fig4.json",
+    ] {
+        assert!(dir.join(file).exists(), "{file}");
+    }
+    let anim = std::fs::read_to_string(dir.join("animation.svg")).unwrap();
+    assert_eq!(
+        anim.matches("<animateTransform").count(),
+        4,
+        "translate and rotate for two robots"
+    );
+    let summary: Value = serde_json::from_slice(&std::fs::read(dir.join("fig4.json")).unwrap()).unwrap();
+    assert_eq!(summary, doc);
+}
+
+#[test]
+fn fig4_rejects_a_grid_scenario() {
+    let dir = scratch("fig4-grid");
+    let out = run(&[
+        "fig4",
+        "--out",
+        dir.join("out").to_str().unwrap(),
+        "--exact",
+        repo("models/parking-exact.json").to_str().unwrap(),
+    ]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("box"));
+}
+
+const BOX_PARKING: &str = r#"{"model": "parking", "regulation": "exact",
+  "candidates": {"box": [[0.1, 2.0], [0.1, 3.0]]}, "p_true": [1.0, 1.0],
+  "lambda": 0.5, "h": 0.1, "delta": 0.5, "pi0": 0.01, "x0": [1.0, 1.0, 0.5],
+  "estimator_init": "plant", "t_end": 1.0}"#;
+
+#[test]
+fn box_with_reversed_bounds_is_bad_input() {
+    assert_bad(
+        "box-bounds",
+        &BOX_PARKING.replace("[0.1, 3.0]", "[3.0, 0.1]"),
+        "candidates.box[1][1]",
+    );
+}
+
+#[test]
+fn box_with_wrong_shared_state_count_is_bad_input() {
+    assert_bad(
+        "box-init",
+        &BOX_PARKING.replace(r#""plant""#, "[0, 0, 0]"),
+        "estimator_init",
+    );
+}
+
+#[test]
+fn box_run_reports_sigma_in_the_box() {
+    let dir = scratch("box-ok");
+    let file = dir.join("scenario.json");
+    std::fs::write(&file, BOX_PARKING).unwrap();
+    let out = run(&["run", file.to_str().unwrap(), "--json"]);
+    assert_eq!(out.status.code(), Some(0), "{}", String::from_utf8_lossy(&out.stderr));
+    let doc = json_of(&out);
+    assert_eq!(doc["events"][0]["kind"], "initial");
+    assert_eq!(
+        doc["events"][0]["to"]["sigma"],
+        json_of_str("[0.1, 0.1]"),
+        "the tie at t = 0 goes to (a1, a2)"
+    );
+    assert_eq!(doc["box"], json_of_str("[[0.1, 2.0], [0.1, 3.0]]"));
+}
+
+fn json_of_str(s: &str) -> Value {
+    serde_json::from_str(s).unwrap()
+}

@@ -36,6 +36,7 @@ proptest! {
     #![proptest_config(ProptestConfig {
         cases: 2000,
         rng_seed: proptest::test_runner::RngSeed::Fixed(1999),
+        failure_persistence: None,
         ..ProptestConfig::default()
     })]
 

@@ -28,6 +28,7 @@ proptest! {
     #![proptest_config(ProptestConfig {
         cases: 2000,
         rng_seed: proptest::test_runner::RngSeed::Fixed(20_261_213),
+        failure_persistence: None,
         ..ProptestConfig::default()
     })]
 

@@ -2,6 +2,7 @@
 //! [`crate::scenario`]), validated into a ready-to-run supervisor.
 
 use super::control::Regulation;
+use super::shared::{BoxMode, BoxSupervisor, SharedInit};
 use super::{EstimatorInit, GridSupervisor, SupervisorMode};
 use serde::Deserialize;
 
@@ -48,6 +49,8 @@ pub enum RegulationName {
 pub enum Candidates {
     /// `{"grid": [[p1 values], [p2 values]]}`.
     Grid([Vec<f64>; 2]),
+    /// `{"box": [[a1, b1], [a2, b2]]}`: state sharing (Section 5).
+    Box([[f64; 2]; 2]),
 }
 
 /// The estimators' start as written.
@@ -56,8 +59,35 @@ pub enum Candidates {
 pub enum EstimatorInitField {
     /// `"plant"` or `"zero"`.
     Named(String),
-    /// One `[x_p, y_p, z_p]` per candidate.
+    /// One `[x_p, y_p, z_p]` per candidate (grid).
     Explicit(Vec<[f64; 3]>),
+    /// The 8 shared states `[x̂1, x̂2, x̂3, ŷ1, ŷ2, ẑ1, ẑ2, ẑ3]` (box).
+    Shared([f64; 8]),
+}
+
+/// A validated parking setup: grid or box.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Validated {
+    /// A finite grid of candidates.
+    Grid(ParkingSetup),
+    /// A box with state sharing.
+    Box(BoxSetup),
+}
+
+/// A validated box setup.
+#[derive(Debug, Clone, PartialEq)]
+pub struct BoxSetup {
+    /// The model.
+    pub model: BoxSupervisor,
+    /// The initial continuous state.
+    pub y0: Vec<f64>,
+    /// The initial mode: `σ := argmin π(0)` (the corner `(a1, a2)` when all
+    /// coefficients but `Π0` vanish), `s` by rule 2.
+    pub mode0: BoxMode,
+    /// `π_p(0)`.
+    pub pi0: f64,
+    /// Warnings for the summary.
+    pub warnings: Vec<String>,
 }
 
 /// A validated parking setup.
@@ -92,7 +122,7 @@ fn finite_positive(field: &str, v: f64) -> Result<(), FieldError> {
 
 impl ParkingFields {
     /// Validates the fields into a supervisor starting at `t0`.
-    pub fn validate(self, t0: f64) -> Result<ParkingSetup, FieldError> {
+    pub fn validate(self, t0: f64) -> Result<Validated, FieldError> {
         if !(self.lambda > 0.0 && self.lambda < 2.0) {
             return Err(bad(
                 "lambda",
@@ -120,15 +150,6 @@ impl ParkingFields {
                 ))
             }
         };
-        let Candidates::Grid([p1s, p2s]) = self.candidates;
-        for (name, values) in [("candidates.grid[0]", &p1s), ("candidates.grid[1]", &p2s)] {
-            if values.is_empty() {
-                return Err(bad(name, "must hold at least one value".into()));
-            }
-            for (i, &v) in values.iter().enumerate() {
-                finite_positive(&format!("{name}[{i}]"), v)?;
-            }
-        }
         if self.p_true.len() != 2 {
             return Err(bad(
                 "p_true",
@@ -150,58 +171,121 @@ impl ParkingFields {
                 format!("must be finite, found {}", self.x0[i]),
             ));
         }
-        let candidates = GridSupervisor::grid(&p1s, &p2s);
-        let n = candidates.len();
-        let init = match self.estimator_init {
-            EstimatorInitField::Named(s) if s == "plant" => EstimatorInit::Plant,
-            EstimatorInitField::Named(s) if s == "zero" => EstimatorInit::Zero,
-            EstimatorInitField::Named(s) => {
-                return Err(bad(
-                    "estimator_init",
-                    format!("unknown value \"{s}\"; expected \"plant\", \"zero\" or one [x_p, y_p, z_p] per candidate"),
-                ))
-            }
-            EstimatorInitField::Explicit(v) => {
-                if v.len() != n {
-                    return Err(bad(
-                        "estimator_init",
-                        format!("must hold one [x_p, y_p, z_p] per candidate ({n}), found {}", v.len()),
-                    ));
-                }
-                if let Some(k) = v.iter().position(|e| e.iter().any(|c| !c.is_finite())) {
-                    return Err(bad(&format!("estimator_init[{k}]"), "must be finite".into()));
-                }
-                EstimatorInit::Explicit(v)
-            }
-        };
         let p_true = [self.p_true[0], self.p_true[1]];
+        let x_u = [self.x0[0], self.x0[1], self.x0[2]];
         let mut warnings = Vec::new();
-        if !candidates.contains(&p_true) {
-            warnings.push(format!(
-                "p_true = ({}, {}) is not a candidate of the grid: the hypothesis p* ∈ P of Theorems 1 and 5 fails",
-                p_true[0], p_true[1]
-            ));
-        }
         if self.pi0 == 0.0 {
             warnings.push("pi0 = 0: the hypothesis π_p(0) > 0 of Theorems 1 and 5 fails (expect chattering)".into());
         }
-        let model = GridSupervisor {
-            candidates,
-            p_true,
-            lambda: self.lambda,
-            h: self.h,
-            delta: self.delta,
-            law,
-        };
-        let x_u = [self.x0[0], self.x0[1], self.x0[2]];
-        let y0 = model.initial_state(x_u, &init, self.pi0);
-        let mode0 = model.select(t0, &y0, 0);
-        Ok(ParkingSetup {
-            model,
-            y0,
-            mode0,
-            pi0: self.pi0,
-            warnings,
-        })
+        let (lambda, h, delta, pi0) = (self.lambda, self.h, self.delta, self.pi0);
+        match self.candidates {
+            Candidates::Grid([p1s, p2s]) => {
+                for (name, values) in [("candidates.grid[0]", &p1s), ("candidates.grid[1]", &p2s)] {
+                    if values.is_empty() {
+                        return Err(bad(name, "must hold at least one value".into()));
+                    }
+                    for (i, &v) in values.iter().enumerate() {
+                        finite_positive(&format!("{name}[{i}]"), v)?;
+                    }
+                }
+                let candidates = GridSupervisor::grid(&p1s, &p2s);
+                let init = grid_init(self.estimator_init, candidates.len())?;
+                if !candidates.contains(&p_true) {
+                    warnings.push(format!(
+                        "p_true = ({}, {}) is not a candidate of the grid: the hypothesis p* ∈ P of Theorems 1 and 5 fails",
+                        p_true[0], p_true[1]
+                    ));
+                }
+                let model = GridSupervisor {
+                    candidates,
+                    p_true,
+                    lambda,
+                    h,
+                    delta,
+                    law,
+                };
+                let y0 = model.initial_state(x_u, &init, pi0);
+                let mode0 = model.select(t0, &y0, 0);
+                Ok(Validated::Grid(ParkingSetup {
+                    model,
+                    y0,
+                    mode0,
+                    pi0,
+                    warnings,
+                }))
+            }
+            Candidates::Box(bounds) => {
+                for (i, [lo, hi]) in bounds.iter().enumerate() {
+                    finite_positive(&format!("candidates.box[{i}][0]"), *lo)?;
+                    if !(hi.is_finite() && hi > lo) {
+                        return Err(bad(
+                            &format!("candidates.box[{i}][1]"),
+                            format!("must be a finite number greater than {lo}, found {hi}"),
+                        ));
+                    }
+                }
+                let init = match self.estimator_init {
+                    EstimatorInitField::Named(s) if s == "plant" => SharedInit::Plant,
+                    EstimatorInitField::Named(s) if s == "zero" => SharedInit::Zero,
+                    EstimatorInitField::Shared(v) if v.iter().all(|c| c.is_finite()) => SharedInit::Explicit(v),
+                    _ => return Err(bad(
+                        "estimator_init",
+                        "expected \"plant\", \"zero\" or the 8 finite shared states [x̂1, x̂2, x̂3, ŷ1, ŷ2, ẑ1, ẑ2, ẑ3]"
+                            .into(),
+                    )),
+                };
+                if !(0..2).all(|i| p_true[i] >= bounds[i][0] && p_true[i] <= bounds[i][1]) {
+                    warnings.push(format!(
+                        "p_true = ({}, {}) lies outside the box: the hypothesis p* ∈ P fails",
+                        p_true[0], p_true[1]
+                    ));
+                }
+                let model = BoxSupervisor {
+                    bounds,
+                    p_true,
+                    lambda,
+                    h,
+                    delta,
+                    law,
+                };
+                let y0 = model.initial_state(x_u, &init, pi0);
+                let mode0 = model.select(t0, &y0, 0);
+                Ok(Validated::Box(BoxSetup {
+                    model,
+                    y0,
+                    mode0,
+                    pi0,
+                    warnings,
+                }))
+            }
+        }
+    }
+}
+
+/// The grid estimators' start.
+fn grid_init(field: EstimatorInitField, n: usize) -> Result<EstimatorInit, FieldError> {
+    match field {
+        EstimatorInitField::Named(s) if s == "plant" => Ok(EstimatorInit::Plant),
+        EstimatorInitField::Named(s) if s == "zero" => Ok(EstimatorInit::Zero),
+        EstimatorInitField::Named(s) => Err(bad(
+            "estimator_init",
+            format!("unknown value \"{s}\"; expected \"plant\", \"zero\" or one [x_p, y_p, z_p] per candidate"),
+        )),
+        EstimatorInitField::Explicit(v) => {
+            if v.len() != n {
+                return Err(bad(
+                    "estimator_init",
+                    format!("must hold one [x_p, y_p, z_p] per candidate ({n}), found {}", v.len()),
+                ));
+            }
+            if let Some(k) = v.iter().position(|e| e.iter().any(|c| !c.is_finite())) {
+                return Err(bad(&format!("estimator_init[{k}]"), "must be finite".into()));
+            }
+            Ok(EstimatorInit::Explicit(v))
+        }
+        EstimatorInitField::Shared(_) => Err(bad(
+            "estimator_init",
+            format!("must hold one [x_p, y_p, z_p] per candidate ({n}); 8 shared states are for a box"),
+        )),
     }
 }

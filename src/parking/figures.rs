@@ -1,35 +1,61 @@
 //! The supervisor's figures: the plant's state with the switching instants,
-//! σ as a step plot, every performance signal on a log scale, and the path
-//! of the robot in the plane with its heading.
+//! σ as a step plot, the path of the robot with its heading, and the
+//! performance signals (every π_p of a grid; for a box, π at σ beside its
+//! minimum, and σ's path through the box).
 
-use super::{GridSupervisor, SupervisorMode};
-use crate::figures::{steps, Chart, Series, PALETTE};
+use super::control::Regulation;
+use super::shared::{BoxMode, BoxSupervisor};
+use super::{GridSupervisor, SupervisorMode, SupervisorState};
+use crate::figures::{steps, Arrow, Chart, Series, PALETTE};
 use crate::trace::Trace;
 use plotters::style::RGBColor;
 
-/// The four figures, by file stem.
+/// The switching instants of a run.
+pub fn switch_times<M>(trace: &Trace<M>) -> Vec<f64> {
+    trace
+        .events
+        .iter()
+        .filter(|e| e.label.as_deref() == Some("switch"))
+        .map(|e| e.t)
+        .collect()
+}
+
+/// `"exact regulation"` or `"practical regulation, r* = …"`.
+pub fn law_name(law: Regulation) -> String {
+    match law {
+        Regulation::Exact => "exact regulation".to_string(),
+        Regulation::Practical { r_star } => format!("practical regulation, r* = {r_star}"),
+    }
+}
+
+/// The four figures of a grid run, by file stem.
 pub fn charts(
     model: &GridSupervisor,
     mode0: &SupervisorMode,
     trace: &Trace<SupervisorMode>,
     t0: f64,
 ) -> Vec<(String, Chart)> {
-    let tr = &trace.trajectory;
-    let t_end = trace.t_final;
-    let switches: Vec<f64> = trace
-        .events
-        .iter()
-        .filter(|e| e.label.as_deref() == Some("switch"))
-        .map(|e| e.t)
-        .collect();
-    let law = match model.law {
-        super::control::Regulation::Exact => "exact regulation".to_string(),
-        super::control::Regulation::Practical { r_star } => format!("practical regulation, r* = {r_star}"),
-    };
-    let column = |i: usize| -> Vec<(f64, f64)> { (0..tr.len()).map(|k| (tr.t[k], tr.y_at(k)[i])).collect() };
+    let mut out = common(mode0, trace, t0, &law_name(model.law), model.p_true);
+    out.push(("performance".into(), performance(model, trace)));
+    out
+}
 
-    let states = Chart {
-        title: format!("Plant state ({law}; p* = ({}, {}))", model.p_true[0], model.p_true[1]),
+/// The figures of a box run: the common three, σ's path through the box,
+/// and π at σ beside its minimum over the box.
+pub fn box_charts(model: &BoxSupervisor, mode0: &BoxMode, trace: &Trace<BoxMode>, t0: f64) -> Vec<(String, Chart)> {
+    let mut out = common(mode0, trace, t0, &law_name(model.law), model.p_true);
+    out.push(("sigma_path".into(), sigma_path(model, mode0, trace)));
+    out.push(("performance".into(), box_performance(model, trace)));
+    out
+}
+
+/// The plant's state `x1, x2, θ` against `t` with the switching instants.
+pub fn states_chart<M>(trace: &Trace<M>, title: String) -> Chart {
+    let tr = &trace.trajectory;
+    let switches = switch_times(trace);
+    let column = |i: usize| -> Vec<(f64, f64)> { (0..tr.len()).map(|k| (tr.t[k], tr.y_at(k)[i])).collect() };
+    Chart {
+        title,
         x_label: "t".into(),
         y_label: "state".into(),
         series: ["x1", "x2", "θ"]
@@ -42,21 +68,66 @@ pub fn charts(
                 width: 2,
             })
             .collect(),
-        markers: switches.clone(),
         marker_name: format!("switch of σ ({})", switches.len()),
+        markers: switches,
         ..Chart::default()
+    }
+}
+
+/// The robot's path `(x1, x2)` with headings at about 25 points.
+pub fn path_series<M>(trace: &Trace<M>, name: &str, color: RGBColor) -> (Series, Vec<Arrow>) {
+    let tr = &trace.trajectory;
+    let n = tr.len();
+    let (xs, ys): (Vec<f64>, Vec<f64>) = (0..n).map(|k| (tr.y_at(k)[0], tr.y_at(k)[1])).unzip();
+    let extent = |v: &[f64]| {
+        v.iter().cloned().fold(f64::NEG_INFINITY, f64::max) - v.iter().cloned().fold(f64::INFINITY, f64::min)
     };
+    let len = 0.04 * extent(&xs).max(extent(&ys)).max(1e-9);
+    let arrows = (0..25)
+        .map(|q| q * n.saturating_sub(1) / 24)
+        .map(|k| {
+            let (x, y, th) = (xs[k], ys[k], tr.y_at(k)[2]);
+            ((x, y), (x + len * th.cos(), y + len * th.sin()))
+        })
+        .collect();
+    let points = xs.into_iter().zip(ys).collect();
+    (
+        Series {
+            name: name.into(),
+            points,
+            color,
+            width: 2,
+        },
+        arrows,
+    )
+}
+
+/// Plant state, σ and path: the figures every supervisor run has.
+pub fn common<M: SupervisorState>(
+    mode0: &M,
+    trace: &Trace<M>,
+    t0: f64,
+    law: &str,
+    p_true: [f64; 2],
+) -> Vec<(String, Chart)> {
+    let tr = &trace.trajectory;
+    let t_end = trace.t_final;
+    let switches = switch_times(trace);
+    let states = states_chart(
+        trace,
+        format!("Plant state ({law}; p* = ({}, {}))", p_true[0], p_true[1]),
+    );
 
     // σ after each event, from the initial selection on.
     let mut times = vec![t0];
-    let mut p1 = vec![mode0.sigma[0]];
-    let mut p2 = vec![mode0.sigma[1]];
-    let mut s = vec![mode0.s as f64];
+    let mut p1 = vec![mode0.sigma()[0]];
+    let mut p2 = vec![mode0.sigma()[1]];
+    let mut s = vec![mode0.s() as f64];
     for e in &trace.events {
         times.push(e.t);
-        p1.push(e.to.sigma[0]);
-        p2.push(e.to.sigma[1]);
-        s.push(e.to.s as f64);
+        p1.push(e.to.sigma()[0]);
+        p2.push(e.to.sigma()[1]);
+        s.push(e.to.s() as f64);
     }
     let sigma = Chart {
         title: "Selected candidate σ = (σ1, σ2) and the regulation flag s".into(),
@@ -82,20 +153,53 @@ pub fn charts(
                 width: 2,
             },
         ],
-        markers: switches.clone(),
+        markers: switches,
         marker_name: "switch".into(),
         ..Chart::default()
     };
 
-    // π_p = π̄_p e^{−λ(t − t_e)}, with the epoch t_e of each sample's mode.
+    let (series, arrows) = path_series(trace, "path", PALETTE[0]);
+    let n = tr.len();
+    let path = Chart {
+        title: "Path of the robot (x1, x2), with its heading θ".into(),
+        x_label: "x1".into(),
+        y_label: "x2".into(),
+        series: vec![series],
+        dots: vec![
+            ("start".into(), (tr.y_at(0)[0], tr.y_at(0)[1]), RGBColor(0, 0, 0)),
+            (
+                "end".into(),
+                (tr.y_at(n - 1)[0], tr.y_at(n - 1)[1]),
+                RGBColor(214, 39, 40),
+            ),
+        ],
+        arrows,
+        equal_aspect: true,
+        ..Chart::default()
+    };
+    vec![
+        ("states".into(), states),
+        ("sigma".into(), sigma),
+        ("path".into(), path),
+    ]
+}
+
+/// The number of rescalings before jump counter `j`.
+fn epochs<M>(trace: &Trace<M>) -> impl Fn(u64) -> u32 + '_ {
     let rescales: Vec<u64> = trace
         .events
         .iter()
         .filter(|e| e.label.as_deref() == Some("rescale"))
         .map(|e| e.j)
         .collect();
-    let epoch_of = |j: u64| rescales.iter().filter(|&&jr| jr < j).count() as u32;
-    let performance = Chart {
+    move |j| rescales.iter().filter(|&&jr| jr < j).count() as u32
+}
+
+/// Every performance signal `π_p = π̄_p e^{−λ(t − t_e)}` of a grid, log scale.
+fn performance(model: &GridSupervisor, trace: &Trace<SupervisorMode>) -> Chart {
+    let tr = &trace.trajectory;
+    let epoch_of = epochs(trace);
+    Chart {
         title: "Performance signals π_p (log scale)".into(),
         x_label: "t".into(),
         y_label: "π_p".into(),
@@ -116,50 +220,106 @@ pub fn charts(
                 }
             })
             .collect(),
-        markers: switches,
+        markers: switch_times(trace),
         marker_name: "switch".into(),
         log_y: true,
         ..Chart::default()
-    };
+    }
+}
 
-    // Headings at about 25 evenly spread samples.
-    let n = tr.len();
-    let (xs, ys): (Vec<f64>, Vec<f64>) = (0..n).map(|k| (tr.y_at(k)[0], tr.y_at(k)[1])).unzip();
-    let span = {
-        let w = xs.iter().cloned().fold(f64::NEG_INFINITY, f64::max) - xs.iter().cloned().fold(f64::INFINITY, f64::min);
-        let h = ys.iter().cloned().fold(f64::NEG_INFINITY, f64::max) - ys.iter().cloned().fold(f64::INFINITY, f64::min);
-        w.max(h).max(1e-9)
-    };
-    let len = 0.04 * span;
-    let arrows = (0..25)
-        .map(|q| q * (n.saturating_sub(1)) / 24)
-        .map(|k| {
-            let (x, y, th) = (xs[k], ys[k], tr.y_at(k)[2]);
-            ((x, y), (x + len * th.cos(), y + len * th.sin()))
-        })
-        .collect();
-    let path = Chart {
-        title: "Path of the robot (x1, x2), with its heading θ".into(),
-        x_label: "x1".into(),
-        y_label: "x2".into(),
-        series: vec![Series {
-            name: "path".into(),
-            points: xs.iter().copied().zip(ys.iter().copied()).collect(),
-            color: PALETTE[0],
-            width: 2,
-        }],
-        dots: vec![
-            ("start".into(), (xs[0], ys[0]), RGBColor(0, 0, 0)),
-            ("end".into(), (xs[n - 1], ys[n - 1]), RGBColor(214, 39, 40)),
+/// σ's path through the box, in the p1–p2 plane.
+fn sigma_path(model: &BoxSupervisor, mode0: &BoxMode, trace: &Trace<BoxMode>) -> Chart {
+    let [[a1, b1], [a2, b2]] = model.bounds;
+    let mut points = vec![(mode0.sigma[0], mode0.sigma[1])];
+    points.extend(
+        trace
+            .events
+            .iter()
+            .filter(|e| e.label.as_deref() == Some("switch"))
+            .map(|e| (e.to.sigma[0], e.to.sigma[1])),
+    );
+    let last = points[points.len() - 1];
+    Chart {
+        title: format!(
+            "σ's path through the box P = [{a1}, {b1}] × [{a2}, {b2}] ({} switches)",
+            points.len() - 1
+        ),
+        x_label: "p1".into(),
+        y_label: "p2".into(),
+        series: vec![
+            Series {
+                name: "box P".into(),
+                points: vec![(a1, a2), (b1, a2), (b1, b2), (a1, b2), (a1, a2)],
+                color: PALETTE[7],
+                width: 1,
+            },
+            Series {
+                name: "σ after each switch".into(),
+                points,
+                color: PALETTE[0],
+                width: 2,
+            },
         ],
-        arrows,
+        dots: vec![
+            ("σ(0)".into(), (mode0.sigma[0], mode0.sigma[1]), RGBColor(0, 0, 0)),
+            ("final σ".into(), last, PALETTE[0]),
+            ("p*".into(), (model.p_true[0], model.p_true[1]), RGBColor(214, 39, 40)),
+        ],
         equal_aspect: true,
         ..Chart::default()
+    }
+}
+
+/// `π_σ`, `min_P π` and `π_{p*}` on a log scale.
+fn box_performance(model: &BoxSupervisor, trace: &Trace<BoxMode>) -> Chart {
+    let tr = &trace.trajectory;
+    let epoch_of = epochs(trace);
+    let sigma0 = trace.events.first().map_or(trace.mode_final.sigma, |e| e.from.sigma);
+    // σ in force at a sample: the mode after the last event before its j.
+    let sigma_at = |j: u64| {
+        trace
+            .events
+            .iter()
+            .rev()
+            .find(|e| e.j < j)
+            .map_or(sigma0, |e| e.to.sigma)
     };
-    vec![
-        ("states".into(), states),
-        ("sigma".into(), sigma),
-        ("performance".into(), performance),
-        ("path".into(), path),
-    ]
+    let mut at_sigma = Vec::with_capacity(tr.len());
+    let mut minimum = Vec::with_capacity(tr.len());
+    let mut at_star = Vec::with_capacity(tr.len());
+    for k in 0..tr.len() {
+        let (t, y, e) = (tr.t[k], tr.y_at(k), epoch_of(tr.j[k]));
+        at_sigma.push((t, model.pi(e, t, model.pi_bar(y, sigma_at(tr.j[k])))));
+        minimum.push((t, model.pi(e, t, model.argmin(y).1)));
+        at_star.push((t, model.pi(e, t, model.pi_bar(y, model.p_true))));
+    }
+    Chart {
+        title: "Performance over the box: π at σ, its minimum over P, π at p* (log scale)".into(),
+        x_label: "t".into(),
+        y_label: "π".into(),
+        series: vec![
+            Series {
+                name: "π_σ".into(),
+                points: at_sigma,
+                color: PALETTE[0],
+                width: 2,
+            },
+            Series {
+                name: "min over P of π_p".into(),
+                points: minimum,
+                color: PALETTE[1],
+                width: 2,
+            },
+            Series {
+                name: "π_p*".into(),
+                points: at_star,
+                color: PALETTE[3],
+                width: 1,
+            },
+        ],
+        markers: switch_times(trace),
+        marker_name: "switch".into(),
+        log_y: true,
+        ..Chart::default()
+    }
 }

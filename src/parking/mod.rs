@@ -17,9 +17,12 @@
 //! unchanged. The discrete mode is `(σ, s)` with the dwell deadline while
 //! `s = 0`.
 
+pub mod animation;
+pub mod boxmin;
 pub mod config;
 pub mod control;
 pub mod figures;
+pub mod shared;
 
 use crate::model::{Cause, Guard, HybridModel};
 use control::{brockett, candidate, Brockett, Estimate, Regulation};
@@ -41,6 +44,66 @@ pub struct SupervisorMode {
     /// Number of common rescalings of `π̄` so far.
     #[serde(skip)]
     pub epoch: u32,
+}
+
+/// The switching logic both supervisors share (Section 3.4): the hysteresis
+/// jump set exists while `s = 1`; the next time event is the dwell deadline
+/// or the next common rescaling of the performance signals; a time event at
+/// the deadline is rule 3 (`s := 1`, σ kept), otherwise a rescaling.
+pub mod logic {
+    use crate::model::{Cause, Guard};
+    use std::borrow::Cow;
+
+    /// The guards of a mode with flag `s`.
+    pub fn guards(s: u8, guards: &mut Vec<Guard>) {
+        guards.clear();
+        if s == 1 {
+            guards.push(Guard::jump_set("hysteresis"));
+        }
+    }
+
+    /// The next time event: the deadline or the rescaling after `epoch`.
+    pub fn next_time_event(deadline: Option<f64>, epoch: u32, period: f64) -> Option<f64> {
+        let rescale = (epoch + 1) as f64 * period;
+        Some(deadline.map_or(rescale, |d| d.min(rescale)))
+    }
+
+    /// Whether a time event at `t` is the end of the dwell (else a rescaling).
+    pub fn is_dwell_end(deadline: Option<f64>, t: f64) -> bool {
+        deadline.is_some_and(|d| d <= t)
+    }
+
+    /// Multiplies the scaled performance states by `e^{−λ·period}`.
+    pub fn rescale(values: &mut [f64], lambda: f64, period: f64) {
+        let factor = (-lambda * period).exp();
+        values.iter_mut().for_each(|v| *v *= factor);
+    }
+
+    /// `switch`, `dwell_end` or `rescale`.
+    pub fn label(from_s: u8, to_s: u8, cause: Cause<'_>) -> Option<Cow<'static, str>> {
+        Some(Cow::Borrowed(match cause {
+            Cause::Guards(_) => "switch",
+            Cause::TimeEvent if from_s == 0 && to_s == 1 => "dwell_end",
+            Cause::TimeEvent => "rescale",
+        }))
+    }
+}
+
+/// What reports and figures need of a supervisor's mode.
+pub trait SupervisorState {
+    /// The selected candidate `σ`.
+    fn sigma(&self) -> [f64; 2];
+    /// The regulation flag `s`.
+    fn s(&self) -> u8;
+}
+
+impl SupervisorState for SupervisorMode {
+    fn sigma(&self) -> [f64; 2] {
+        self.sigma
+    }
+    fn s(&self) -> u8 {
+        self.s
+    }
 }
 
 /// How the estimators start.
@@ -224,10 +287,7 @@ impl HybridModel for GridSupervisor {
     }
 
     fn guards(&self, mode: &SupervisorMode, guards: &mut Vec<Guard>) {
-        guards.clear();
-        if mode.s == 1 {
-            guards.push(Guard::jump_set("hysteresis"));
-        }
+        logic::guards(mode.s, guards)
     }
 
     fn eval_guards(&self, mode: &SupervisorMode, _t: f64, y: &[f64], g: &mut [f64]) {
@@ -237,39 +297,65 @@ impl HybridModel for GridSupervisor {
     }
 
     fn time_event(&self, mode: &SupervisorMode, _t: f64) -> Option<f64> {
-        let rescale = (mode.epoch + 1) as f64 * self.rescale_period();
-        Some(mode.deadline.map_or(rescale, |d| d.min(rescale)))
+        logic::next_time_event(mode.deadline, mode.epoch, self.rescale_period())
     }
 
     fn jump(&self, mode: &SupervisorMode, cause: Cause<'_>, t: f64, y: &mut [f64]) -> SupervisorMode {
         match cause {
             Cause::Guards(_) => self.select(t, y, mode.epoch),
-            Cause::TimeEvent => match mode.deadline {
-                // Rule 3: s := 1 at the deadline, σ kept.
-                Some(d) if d <= t => SupervisorMode {
-                    s: 1,
-                    deadline: None,
-                    ..mode.clone()
-                },
-                _ => {
-                    let factor = (-self.lambda * self.rescale_period()).exp();
-                    for k in 0..self.n() {
-                        y[self.perf(k)] *= factor;
-                    }
-                    SupervisorMode {
-                        epoch: mode.epoch + 1,
-                        ..mode.clone()
-                    }
-                }
+            Cause::TimeEvent if logic::is_dwell_end(mode.deadline, t) => SupervisorMode {
+                s: 1,
+                deadline: None,
+                ..mode.clone()
             },
+            Cause::TimeEvent => {
+                let first = self.perf(0);
+                logic::rescale(&mut y[first..first + self.n()], self.lambda, self.rescale_period());
+                SupervisorMode {
+                    epoch: mode.epoch + 1,
+                    ..mode.clone()
+                }
+            }
         }
     }
 
     fn label(&self, from: &SupervisorMode, to: &SupervisorMode, cause: Cause<'_>) -> Option<Cow<'static, str>> {
-        Some(Cow::Borrowed(match cause {
-            Cause::Guards(_) => "switch",
-            Cause::TimeEvent if from.s == 0 && to.s == 1 => "dwell_end",
-            Cause::TimeEvent => "rescale",
-        }))
+        logic::label(from.s, to.s, cause)
     }
+}
+
+/// When the plant's `r = sqrt(x² + y²)` (Brockett coordinates) first comes
+/// within `radius`, and from when on it stays within it until the end of
+/// the run; interpolated linearly between samples.
+pub fn neighbourhood_entry(trajectory: &crate::trace::Trajectory, radius: f64) -> (Option<f64>, Option<f64>) {
+    let r = |k: usize| {
+        let y = trajectory.y_at(k);
+        let b = brockett(y[0], y[1], y[2]);
+        b.x.hypot(b.y)
+    };
+    let n = trajectory.len();
+    let crossing = |k: usize| {
+        // r(k − 1) > radius ≥ r(k): interpolate.
+        let (r0, r1) = (r(k - 1), r(k));
+        let (t0, t1) = (trajectory.t[k - 1], trajectory.t[k]);
+        if r0 == r1 {
+            t1
+        } else {
+            t0 + (t1 - t0) * (r0 - radius) / (r0 - r1)
+        }
+    };
+    if n == 0 {
+        return (None, None);
+    }
+    let first = if r(0) <= radius {
+        Some(trajectory.t[0])
+    } else {
+        (1..n).find(|&k| r(k) <= radius).map(crossing)
+    };
+    let permanent = match (0..n).rev().find(|&k| r(k) > radius) {
+        None => Some(trajectory.t[0]),
+        Some(k) if k + 1 < n => Some(crossing(k + 1)),
+        Some(_) => None,
+    };
+    (first, permanent)
 }

@@ -123,3 +123,16 @@ pub fn run_parking(
     let trace = hybridsim::simulate(&p.model, p.mode0.clone(), s.t0, &p.y0, s.t_end, &s.options).unwrap();
     ((**p).clone(), trace)
 }
+
+/// A box scenario from a shipped file with some fields replaced.
+pub fn box_scenario(
+    file: &str,
+    edits: serde_json::Value,
+) -> (hybridsim::scenario::Scenario, hybridsim::parking::config::BoxSetup) {
+    let s = parking(file, edits);
+    let hybridsim::scenario::ModelSetup::ParkingBox(b) = &s.setup else {
+        panic!("not a box scenario")
+    };
+    let b = (**b).clone();
+    (s, b)
+}
