@@ -51,9 +51,11 @@
 //! }
 //! ```
 
+pub mod automaton;
 pub mod dense;
 pub mod fig4;
 pub mod figures;
+pub mod linear;
 pub mod locator;
 pub mod model;
 pub mod models;

@@ -116,10 +116,11 @@ pub trait HybridModel {
     /// new mode and may overwrite `y` with `y(t⁺)`.
     fn jump(&self, mode: &Self::Mode, cause: Cause<'_>, t: f64, y: &mut [f64]) -> Self::Mode;
 
-    /// An optional model-level label for a jump (such as `"switch"`), shown
-    /// in the event log beside the engine's kind. Default: none.
-    fn label(&self, from: &Self::Mode, to: &Self::Mode, cause: Cause<'_>) -> Option<Cow<'static, str>> {
-        let _ = (from, to, cause);
+    /// An optional model-level label for the jump `from → to` at `t` (such
+    /// as `"switch"`), shown in the event log beside the engine's kind.
+    /// Default: none.
+    fn label(&self, from: &Self::Mode, to: &Self::Mode, cause: Cause<'_>, t: f64) -> Option<Cow<'static, str>> {
+        let _ = (from, to, cause, t);
         None
     }
 }

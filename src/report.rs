@@ -68,6 +68,21 @@ pub fn run_scenario(scenario: &Scenario) -> Result<Report, SetupError> {
             report
         }
         ModelSetup::ParkingBox(p) => run_box(scenario, p)?.0,
+        ModelSetup::Linear(l) => {
+            let (model, y0, mode0) = &**l;
+            let trace = simulate(model, mode0.clone(), t0, y0, t_end, opts)?;
+            let mut report = build(scenario, &trace, &names);
+            let switches: Vec<f64> = trace.events.iter().map(|e| e.t).collect();
+            report.summary["switches"] = json!(switches.len());
+            report.summary["last_switch_t"] = json!(switches.last());
+            report.summary["final"]["norm_x"] =
+                json!(trace.y_final[..model.n()].iter().map(|v| v * v).sum::<f64>().sqrt());
+            report
+        }
+        ModelSetup::Automaton(a) => {
+            let trace = simulate(&**a, a.mode0(t0), t0, &a.init, t_end, opts)?;
+            build(scenario, &trace, &names)
+        }
     })
 }
 

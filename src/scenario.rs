@@ -39,7 +39,13 @@ impl fmt::Display for ScenarioError {
 impl std::error::Error for ScenarioError {}
 
 /// The names of the built-in models, as written in `"model"`.
-pub const MODELS: &[&str] = &["bouncing-ball", "thermostat", "parking"];
+pub const MODELS: &[&str] = &[
+    "automaton",
+    "bouncing-ball",
+    "linear-supervisor",
+    "parking",
+    "thermostat",
+];
 
 /// A built-in model with its initial condition.
 #[derive(Debug, Clone, PartialEq)]
@@ -66,6 +72,11 @@ pub enum ModelSetup {
     Parking(Box<ParkingSetup>),
     /// `"parking"` with `"candidates": {"box": ...}`: state sharing.
     ParkingBox(Box<BoxSetup>),
+    /// `"automaton"`: a hybrid automaton written in the file.
+    Automaton(Box<crate::automaton::Automaton>),
+    /// `"linear-supervisor"`: the appendix's supervisor for linear plants,
+    /// with its initial state and mode.
+    Linear(Box<(crate::linear::LinearSupervisor, Vec<f64>, crate::linear::LinearMode)>),
 }
 
 impl ModelSetup {
@@ -75,6 +86,8 @@ impl ModelSetup {
             ModelSetup::BouncingBall { .. } => "bouncing-ball",
             ModelSetup::Thermostat { .. } => "thermostat",
             ModelSetup::Parking(_) | ModelSetup::ParkingBox(_) => "parking",
+            ModelSetup::Automaton(_) => "automaton",
+            ModelSetup::Linear(_) => "linear-supervisor",
         }
     }
 
@@ -85,6 +98,8 @@ impl ModelSetup {
             ModelSetup::Thermostat { .. } => 1,
             ModelSetup::Parking(p) => p.y0.len(),
             ModelSetup::ParkingBox(p) => p.y0.len(),
+            ModelSetup::Automaton(a) => a.variables.len(),
+            ModelSetup::Linear(l) => l.1.len(),
         }
     }
 
@@ -100,6 +115,16 @@ impl ModelSetup {
                     names.extend([format!("ex_p{k}"), format!("ey_p{k}"), format!("ez_p{k}")]);
                 }
                 names.extend((0..n).map(|k| format!("pibar_p{k}")));
+                return names;
+            }
+            ModelSetup::Automaton(a) => return a.variables.clone(),
+            ModelSetup::Linear(l) => {
+                let (model, n) = (&l.0, l.0.n());
+                let mut names: Vec<String> = (0..n).map(|i| format!("x{i}")).collect();
+                for c in &model.candidates {
+                    names.extend((0..n).map(|i| format!("xhat_{}_{i}", c.name)));
+                }
+                names.extend(model.candidates.iter().map(|c| format!("pi_{}", c.name)));
                 return names;
             }
             ModelSetup::ParkingBox(_) => &[
@@ -265,6 +290,14 @@ pub fn parse(file: &Path, bytes: &[u8]) -> Result<Scenario, ScenarioError> {
                 Validated::Grid(g) => ModelSetup::Parking(Box::new(g)),
                 Validated::Box(b) => ModelSetup::ParkingBox(Box::new(b)),
             }
+        }
+        "linear-supervisor" => {
+            let f: crate::linear::LinearFields = located(file, typed(rest))?;
+            ModelSetup::Linear(Box::new(located(file, f.validate())?))
+        }
+        "automaton" => {
+            let f: crate::automaton::spec::AutomatonFields = located(file, typed(rest))?;
+            ModelSetup::Automaton(Box::new(located(file, f.validate())?))
         }
         other => {
             return Err(err(

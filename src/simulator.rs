@@ -382,7 +382,7 @@ impl<'a, M: HybridModel> Run<'a, M> {
         }
         self.trajectory.push(self.t, self.j, SampleKind::PreJump, &y_minus);
         self.trajectory.push(self.t, self.j + 1, SampleKind::PostJump, &self.y);
-        let label = self.model.label(&self.mode, &to, cause);
+        let label = self.model.label(&self.mode, &to, cause, self.t);
         self.events.push(EventRecord {
             t: self.t,
             j: self.j,

@@ -166,8 +166,8 @@ impl HybridModel for WithFamily {
     fn jump(&self, mode: &BoxMode, cause: Cause<'_>, t: f64, y: &mut [f64]) -> BoxMode {
         self.inner.jump(mode, cause, t, &mut y[..17])
     }
-    fn label(&self, from: &BoxMode, to: &BoxMode, cause: Cause<'_>) -> Option<std::borrow::Cow<'static, str>> {
-        self.inner.label(from, to, cause)
+    fn label(&self, from: &BoxMode, to: &BoxMode, cause: Cause<'_>, t: f64) -> Option<std::borrow::Cow<'static, str>> {
+        self.inner.label(from, to, cause, t)
     }
 }
 

@@ -319,7 +319,13 @@ impl HybridModel for GridSupervisor {
         }
     }
 
-    fn label(&self, from: &SupervisorMode, to: &SupervisorMode, cause: Cause<'_>) -> Option<Cow<'static, str>> {
+    fn label(
+        &self,
+        from: &SupervisorMode,
+        to: &SupervisorMode,
+        cause: Cause<'_>,
+        _t: f64,
+    ) -> Option<Cow<'static, str>> {
         logic::label(from.s, to.s, cause)
     }
 }

@@ -265,7 +265,7 @@ impl HybridModel for BoxSupervisor {
         }
     }
 
-    fn label(&self, from: &BoxMode, to: &BoxMode, cause: Cause<'_>) -> Option<Cow<'static, str>> {
+    fn label(&self, from: &BoxMode, to: &BoxMode, cause: Cause<'_>, _t: f64) -> Option<Cow<'static, str>> {
         logic::label(from.s, to.s, cause)
     }
 }

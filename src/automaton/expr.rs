@@ -1,0 +1,225 @@
+//! Expressions of JSON automata: checked with positions, parsed once with
+//! `exmex`, and evaluated on the state slice without allocation (exmex's
+//! `FlatEx` evaluates on a stack buffer; the values of its variables are
+//! gathered into a fixed array here).
+
+use exmex::prelude::*;
+use std::fmt;
+
+/// Most distinct names one expression may use.
+pub const MAX_NAMES: usize = 32;
+
+/// Functions that exmex knows, written `f(x)` (or `f(x, y)`).
+const FUNCTIONS: &[&str] = &[
+    "abs", "signum", "sin", "cos", "tan", "asin", "acos", "atan", "sinh", "cosh", "tanh", "asinh", "acosh", "atanh",
+    "floor", "round", "ceil", "trunc", "fract", "exp", "sqrt", "cbrt", "ln", "log2", "log10", "log", "atan2", "min",
+    "max",
+];
+
+/// Constants that exmex knows.
+const CONSTANTS: &[&str] = &["PI", "π", "E", "e", "TAU", "τ"];
+
+/// Whether `name` cannot name a variable or parameter (it means a function
+/// or a constant in expressions, or the time `t`).
+pub fn is_reserved(name: &str) -> bool {
+    name == "t" || FUNCTIONS.contains(&name) || CONSTANTS.contains(&name)
+}
+
+/// Whether `name` is an identifier `[A-Za-z_][A-Za-z0-9_]*`.
+pub fn is_identifier(name: &str) -> bool {
+    let mut chars = name.chars();
+    matches!(chars.next(), Some(c) if c.is_ascii_alphabetic() || c == '_')
+        && chars.all(|c| c.is_ascii_alphanumeric() || c == '_')
+}
+
+/// Where a name's value comes from.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Slot {
+    /// Component `i` of the state.
+    State(usize),
+    /// A parameter's value.
+    Const(f64),
+    /// The time `t`.
+    Time,
+}
+
+/// Resolves names: state variables and parameters.
+pub trait Names {
+    /// The slot of `name`, if it is a variable or parameter (or `t`).
+    fn resolve(&self, name: &str) -> Option<Slot>;
+}
+
+/// An expression that cannot be used, with the character position (from 0)
+/// where the problem is, when known.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ExprError {
+    /// What is wrong.
+    pub message: String,
+    /// Character position in the expression.
+    pub position: Option<usize>,
+}
+
+impl fmt::Display for ExprError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self.position {
+            Some(p) => write!(f, "{} at position {p}", self.message),
+            None => write!(f, "{}", self.message),
+        }
+    }
+}
+
+/// A compiled expression.
+#[derive(Clone)]
+pub struct Expr {
+    text: String,
+    ex: FlatEx<f64>,
+    slots: Vec<Slot>,
+}
+
+impl fmt::Debug for Expr {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "Expr({:?})", self.text)
+    }
+}
+
+impl PartialEq for Expr {
+    fn eq(&self, other: &Self) -> bool {
+        self.text == other.text && self.slots == other.slots
+    }
+}
+
+/// Checks the characters, the parentheses and every name of `text`, with
+/// positions, before exmex parses it (whose errors carry no position).
+fn lex_check(text: &str, names: &dyn Names) -> Result<(), ExprError> {
+    let chars: Vec<char> = text.chars().collect();
+    let mut depth: Vec<usize> = Vec::new();
+    let mut i = 0;
+    let err = |message: String, position: usize| {
+        Err(ExprError {
+            message,
+            position: Some(position),
+        })
+    };
+    if chars.iter().all(|c| c.is_whitespace()) {
+        return Err(ExprError {
+            message: "empty expression".into(),
+            position: Some(0),
+        });
+    }
+    while i < chars.len() {
+        let c = chars[i];
+        if c.is_whitespace() || "+-*/^,".contains(c) {
+            i += 1;
+        } else if c == '(' {
+            depth.push(i);
+            i += 1;
+        } else if c == ')' {
+            if depth.pop().is_none() {
+                return err("unmatched `)`".into(), i);
+            }
+            i += 1;
+        } else if c.is_ascii_digit() || c == '.' {
+            // A number, with an optional exponent such as 1e-3.
+            while i < chars.len() && (chars[i].is_ascii_digit() || chars[i] == '.') {
+                i += 1;
+            }
+            if i < chars.len() && (chars[i] == 'e' || chars[i] == 'E') {
+                let mut j = i + 1;
+                if j < chars.len() && (chars[j] == '+' || chars[j] == '-') {
+                    j += 1;
+                }
+                if j < chars.len() && chars[j].is_ascii_digit() {
+                    i = j;
+                    while i < chars.len() && chars[i].is_ascii_digit() {
+                        i += 1;
+                    }
+                }
+            }
+        } else if c.is_alphabetic() || c == '_' {
+            let start = i;
+            while i < chars.len() && (chars[i].is_alphanumeric() || chars[i] == '_') {
+                i += 1;
+            }
+            let word: String = chars[start..i].iter().collect();
+            let mut j = i;
+            while j < chars.len() && chars[j].is_whitespace() {
+                j += 1;
+            }
+            let called = j < chars.len() && chars[j] == '(';
+            if called {
+                if !FUNCTIONS.contains(&word.as_str()) {
+                    return err(format!("unknown function `{word}`"), start);
+                }
+            } else if !CONSTANTS.contains(&word.as_str()) && names.resolve(&word).is_none() {
+                return err(format!("unknown variable or parameter `{word}`"), start);
+            }
+        } else {
+            return err(format!("unexpected character `{c}`"), i);
+        }
+    }
+    if let Some(&open) = depth.last() {
+        return err("unclosed `(`".into(), open);
+    }
+    Ok(())
+}
+
+impl Expr {
+    /// Checks and compiles `text`, resolving its names with `names`.
+    pub fn compile(text: &str, names: &dyn Names) -> Result<Expr, ExprError> {
+        lex_check(text, names)?;
+        let ex = exmex::parse::<f64>(text).map_err(|e| {
+            // exmex's messages end in debug dumps of its operators; keep the sentence.
+            let full = e.to_string();
+            let message = full.split(", Operator").next().unwrap_or(&full).to_string();
+            ExprError {
+                message: format!("cannot parse: {message}"),
+                position: None,
+            }
+        })?;
+        let vars = ex.var_names();
+        if vars.len() > MAX_NAMES {
+            return Err(ExprError {
+                message: format!("uses {} distinct names, at most {MAX_NAMES} are supported", vars.len()),
+                position: None,
+            });
+        }
+        let mut slots = Vec::with_capacity(vars.len());
+        for v in vars {
+            let slot = names.resolve(v).ok_or_else(|| ExprError {
+                message: format!("unknown variable or parameter `{v}`"),
+                position: text.find(v.as_str()),
+            })?;
+            slots.push(slot);
+        }
+        Ok(Expr {
+            text: text.to_string(),
+            ex,
+            slots,
+        })
+    }
+
+    /// The source text.
+    pub fn text(&self) -> &str {
+        &self.text
+    }
+
+    /// Whether it reads a state variable.
+    pub fn reads_state(&self) -> bool {
+        self.slots.iter().any(|s| matches!(s, Slot::State(_)))
+    }
+
+    /// The value at `(t, y)`; NaN if exmex fails (the engine then stops with
+    /// a non-finite error naming the place).
+    #[inline]
+    pub fn eval(&self, t: f64, y: &[f64]) -> f64 {
+        let mut buf = [0.0; MAX_NAMES];
+        for (b, s) in buf.iter_mut().zip(&self.slots) {
+            *b = match *s {
+                Slot::State(i) => y[i],
+                Slot::Const(v) => v,
+                Slot::Time => t,
+            };
+        }
+        self.ex.eval(&buf[..self.slots.len()]).unwrap_or(f64::NAN)
+    }
+}

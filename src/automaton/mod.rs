@@ -1,0 +1,197 @@
+//! Hybrid automata written in JSON (`"model": "automaton"`): named variables
+//! and parameters, modes with one flow expression per variable, edges with a
+//! guard (a jump set or a crossing with a direction), resets and priorities,
+//! and time events (`after` a delay from mode entry, or `every` period).
+//! See the README for the format; [`spec`] validates a document into an
+//! [`Automaton`], which reaches the engine through [`HybridModel`] like any
+//! other model.
+
+pub mod expr;
+pub mod spec;
+
+use crate::model::{Cause, Guard, GuardKind, HybridModel};
+use expr::Expr;
+use serde::{Serialize, Serializer};
+use std::borrow::Cow;
+use std::sync::Arc;
+
+/// When a time edge fires, measured from entry into its mode.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Timing {
+    /// Once, this long after entry.
+    After(f64),
+    /// At entry + k·period, k = 1, 2, …; a self-loop taken by this event
+    /// keeps counting from the original entry (no drift).
+    Every(f64),
+}
+
+/// A compiled edge.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Edge {
+    /// A name for logs (`edges[k]` or the document's `name`).
+    pub name: String,
+    /// Source mode.
+    pub from: usize,
+    /// Target mode.
+    pub to: usize,
+    /// The guard expression and its kind, for a state event.
+    pub guard: Option<(Expr, GuardKind)>,
+    /// The timing, for a time event.
+    pub timing: Option<Timing>,
+    /// Reset assignments `(variable, expression)`, evaluated on `y(t⁻)`.
+    pub reset: Vec<(usize, Expr)>,
+    /// Higher fires first among edges enabled at one instant.
+    pub priority: i64,
+}
+
+/// A compiled mode.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Mode {
+    /// Its name.
+    pub name: Arc<str>,
+    /// One flow expression per variable, in variable order.
+    pub flow: Vec<Expr>,
+    /// Edges with a guard leaving this mode, in document order.
+    pub guarded: Vec<usize>,
+    /// The engine's guards for them.
+    pub guards: Vec<Guard>,
+    /// Edges with a timing leaving this mode.
+    pub timed: Vec<usize>,
+}
+
+/// A validated automaton.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Automaton {
+    /// Variable names, in state order.
+    pub variables: Vec<String>,
+    /// Initial values.
+    pub init: Vec<f64>,
+    /// Modes.
+    pub modes: Vec<Mode>,
+    /// Edges.
+    pub edges: Vec<Edge>,
+    /// Index of the initial mode.
+    pub initial: usize,
+}
+
+/// The automaton's discrete state: the mode, when it was entered, and how
+/// many periods of an `every` self-loop have elapsed since.
+#[derive(Debug, Clone, PartialEq)]
+pub struct AutomatonMode {
+    /// Index of the mode.
+    pub index: usize,
+    /// Its name (what the event log shows).
+    pub name: Arc<str>,
+    /// Entry time.
+    pub entered: f64,
+    /// Periods elapsed for `every` self-loops.
+    pub ticks: u64,
+}
+
+impl Serialize for AutomatonMode {
+    fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        s.serialize_str(&self.name)
+    }
+}
+
+impl Automaton {
+    /// The initial mode, entered at `t0`.
+    pub fn mode0(&self, t0: f64) -> AutomatonMode {
+        self.enter(self.initial, t0)
+    }
+
+    fn enter(&self, index: usize, t: f64) -> AutomatonMode {
+        AutomatonMode {
+            index,
+            name: self.modes[index].name.clone(),
+            entered: t,
+            ticks: 0,
+        }
+    }
+
+    fn instant(&self, mode: &AutomatonMode, edge: usize) -> f64 {
+        match self.edges[edge].timing {
+            Some(Timing::After(d)) => mode.entered + d,
+            Some(Timing::Every(p)) => mode.entered + (mode.ticks + 1) as f64 * p,
+            None => f64::INFINITY,
+        }
+    }
+
+    /// The edge to take among `candidates`: highest priority, then first.
+    fn pick(&self, candidates: impl Iterator<Item = usize>) -> Option<usize> {
+        candidates.fold(None, |best: Option<usize>, e| match best {
+            Some(b) if self.edges[b].priority >= self.edges[e].priority => Some(b),
+            _ => Some(e),
+        })
+    }
+
+    /// The edge that a jump with `cause` at `t` takes from `mode`.
+    fn chosen(&self, mode: &AutomatonMode, cause: Cause<'_>, t: f64) -> Option<usize> {
+        let m = &self.modes[mode.index];
+        match cause {
+            Cause::Guards(fired) => self.pick(fired.iter().map(|&i| m.guarded[i])),
+            Cause::TimeEvent => self.pick(m.timed.iter().copied().filter(|&e| self.instant(mode, e) <= t)),
+        }
+    }
+
+    fn take(&self, mode: &AutomatonMode, edge: usize, t: f64, y: &mut [f64]) -> AutomatonMode {
+        let e = &self.edges[edge];
+        // All resets read y(t⁻): compute first, then assign. At most a few
+        // assignments per jump; jumps are rare next to steps.
+        let values: Vec<f64> = e.reset.iter().map(|(_, ex)| ex.eval(t, y)).collect();
+        for ((i, _), v) in e.reset.iter().zip(values) {
+            y[*i] = v;
+        }
+        match e.timing {
+            Some(Timing::Every(_)) if e.to == e.from => AutomatonMode {
+                ticks: mode.ticks + 1,
+                ..mode.clone()
+            },
+            _ => self.enter(e.to, t),
+        }
+    }
+}
+
+impl HybridModel for Automaton {
+    type Mode = AutomatonMode;
+
+    fn dim(&self) -> usize {
+        self.variables.len()
+    }
+
+    fn flow(&self, mode: &AutomatonMode, t: f64, y: &[f64], dy: &mut [f64]) {
+        for (d, ex) in dy.iter_mut().zip(&self.modes[mode.index].flow) {
+            *d = ex.eval(t, y);
+        }
+    }
+
+    fn guards(&self, mode: &AutomatonMode, guards: &mut Vec<Guard>) {
+        guards.clone_from(&self.modes[mode.index].guards);
+    }
+
+    fn eval_guards(&self, mode: &AutomatonMode, t: f64, y: &[f64], g: &mut [f64]) {
+        for (gi, &e) in g.iter_mut().zip(&self.modes[mode.index].guarded) {
+            if let Some((ex, _)) = &self.edges[e].guard {
+                *gi = ex.eval(t, y);
+            }
+        }
+    }
+
+    fn time_event(&self, mode: &AutomatonMode, _t: f64) -> Option<f64> {
+        let m = &self.modes[mode.index];
+        m.timed.iter().map(|&e| self.instant(mode, e)).reduce(f64::min)
+    }
+
+    fn jump(&self, mode: &AutomatonMode, cause: Cause<'_>, t: f64, y: &mut [f64]) -> AutomatonMode {
+        match self.chosen(mode, cause, t) {
+            Some(e) => self.take(mode, e, t, y),
+            // Unreachable by the engine's contract; staying put is harmless.
+            None => mode.clone(),
+        }
+    }
+
+    fn label(&self, from: &AutomatonMode, _to: &AutomatonMode, cause: Cause<'_>, t: f64) -> Option<Cow<'static, str>> {
+        let edge = self.chosen(from, cause, t)?;
+        Some(Cow::Owned(self.edges[edge].name.clone()))
+    }
+}

@@ -1,0 +1,320 @@
+//! The JSON form of an automaton and its validation. Every error names the
+//! place (`modes[1].flow.v`, `edges[0].guard`, …) and, for expressions, the
+//! position in the expression; the loader never panics.
+
+use super::expr::{is_identifier, is_reserved, Expr, Names, Slot};
+use super::{Automaton, Edge, Mode, Timing};
+use crate::model::{Direction, Guard, GuardKind};
+use serde::Deserialize;
+use std::collections::{BTreeMap, HashMap};
+use std::sync::Arc;
+
+/// The fields of a `"model": "automaton"` scenario.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct AutomatonFields {
+    /// Continuous variables, in state order.
+    pub variables: Vec<VariableSpec>,
+    /// Named constants usable in every expression.
+    #[serde(default)]
+    pub parameters: BTreeMap<String, f64>,
+    /// The modes.
+    pub modes: Vec<ModeSpec>,
+    /// The edges.
+    #[serde(default)]
+    pub edges: Vec<EdgeSpec>,
+    /// Name of the initial mode.
+    pub initial_mode: String,
+}
+
+/// A variable and its initial value.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct VariableSpec {
+    /// Its name.
+    pub name: String,
+    /// Its value at `t0`.
+    pub init: f64,
+}
+
+/// A mode: its name and one flow expression per variable.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ModeSpec {
+    /// Its name.
+    pub name: String,
+    /// `{variable: expression}` for `d variable / dt`.
+    pub flow: BTreeMap<String, String>,
+}
+
+/// How a guard triggers.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum KindName {
+    /// Jump set `g ≥ 0`.
+    JumpSet,
+    /// Crossing from `g < 0` to `g > 0`.
+    Rising,
+    /// Crossing from `g > 0` to `g < 0`.
+    Falling,
+    /// Either crossing.
+    Either,
+}
+
+/// An edge: a guard with its kind, or a time event; and resets.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct EdgeSpec {
+    /// A name for the event log (default `from->to`).
+    #[serde(default)]
+    pub name: Option<String>,
+    /// Source mode.
+    pub from: String,
+    /// Target mode.
+    pub to: String,
+    /// The guard expression `g(t, y)`.
+    #[serde(default)]
+    pub guard: Option<String>,
+    /// How the guard triggers (default `jump_set`).
+    #[serde(default)]
+    pub kind: Option<KindName>,
+    /// A time event this long after entry into `from` (parameters only).
+    #[serde(default)]
+    pub after: Option<String>,
+    /// A periodic time event with this period from entry (parameters only).
+    #[serde(default)]
+    pub every: Option<String>,
+    /// `{variable: expression}` assignments, all evaluated on `y(t⁻)`.
+    #[serde(default)]
+    pub reset: BTreeMap<String, String>,
+    /// Higher fires first when several edges are enabled at once (default 0).
+    #[serde(default)]
+    pub priority: i64,
+}
+
+/// A validation error: `(field path, message)`.
+pub type FieldError = (String, String);
+
+struct Scope<'a> {
+    variables: &'a HashMap<&'a str, usize>,
+    parameters: &'a BTreeMap<String, f64>,
+    allow_state: bool,
+}
+
+impl Names for Scope<'_> {
+    fn resolve(&self, name: &str) -> Option<Slot> {
+        if name == "t" {
+            return self.allow_state.then_some(Slot::Time);
+        }
+        if let Some(&v) = self.parameters.get(name) {
+            return Some(Slot::Const(v));
+        }
+        if self.allow_state {
+            self.variables.get(name).map(|&i| Slot::State(i))
+        } else {
+            None
+        }
+    }
+}
+
+fn compile(text: &str, scope: &Scope<'_>, field: String) -> Result<Expr, FieldError> {
+    Expr::compile(text, scope).map_err(|e| (field, format!("{e} in `{text}`")))
+}
+
+fn check_name(name: &str, field: String, what: &str) -> Result<(), FieldError> {
+    if !is_identifier(name) {
+        return Err((
+            field,
+            format!("{what} `{name}` is not a name (letters, digits and _, not starting with a digit)"),
+        ));
+    }
+    if is_reserved(name) {
+        return Err((
+            field,
+            format!("{what} `{name}` is reserved: it means the time, a function or a constant in expressions"),
+        ));
+    }
+    Ok(())
+}
+
+impl AutomatonFields {
+    /// Validates and compiles the automaton.
+    pub fn validate(self) -> Result<Automaton, FieldError> {
+        if self.variables.is_empty() {
+            return Err(("variables".into(), "must hold at least one variable".into()));
+        }
+        let mut variables: HashMap<&str, usize> = HashMap::new();
+        for (i, v) in self.variables.iter().enumerate() {
+            check_name(&v.name, format!("variables[{i}].name"), "variable")?;
+            if variables.insert(v.name.as_str(), i).is_some() {
+                return Err((
+                    format!("variables[{i}].name"),
+                    format!("duplicate variable `{}`", v.name),
+                ));
+            }
+            if !v.init.is_finite() {
+                return Err((
+                    format!("variables[{i}].init"),
+                    format!("must be finite, found {}", v.init),
+                ));
+            }
+        }
+        for (name, value) in &self.parameters {
+            check_name(name, format!("parameters.{name}"), "parameter")?;
+            if variables.contains_key(name.as_str()) {
+                return Err((
+                    format!("parameters.{name}"),
+                    format!("`{name}` is both a variable and a parameter"),
+                ));
+            }
+            if !value.is_finite() {
+                return Err((format!("parameters.{name}"), format!("must be finite, found {value}")));
+            }
+        }
+        let scope = Scope {
+            variables: &variables,
+            parameters: &self.parameters,
+            allow_state: true,
+        };
+        let constants = Scope {
+            variables: &variables,
+            parameters: &self.parameters,
+            allow_state: false,
+        };
+        if self.modes.is_empty() {
+            return Err(("modes".into(), "must hold at least one mode".into()));
+        }
+        let mut mode_index: HashMap<&str, usize> = HashMap::new();
+        let mut modes = Vec::with_capacity(self.modes.len());
+        for (m, spec) in self.modes.iter().enumerate() {
+            if spec.name.is_empty() {
+                return Err((format!("modes[{m}].name"), "must not be empty".into()));
+            }
+            if mode_index.insert(spec.name.as_str(), m).is_some() {
+                return Err((format!("modes[{m}].name"), format!("duplicate mode `{}`", spec.name)));
+            }
+            for var in spec.flow.keys() {
+                if !variables.contains_key(var.as_str()) {
+                    return Err((
+                        format!("modes[{m}].flow.{var}"),
+                        format!("unknown variable `{var}` in mode `{}`", spec.name),
+                    ));
+                }
+            }
+            let mut flow = Vec::with_capacity(self.variables.len());
+            for v in &self.variables {
+                let Some(text) = spec.flow.get(&v.name) else {
+                    return Err((
+                        format!("modes[{m}].flow"),
+                        format!("mode `{}` has no flow for variable `{}`", spec.name, v.name),
+                    ));
+                };
+                flow.push(compile(text, &scope, format!("modes[{m}].flow.{}", v.name))?);
+            }
+            modes.push(Mode {
+                name: Arc::from(spec.name.as_str()),
+                flow,
+                guarded: Vec::new(),
+                guards: Vec::new(),
+                timed: Vec::new(),
+            });
+        }
+        let mut edges = Vec::with_capacity(self.edges.len());
+        for (k, spec) in self.edges.iter().enumerate() {
+            let field = |f: &str| format!("edges[{k}].{f}");
+            let from = *mode_index.get(spec.from.as_str()).ok_or_else(|| {
+                (
+                    field("from"),
+                    format!("edge to or from an unknown mode `{}`", spec.from),
+                )
+            })?;
+            let to = *mode_index
+                .get(spec.to.as_str())
+                .ok_or_else(|| (field("to"), format!("edge to an unknown mode `{}`", spec.to)))?;
+            let name = spec
+                .name
+                .clone()
+                .unwrap_or_else(|| format!("{}->{}", spec.from, spec.to));
+            let triggers = [spec.guard.is_some(), spec.after.is_some(), spec.every.is_some()];
+            if triggers.iter().filter(|&&b| b).count() != 1 {
+                return Err((
+                    field("guard"),
+                    "each edge needs exactly one of `guard`, `after` and `every`".into(),
+                ));
+            }
+            if spec.kind.is_some() && spec.guard.is_none() {
+                return Err((field("kind"), "`kind` applies only to an edge with a `guard`".into()));
+            }
+            let guard = match &spec.guard {
+                Some(text) => {
+                    let kind = match spec.kind.unwrap_or(KindName::JumpSet) {
+                        KindName::JumpSet => GuardKind::JumpSet,
+                        KindName::Rising => GuardKind::Crossing(Direction::Rising),
+                        KindName::Falling => GuardKind::Crossing(Direction::Falling),
+                        KindName::Either => GuardKind::Crossing(Direction::Either),
+                    };
+                    Some((compile(text, &scope, field("guard"))?, kind))
+                }
+                None => None,
+            };
+            let constant = |text: &str, f: &str| -> Result<f64, FieldError> {
+                let ex = compile(text, &constants, field(f))?;
+                let v = ex.eval(0.0, &[]);
+                if v.is_finite() && v > 0.0 {
+                    Ok(v)
+                } else {
+                    Err((
+                        field(f),
+                        format!("must evaluate to a finite number > 0, found {v} from `{text}`"),
+                    ))
+                }
+            };
+            let timing = match (&spec.after, &spec.every) {
+                (Some(a), _) => Some(Timing::After(constant(a, "after")?)),
+                (_, Some(e)) => Some(Timing::Every(constant(e, "every")?)),
+                _ => None,
+            };
+            let mut reset = Vec::with_capacity(spec.reset.len());
+            for (var, text) in &spec.reset {
+                let Some(&i) = variables.get(var.as_str()) else {
+                    return Err((
+                        format!("edges[{k}].reset.{var}"),
+                        format!("reset of an unknown variable `{var}`"),
+                    ));
+                };
+                reset.push((i, compile(text, &scope, format!("edges[{k}].reset.{var}"))?));
+            }
+            if let Some((_, kind)) = &guard {
+                modes[from].guarded.push(k);
+                modes[from].guards.push(Guard {
+                    name: name.clone().into(),
+                    kind: *kind,
+                });
+            } else {
+                modes[from].timed.push(k);
+            }
+            edges.push(Edge {
+                name,
+                from,
+                to,
+                guard,
+                timing,
+                reset,
+                priority: spec.priority,
+            });
+        }
+        let initial = *mode_index.get(self.initial_mode.as_str()).ok_or_else(|| {
+            (
+                "initial_mode".to_string(),
+                format!("unknown mode `{}`", self.initial_mode),
+            )
+        })?;
+        Ok(Automaton {
+            variables: self.variables.iter().map(|v| v.name.clone()).collect(),
+            init: self.variables.iter().map(|v| v.init).collect(),
+            modes,
+            edges,
+            initial,
+        })
+    }
+}

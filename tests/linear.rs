@@ -1,0 +1,114 @@
+//! The linear supervisor of the appendix (MODEL.md section 9).
+
+use hybridsim::linear::{place, spectral_abscissa, LinearSupervisor};
+use hybridsim::scenario::{parse, ModelSetup};
+use hybridsim::{simulate, Outcome, Trace};
+use nalgebra::{DMatrix, DVector};
+use serde_json::{json, Value};
+use std::path::Path;
+
+fn doc() -> Value {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("models/linear-supervisor.json");
+    serde_json::from_slice(&std::fs::read(path).unwrap()).unwrap()
+}
+
+fn run(d: &Value) -> (LinearSupervisor, Trace<hybridsim::linear::LinearMode>) {
+    let s = parse(Path::new("linear.json"), &serde_json::to_vec(d).unwrap()).unwrap();
+    let ModelSetup::Linear(l) = &s.setup else {
+        panic!("not linear")
+    };
+    let (model, y0, mode0) = &**l;
+    let trace = simulate(model, mode0.clone(), 0.0, y0, s.t_end, &s.options).unwrap();
+    (model.clone(), trace)
+}
+
+#[test]
+fn switching_stops_in_finite_time_and_the_state_goes_to_zero() {
+    let d = doc();
+    let (model, trace) = run(&d);
+    assert!(matches!(trace.outcome, Outcome::Completed { .. }));
+    assert!(!trace.events.is_empty());
+    let last = trace.events.last().unwrap().t;
+    assert!(last < 10.0, "last switch at {last} of 30");
+    assert_eq!(trace.mode_final.index, model.p_true, "σ settles on p*");
+    let n = model.n();
+    let norm = trace.y_final[..n].iter().map(|v| v * v).sum::<f64>().sqrt();
+    assert!(norm < 1e-6, "|x(30)| = {norm}");
+}
+
+#[test]
+fn observer_error_of_the_true_candidate_is_the_matrix_exponential() {
+    let mut d = doc();
+    d["solver"] = json!({"rtol": 1e-12, "atol": 1e-14});
+    let (model, trace) = run(&d);
+    let n = model.n();
+    let star = &model.candidates[model.p_true];
+    let i = model.obs(model.p_true);
+    let tr = &trace.trajectory;
+    let error = |k: usize| {
+        let y = tr.y_at(k);
+        DVector::from_iterator(n, (0..n).map(|j| y[i + j] - y[j]))
+    };
+    let e0 = error(0);
+    let mut worst: f64 = 0.0;
+    for k in 0..tr.len() {
+        let want = (&star.observer * tr.t[k]).exp() * &e0;
+        // The error is a difference of two integrated states: compare while it
+        // is well above their resolution, rtol·|x|.
+        if want.norm() < 1e-3 * e0.norm() {
+            break;
+        }
+        worst = worst.max((error(k) - &want).norm() / want.norm());
+    }
+    assert!(worst <= 1e-8, "relative deviation {worst:e}");
+}
+
+#[test]
+fn pole_placement_gives_the_requested_poles() {
+    let a = DMatrix::from_row_slice(2, 2, &[0.0, 1.0, 2.0, 0.0]);
+    let b = DMatrix::from_row_slice(2, 1, &[0.0, 0.5]);
+    let f = place(&a, &b, &[-1.0, -2.0]).unwrap();
+    let closed = &a + &b * &f;
+    let mut eig: Vec<f64> = closed.complex_eigenvalues().iter().map(|z| z.re).collect();
+    eig.sort_by(f64::total_cmp);
+    assert!((eig[0] + 2.0).abs() < 1e-12 && (eig[1] + 1.0).abs() < 1e-12, "{eig:?}");
+    assert!(spectral_abscissa(&closed) < 0.0);
+}
+
+#[test]
+fn hurwitz_check_rejects_an_unstable_observer_naming_the_candidate() {
+    let mut d = doc();
+    let c = d["candidates"][2].as_object_mut().unwrap();
+    c.remove("observer_poles");
+    c.insert("K".into(), json!([[1.0], [0.0]]));
+    let e = parse(Path::new("linear.json"), &serde_json::to_vec(&d).unwrap()).unwrap_err();
+    assert_eq!(e.field.as_deref(), Some("candidates[2].K"));
+    assert!(
+        e.message.contains("candidate `a0.5_b2`: A + K C is not Hurwitz"),
+        "{}",
+        e.message
+    );
+}
+
+#[test]
+fn hurwitz_check_rejects_an_unstable_controller_naming_the_candidate() {
+    let mut d = doc();
+    let c = d["candidates"][0].as_object_mut().unwrap();
+    c.remove("controller_poles");
+    c.insert("F".into(), json!([[0.0, 0.0]]));
+    let e = parse(Path::new("linear.json"), &serde_json::to_vec(&d).unwrap()).unwrap_err();
+    assert_eq!(e.field.as_deref(), Some("candidates[0].F"));
+    assert!(
+        e.message.contains("candidate `a1_b1`: A + B F is not Hurwitz"),
+        "{}",
+        e.message
+    );
+}
+
+#[test]
+fn unknown_true_candidate_is_bad_input() {
+    let mut d = doc();
+    d["p_true"] = json!("nobody");
+    let e = parse(Path::new("linear.json"), &serde_json::to_vec(&d).unwrap()).unwrap_err();
+    assert_eq!(e.field.as_deref(), Some("p_true"));
+}
