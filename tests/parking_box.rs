@@ -51,7 +51,7 @@ fn assert_minimizer(c: &Coefficients) -> [f64; 2] {
     );
     assert_eq!(v, value(c, p));
     let grid = brute_force(c, BOX);
-    assert!(v <= grid + 1e-12 * (1.0 + grid.abs()), "exact {v} > grid {grid}");
+    assert!(v <= grid + 1e-12, "exact {v} > grid {grid}");
     p
 }
 
