@@ -182,7 +182,7 @@ pub fn svg(robots: &[Robot<'_>], t_end: f64, seconds: f64, frames: usize, title:
         );
     }
     // Time bar.
-    let bar = w - 2.0 * pad - 200.0;
+    let bar = w - 2.0 * pad - 380.0;
     let _ = writeln!(
         s,
         "<rect x=\"{x}\" y=\"{y}\" width=\"{bar}\" height=\"8\" fill=\"#eee\"/><rect x=\"{x}\" y=\"{y}\" width=\"0\" height=\"8\" fill=\"#555\"><animate attributeName=\"width\" values=\"0;{bar}\" dur=\"{seconds}s\" repeatCount=\"indefinite\"/></rect>",
@@ -191,7 +191,7 @@ pub fn svg(robots: &[Robot<'_>], t_end: f64, seconds: f64, frames: usize, title:
     );
     let _ = writeln!(
         s,
-        r#"<text x="{}" y="{}" font-family="sans-serif" font-size="13">t = 0</text><text x="{}" y="{}" font-family="sans-serif" font-size="13">t = {t_end}</text>"#,
+        r#"<text x="{}" y="{}" font-family="sans-serif" font-size="13">t = 0</text><text x="{}" y="{}" font-family="sans-serif" font-size="13">t = {t_end} (the bar runs as √t)</text>"#,
         pad + 150.0,
         56.0,
         pad + 210.0 + bar,
