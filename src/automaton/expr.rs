@@ -1,7 +1,8 @@
 //! Expressions of JSON automata: checked with positions, parsed once with
 //! `exmex`, and evaluated on the state slice without allocation (exmex's
-//! `FlatEx` evaluates on a stack buffer; the values of its variables are
-//! gathered into a fixed array here).
+//! `FlatEx` evaluates on a stack buffer of 32 operands — a longer expression
+//! allocates on each evaluation —; the values of its variables are gathered
+//! into a fixed array here).
 
 use exmex::prelude::*;
 use std::fmt;
