@@ -99,20 +99,6 @@ impl LinearSupervisor {
     pub fn hysteresis(&self, index: usize, y: &[f64]) -> f64 {
         y[self.perf(index)] - y[self.perf(self.argmin(y))] - self.h
     }
-
-    /// The output error `e_p = C_p x_p − y` into `out` (length k).
-    pub fn output_error(&self, p: usize, y: &[f64], out: &mut [f64]) {
-        let n = self.n();
-        let star = &self.candidates[self.p_true];
-        let cand = &self.candidates[p];
-        out.iter_mut().for_each(|v| *v = 0.0);
-        mat_vec_add(&cand.c, &y[self.obs(p)..self.obs(p) + n], out);
-        let mut plant_out = [0.0; MAX_IO];
-        mat_vec_add(&star.c, &y[..n], &mut plant_out[..star.c.nrows()]);
-        for (o, v) in out.iter_mut().zip(&plant_out) {
-            *o -= v;
-        }
-    }
 }
 
 impl HybridModel for LinearSupervisor {

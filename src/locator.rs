@@ -240,6 +240,7 @@ impl Locator {
                         lo: (self.taus[k - 1], g_prev),
                         hi: (self.taus[k], g_k),
                         target: side_k,
+                        root: None,
                     });
                     break;
                 }
@@ -262,6 +263,7 @@ impl Locator {
                                 lo: (self.taus[k - 1], g_prev),
                                 hi: (t_v, g_v),
                                 target: side_v,
+                                root: None,
                             });
                             break;
                         }
@@ -271,6 +273,7 @@ impl Locator {
                                 lo: (t_v, g_v),
                                 hi: (self.taus[k], g_k),
                                 target: side_k,
+                                root: None,
                             });
                             break;
                         }
@@ -293,25 +296,25 @@ impl Locator {
         self.brackets
             .sort_by(|a, b| a.lo.0.total_cmp(&b.lo.0).then(a.guard.cmp(&b.guard)));
         let tol = Self::time_tolerance(t_a, t_b);
-        let mut roots: Vec<(usize, f64)> = Vec::with_capacity(self.brackets.len());
         let mut earliest = f64::INFINITY;
-        let brackets = std::mem::take(&mut self.brackets);
-        for b in &brackets {
+        // Taken out for the duration so that `refine` can borrow `self`.
+        let mut brackets = std::mem::take(&mut self.brackets);
+        for b in brackets.iter_mut() {
             if b.lo.0 > earliest + tol {
                 break;
             }
             let t_i = self.refine(set.kinds[b.guard], b, tol, &mut eval)?;
             earliest = earliest.min(t_i);
-            roots.push((b.guard, t_i));
+            b.root = Some(t_i);
         }
-        self.brackets = brackets;
         let mut t_event = earliest;
-        for &(i, t_i) in &roots {
-            if t_i <= earliest + tol {
-                self.fired.push(i);
+        for b in &brackets {
+            if let Some(t_i) = b.root.filter(|&t_i| t_i <= earliest + tol) {
+                self.fired.push(b.guard);
                 t_event = t_event.max(t_i);
             }
         }
+        self.brackets = brackets;
         self.fired.sort_unstable();
         Ok(Search::Event { t: t_event })
     }
@@ -381,6 +384,7 @@ impl Locator {
             lo: (lo, g_lo),
             hi: (hi, g_hi),
             target,
+            ..
         } = *b;
         // The bracket is tracked here, independently of the root finder's
         // own state: `near` is on the old side, `far` on the target side.
@@ -482,6 +486,8 @@ struct Bracket {
     lo: (f64, f64),
     hi: (f64, f64),
     target: Side,
+    /// The refined far end, once refined.
+    root: Option<f64>,
 }
 
 /// Stops the root finder on the width of the tracked bracket alone.

@@ -46,7 +46,14 @@ pub fn run_scenario(scenario: &Scenario) -> Result<Report, SetupError> {
     let (t0, t_end, opts) = (scenario.t0, scenario.t_end, &scenario.options);
     Ok(match &scenario.setup {
         ModelSetup::BouncingBall { model, x0 } => {
-            let trace = simulate(model, crate::scenario::ball_mode0(), t0, x0, t_end, opts)?;
+            let trace = simulate(
+                model,
+                crate::models::bouncing_ball::BallMode::Flight,
+                t0,
+                x0,
+                t_end,
+                opts,
+            )?;
             build(scenario, &trace, &names)
         }
         ModelSetup::Thermostat { model, x0, mode0 } => {

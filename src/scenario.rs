@@ -6,7 +6,6 @@
 //! ([`EventOptions`]), `"output"` ([`OutputOptions`]). Every other field
 //! belongs to the model. Unknown fields are errors.
 
-use crate::models::bouncing_ball::BallMode;
 use crate::models::{BouncingBall, Heater, Thermostat};
 use crate::options::{EventOptions, OptionsError, OutputOptions, SimOptions, StepControl, Tolerance};
 use crate::parking::config::{BoxSetup, ParkingFields, ParkingSetup, Validated};
@@ -429,9 +428,4 @@ fn check_state(x0: &[f64], dim: usize, layout: &str) -> Result<(), (String, Stri
         return Err((format!("x0[{i}]"), format!("must be finite, found {}", x0[i])));
     }
     Ok(())
-}
-
-/// The initial mode of the ball (it has one).
-pub fn ball_mode0() -> BallMode {
-    BallMode::Flight
 }

@@ -246,18 +246,10 @@ const PARKING: &str = r#"{"model": "parking", "regulation": "exact",
 
 #[test]
 fn parking_template_is_valid() {
-    let (code, stderr, _) = {
-        let dir = scratch("parking-ok");
-        let file = dir.join("scenario.json");
-        std::fs::write(&file, PARKING).unwrap();
-        let out = run(&["run", file.to_str().unwrap()]);
-        (
-            out.status.code(),
-            String::from_utf8_lossy(&out.stderr).into_owned(),
-            file,
-        )
-    };
-    assert_eq!(code, Some(0), "{stderr}");
+    let file = scratch("parking-ok").join("scenario.json");
+    std::fs::write(&file, PARKING).unwrap();
+    let out = run(&["run", file.to_str().unwrap()]);
+    assert_eq!(out.status.code(), Some(0), "{}", String::from_utf8_lossy(&out.stderr));
 }
 
 #[test]

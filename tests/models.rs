@@ -2,9 +2,9 @@
 
 mod common;
 
-use common::options;
+use common::{options, ROOM};
 use hybridsim::models::bouncing_ball::BallMode;
-use hybridsim::models::{BouncingBall, Heater, Thermostat};
+use hybridsim::models::{BouncingBall, Heater};
 use hybridsim::{simulate, Outcome};
 
 const BALL: BouncingBall = BouncingBall {
@@ -67,14 +67,6 @@ fn bouncing_ball_rebounds_with_the_restitution() {
         assert_eq!(e.y_plus[0], e.y_minus[0]);
     }
 }
-
-const ROOM: Thermostat = Thermostat {
-    rate: 0.5,
-    ambient: 10.0,
-    heater: 30.0,
-    low: 18.0,
-    high: 22.0,
-};
 
 #[test]
 fn thermostat_switching_times_match_the_closed_form() {

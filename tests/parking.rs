@@ -265,6 +265,22 @@ fn tail(trace: &Trace<SupervisorMode>) -> Vec<usize> {
         .collect()
 }
 
+/// Largest relative deviation of `r_σ` after the last event from the closed
+/// form `r(t) = closed(r(T), t − T)`, T the first sample of the tail.
+fn tail_deviation(model: &GridSupervisor, trace: &Trace<SupervisorMode>, closed: impl Fn(f64, f64) -> f64) -> f64 {
+    let sigma = trace.mode_final.index;
+    let tr = &trace.trajectory;
+    let idx = tail(trace);
+    let r = |k: usize| model.estimate(tr.y_at(k), sigma).r();
+    let (t_0, r_0) = (tr.t[idx[0]], r(idx[0]));
+    idx.iter()
+        .map(|&k| {
+            let want = closed(r_0, tr.t[k] - t_0);
+            (r(k) - want).abs() / want
+        })
+        .fold(0.0, f64::max)
+}
+
 #[test]
 fn theorem_1_switching_stops_and_r_sigma_follows_equation_23() {
     let t_end = 100.0;
@@ -273,16 +289,7 @@ fn theorem_1_switching_stops_and_r_sigma_follows_equation_23() {
     let sw = switches(&trace);
     let t_last = trace.events[*sw.last().unwrap()].t;
     assert!(t_last < 0.2 * t_end, "last switch at {t_last}");
-    let sigma = trace.mode_final.index;
-    let tr = &trace.trajectory;
-    let idx = tail(&trace);
-    let r = |k: usize| p.model.estimate(tr.y_at(k), sigma).r();
-    let (t_0, r_0) = (tr.t[idx[0]], r(idx[0]));
-    let mut worst: f64 = 0.0;
-    for &k in &idx {
-        let want = r_0 / (r_0 * (tr.t[k] - t_0) + 1.0);
-        worst = worst.max((r(k) - want).abs() / want);
-    }
+    let worst = tail_deviation(&p.model, &trace, |r_0, dt| r_0 / (r_0 * dt + 1.0));
     assert!(worst <= 1e-7, "r_σ deviates from (23) by {worst:e}");
 }
 
@@ -308,16 +315,7 @@ fn theorem_5_practical_regulation_r_sigma_follows_equation_28() {
     let s = parking("parking-practical.json", json!({"t_end": 40.0}));
     let (p, trace) = run_parking(&s);
     let r_star = 0.1;
-    let sigma = trace.mode_final.index;
-    let tr = &trace.trajectory;
-    let idx = tail(&trace);
-    let r = |k: usize| p.model.estimate(tr.y_at(k), sigma).r();
-    let (t_0, r_0) = (tr.t[idx[0]], r(idx[0]));
-    let mut worst: f64 = 0.0;
-    for &k in &idx {
-        let want = r_star + (r_0 - r_star) * (-(tr.t[k] - t_0)).exp();
-        worst = worst.max((r(k) - want).abs() / want);
-    }
+    let worst = tail_deviation(&p.model, &trace, |r_0, dt| r_star + (r_0 - r_star) * (-dt).exp());
     assert!(worst <= 1e-7, "r_σ deviates from (28) by {worst:e}");
 }
 

@@ -109,7 +109,7 @@ fn embedded_weights_have_order_4_but_not_5() {
 }
 
 #[test]
-fn dense_weights_vanish_at_the_step_ends() {
+fn dense_weights_sum_to_zero() {
     // y(θ) = y0 + θ(...) makes D enter with a factor θ²(1−θ)², so D only
     // has to be consistent: Σ d_s = 0 keeps the interpolant exact for y' = const.
     let sum: f64 = D.iter().sum();

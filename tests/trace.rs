@@ -3,19 +3,11 @@
 
 mod common;
 
-use common::options;
+use common::{options, ROOM};
 use hybridsim::models::bouncing_ball::BallMode;
-use hybridsim::models::{BouncingBall, Heater, Thermostat};
+use hybridsim::models::{BouncingBall, Heater};
 use hybridsim::trace::SampleKind;
 use hybridsim::{simulate, Outcome, Trace};
-
-const ROOM: Thermostat = Thermostat {
-    rate: 0.5,
-    ambient: 10.0,
-    heater: 30.0,
-    low: 18.0,
-    high: 22.0,
-};
 
 fn with_grid(dt: f64) -> hybridsim::SimOptions {
     let mut o = options(1e-9, 1e-11);

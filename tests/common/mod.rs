@@ -136,3 +136,12 @@ pub fn box_scenario(
     let b = (**b).clone();
     (s, b)
 }
+
+/// The thermostat of models/thermostat.json.
+pub const ROOM: hybridsim::models::Thermostat = hybridsim::models::Thermostat {
+    rate: 0.5,
+    ambient: 10.0,
+    heater: 30.0,
+    low: 18.0,
+    high: 22.0,
+};
