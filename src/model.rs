@@ -116,6 +116,36 @@ pub trait HybridModel {
     /// new mode and may overwrite `y` with `y(t⁺)`.
     fn jump(&self, mode: &Self::Mode, cause: Cause<'_>, t: f64, y: &mut [f64]) -> Self::Mode;
 
+    /// The longest step the flow may take, whatever the error estimate
+    /// allows; the engine uses the smaller of this and the user's `h_max`.
+    /// A model needs it when components that decay below their absolute
+    /// tolerance still matter through a large factor: the error estimate
+    /// then stops constraining them, steps grow to the stability limit, and
+    /// an explicit method reproduces their decay rate badly (DP5 at
+    /// `h λ = −3` decays by 0.56 per step where `e^{−3}` is 0.05). Default:
+    /// none.
+    fn max_step(&self) -> Option<f64> {
+        None
+    }
+
+    /// Checks the model's own invariants right after the jump `from → to` at
+    /// `t`, with `y = y(t⁺)`. An `Err` stops the run with
+    /// [`crate::trace::SimError::Model`] carrying the message: a model uses it
+    /// to report that its state can no longer be trusted (for example lost
+    /// precision) instead of letting the run go on to a misleading outcome.
+    /// Default: no check.
+    fn after_jump(
+        &self,
+        from: &Self::Mode,
+        to: &Self::Mode,
+        cause: Cause<'_>,
+        t: f64,
+        y: &[f64],
+    ) -> Result<(), String> {
+        let _ = (from, to, cause, t, y);
+        Ok(())
+    }
+
     /// An optional model-level label for the jump `from → to` at `t` (such
     /// as `"switch"`), shown in the event log beside the engine's kind.
     /// Default: none.

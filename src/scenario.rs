@@ -7,7 +7,7 @@
 //! belongs to the model. Unknown fields are errors.
 
 use crate::models::{BouncingBall, Heater, Thermostat};
-use crate::options::{EventOptions, OptionsError, OutputOptions, SimOptions, StepControl, Tolerance};
+use crate::options::{EventOptions, OptionsError, OutputOptions, SimOptions, StepControl};
 use crate::parking::config::{BoxSetup, ParkingFields, ParkingSetup, Validated};
 use serde::de::DeserializeOwned;
 use serde::Deserialize;
@@ -110,10 +110,14 @@ impl ModelSetup {
             ModelSetup::Parking(p) => {
                 let n = p.model.n();
                 let mut names: Vec<String> = ["x1", "x2", "theta"].iter().map(|s| s.to_string()).collect();
+                // Linear form, then (after `change_of_variables`) log form.
                 for k in 0..n {
-                    names.extend([format!("ex_p{k}"), format!("ey_p{k}"), format!("ez_p{k}")]);
+                    names.extend(["x", "y", "z"].map(|c| format!("e{c}|e{c}hat_p{k}")));
                 }
-                names.extend((0..n).map(|k| format!("pibar_p{k}")));
+                names.extend((0..n).map(|k| format!("pibar|v_p{k}")));
+                if p.model.circle().is_some() {
+                    names.extend(["R_minus_r_star".to_string(), "z".to_string()]);
+                }
                 return names;
             }
             ModelSetup::Automaton(a) => return a.variables.clone(),
@@ -126,25 +130,35 @@ impl ModelSetup {
                 names.extend(model.candidates.iter().map(|c| format!("pi_{}", c.name)));
                 return names;
             }
-            ModelSetup::ParkingBox(_) => &[
-                "x1",
-                "x2",
-                "theta",
-                "xhat1_minus_x",
-                "xhat2",
-                "xhat3",
-                "yhat1_minus_y",
-                "yhat2",
-                "zhat1_minus_z",
-                "zhat2",
-                "zhat3",
-                "pibar0",
-                "pibar1",
-                "pibar2",
-                "pibar11",
-                "pibar12",
-                "pibar22",
-            ],
+            ModelSetup::ParkingBox(p) => {
+                // S0..S7 hold the coefficient form, then the minimum form
+                // (the event `change_of_variables` marks the change).
+                let mut names: Vec<String> = [
+                    "x1",
+                    "x2",
+                    "theta",
+                    "xhat2",
+                    "xhat3",
+                    "yhat2",
+                    "zhat2",
+                    "zhat3",
+                    "bbar1|mubar",
+                    "bbar2|ell",
+                    "Hbar11|u1",
+                    "Hbar12|u2",
+                    "Hbar22|s",
+                    "0|N11",
+                    "0|N12",
+                    "0|N22",
+                ]
+                .iter()
+                .map(|s| s.to_string())
+                .collect();
+                if p.model.circle().is_some() {
+                    names.extend(["R_minus_r_star".to_string(), "z".to_string()]);
+                }
+                return names;
+            }
         };
         names.iter().map(|s| s.to_string()).collect()
     }
@@ -306,24 +320,6 @@ pub fn parse(file: &Path, bytes: &[u8]) -> Result<Scenario, ScenarioError> {
         }
     };
     let dim = setup.dim();
-    let mut options = options;
-    // π̄_p ≥ π0 never decays: give the performance components an absolute
-    // tolerance on their own scale (MODEL.md section 8), unless the user gave
-    // one per component.
-    let perf: Option<(f64, Vec<usize>)> = match &setup {
-        ModelSetup::Parking(p) => Some((p.pi0, (0..p.model.n()).map(|k| p.model.perf(k)).collect())),
-        ModelSetup::ParkingBox(p) => Some((p.pi0, (0..6).map(|m| crate::parking::shared::PI + m).collect())),
-        _ => None,
-    };
-    if let (Some((pi0, idx)), Tolerance::Scalar(atol)) = (perf, &options.step.atol) {
-        let mut per = vec![*atol; dim];
-        if pi0 > 0.0 {
-            for i in idx {
-                per[i] = atol * pi0;
-            }
-        }
-        options.step.atol = Tolerance::PerComponent(per);
-    }
     let section = |name: &str, r: Result<(), OptionsError>| {
         r.map_err(|e| {
             let field = match &e {

@@ -76,7 +76,11 @@ pub fn simulate<M: HybridModel>(
             value: y0[component],
         });
     }
-    let stepper = Dopri5::new(dim, &options.step, t_end - t0)?;
+    let mut step = options.step.clone();
+    if let Some(h) = model.max_step().filter(|h| h.is_finite() && *h > 0.0) {
+        step.h_max = Some(step.h_max.map_or(h, |user| user.min(h)));
+    }
+    let stepper = Dopri5::new(dim, &step, t_end - t0)?;
     let run = Run {
         model,
         options,
@@ -379,6 +383,9 @@ impl<'a, M: HybridModel> Run<'a, M> {
         let to = self.model.jump(&self.mode, cause, self.t, &mut self.y);
         if let Some(component) = self.y.iter().position(|v| !v.is_finite()) {
             return Err(SimError::NonFiniteReset { t: self.t, component }.into());
+        }
+        if let Err(message) = self.model.after_jump(&self.mode, &to, cause, self.t, &self.y) {
+            return Err(SimError::Model { t: self.t, message }.into());
         }
         self.trajectory.push(self.t, self.j, SampleKind::PreJump, &y_minus);
         self.trajectory.push(self.t, self.j + 1, SampleKind::PostJump, &self.y);

@@ -193,6 +193,15 @@ pub enum SimError {
         /// Requested instant.
         t_event: f64,
     },
+    /// The model found its own invariants violated right after a jump
+    /// ([`crate::model::HybridModel::after_jump`]).
+    #[error("the model stopped the run at t = {t}: {message}")]
+    Model {
+        /// Time of the jump.
+        t: f64,
+        /// The model's explanation.
+        message: String,
+    },
     /// The jump limit of the run was reached.
     #[error("jump limit of {jumps} jumps reached at t = {t}")]
     JumpLimit {

@@ -328,7 +328,17 @@ fn golden_run_of_the_exact_parking_scenario() {
     let out = run(&["run", repo("models/parking-exact.json").to_str().unwrap(), "--json"]);
     assert_eq!(out.status.code(), Some(0));
     let doc = json_of(&out);
-    let events = doc["events"].as_array().unwrap();
+    // The golden file predates the long-horizon representation; its change
+    // of variables is a jump of the simulation's coordinates, not an event of
+    // the paper's system, so it is left out of the comparison.
+    let events: Vec<Value> = doc["events"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|e| e["kind"] != "change_of_variables")
+        .cloned()
+        .collect();
+    let events = events.as_slice();
     let want = golden["events"].as_array().unwrap();
     let kinds = |v: &[Value]| {
         v.iter()

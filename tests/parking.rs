@@ -5,7 +5,7 @@ mod common;
 
 use common::{parking, run_parking, SplitMix};
 use hybridsim::parking::control::{brockett, candidate, f_p, g_p, Estimate};
-use hybridsim::parking::{GridSupervisor, SupervisorMode};
+use hybridsim::parking::{Form, GridSupervisor, SupervisorMode};
 use hybridsim::{Outcome, Trace};
 use serde_json::json;
 
@@ -109,7 +109,7 @@ fn paper_start(model: &GridSupervisor, y0: &[f64]) -> Vec<f64> {
     // x_p = x_i + e_p from the engine's initial state.
     let mut v = y0[..3].to_vec();
     for k in 0..model.n() {
-        let e = model.estimate(y0, k);
+        let e = model.estimate(Form::Linear, model.t0, y0, k);
         v.extend([e.x, e.y, e.z]);
     }
     v
@@ -161,7 +161,7 @@ fn error_coordinates_agree_with_the_paper_coordinates_at_every_event() {
     for (e, paper) in trace.events.iter().zip(&at_events) {
         let b = brockett(paper[0], paper[1], paper[2]);
         for k in 0..p.model.n() {
-            let engine = p.model.estimate(&e.y_minus, k);
+            let engine = p.model.estimate(e.from.form, e.t, &e.y_minus, k);
             let i = 3 + 3 * k;
             let d = [
                 engine.ex - (paper[i] - b.x),
@@ -178,16 +178,34 @@ fn error_coordinates_agree_with_the_paper_coordinates_at_every_event() {
     }
 }
 
+/// The form of the signals in force at sample `m`.
+fn form_at(trace: &Trace<SupervisorMode>, mode0: &SupervisorMode, m: usize) -> Form {
+    let j = trace.trajectory.j[m];
+    trace
+        .events
+        .iter()
+        .rev()
+        .find(|e| e.j < j)
+        .map_or(mode0.form, |e| e.to.form)
+}
+
 #[test]
 fn scaled_performance_signals_never_decrease() {
-    let s = parking("parking-exact.json", json!({}));
+    // π̄_p = e^{λt} π_p is nondecreasing: in both forms, across the change.
+    let s = parking("parking-exact.json", json!({"t_end": 60.0}));
     let (p, trace) = run_parking(&s);
     let tr = &trace.trajectory;
+    assert!(trace.events.iter().any(|e| e.to.form == Form::Log));
     for k in 0..p.model.n() {
-        let i = p.model.perf(k);
         for m in 1..tr.len() {
-            let (a, b) = (tr.y_at(m - 1)[i], tr.y_at(m)[i]);
-            assert!(b >= a, "π̄ of candidate {k} fell from {a} to {b} at t = {}", tr.t[m]);
+            let a = p.model.ln_pi_bar(form_at(&trace, &p.mode0, m - 1), tr.y_at(m - 1), k);
+            let b = p.model.ln_pi_bar(form_at(&trace, &p.mode0, m), tr.y_at(m), k);
+            // The change of variables itself may round ln π̄ by an ulp.
+            assert!(
+                b >= a - 4.0 * f64::EPSILON * a.abs(),
+                "ln π̄ of candidate {k} fell from {a} to {b} at t = {}",
+                tr.t[m]
+            );
         }
     }
 }
@@ -204,13 +222,15 @@ fn every_located_switch_has_a_zero_guard_at_its_left_limit() {
             continue;
         }
         let min = e.y_minus[p.model.perf(p.model.argmin(&e.y_minus))];
-        let before = p.model.hysteresis(e.from.index, &e.y_minus);
+        let before = p.model.hysteresis(e.from.form, e.from.index, &e.y_minus);
         assert!(before >= 0.0, "the jump set must hold at the event time");
-        assert!(
-            before / min <= 1e-9,
-            "guard {before:e} at the left limit, π min {min:e}"
-        );
-        let after = p.model.hysteresis(e.to.index, &e.y_plus);
+        // Relative to π: the guard is ln π_σ − ln((1 + h) min π) in log form.
+        let relative = match e.from.form {
+            Form::Linear => before / min,
+            Form::Log => before,
+        };
+        assert!(relative <= 1e-9, "guard {before:e} at the left limit, π min {min:e}");
+        let after = p.model.hysteresis(e.to.form, e.to.index, &e.y_plus);
         assert!(after < 0.0, "guard {after:e} right after the switch");
         checked += 1;
     }
@@ -271,7 +291,8 @@ fn tail_deviation(model: &GridSupervisor, trace: &Trace<SupervisorMode>, closed:
     let sigma = trace.mode_final.index;
     let tr = &trace.trajectory;
     let idx = tail(trace);
-    let r = |k: usize| model.estimate(tr.y_at(k), sigma).r();
+    let form = trace.mode_final.form;
+    let r = |k: usize| model.estimate(form, tr.t[k], tr.y_at(k), sigma).r();
     let (t_0, r_0) = (tr.t[idx[0]], r(idx[0]));
     idx.iter()
         .map(|&k| {

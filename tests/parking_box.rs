@@ -5,10 +5,11 @@ mod common;
 
 use common::{box_scenario, SplitMix};
 use hybridsim::model::{Cause, Guard, HybridModel};
+use hybridsim::parking::boxlog::Offset;
 use hybridsim::parking::boxmin::{minimize, value, Coefficients};
 use hybridsim::parking::control::{brockett, f_p, g_p};
 use hybridsim::parking::neighbourhood_entry;
-use hybridsim::parking::shared::{BoxMode, BoxSupervisor};
+use hybridsim::parking::shared::{BoxMode, BoxSupervisor, Representation};
 use hybridsim::{simulate, Outcome, Trace};
 use proptest::prelude::*;
 use serde_json::json;
@@ -125,23 +126,27 @@ struct WithFamily {
 }
 
 impl WithFamily {
+    fn base(&self) -> usize {
+        self.inner.dim()
+    }
     fn family(&self, k: usize) -> usize {
-        17 + 3 * k
+        self.base() + 3 * k
     }
     fn direct_pi(&self, k: usize) -> usize {
-        17 + 3 * self.ps.len() + k
+        self.base() + 3 * self.ps.len() + k
     }
 }
 
 impl HybridModel for WithFamily {
     type Mode = BoxMode;
     fn dim(&self) -> usize {
-        17 + 4 * self.ps.len()
+        self.base() + 4 * self.ps.len()
     }
     fn flow(&self, mode: &BoxMode, t: f64, y: &[f64], dy: &mut [f64]) {
-        self.inner.flow(mode, t, &y[..17], &mut dy[..17]);
+        let n = self.base();
+        self.inner.flow(mode, t, &y[..n], &mut dy[..n]);
         let b = brockett(y[0], y[1], y[2]);
-        let w = self.inner.control_at(mode, &y[..17], &b);
+        let w = self.inner.control_at(mode, t, &y[..n], &b);
         let (u, v) = (f_p(self.inner.p_true, w, b.q), g_p(self.inner.p_true, w));
         let scale = (self.inner.lambda * t).exp();
         for (k, &p) in self.ps.iter().enumerate() {
@@ -158,20 +163,24 @@ impl HybridModel for WithFamily {
         self.inner.guards(mode, guards)
     }
     fn eval_guards(&self, mode: &BoxMode, t: f64, y: &[f64], g: &mut [f64]) {
-        self.inner.eval_guards(mode, t, &y[..17], g)
+        self.inner.eval_guards(mode, t, &y[..self.base()], g)
     }
     fn time_event(&self, mode: &BoxMode, t: f64) -> Option<f64> {
         self.inner.time_event(mode, t)
     }
     fn jump(&self, mode: &BoxMode, cause: Cause<'_>, t: f64, y: &mut [f64]) -> BoxMode {
-        self.inner.jump(mode, cause, t, &mut y[..17])
+        let n = self.base();
+        self.inner.jump(mode, cause, t, &mut y[..n])
+    }
+    fn max_step(&self) -> Option<f64> {
+        self.inner.max_step()
     }
     fn label(&self, from: &BoxMode, to: &BoxMode, cause: Cause<'_>, t: f64) -> Option<std::borrow::Cow<'static, str>> {
         self.inner.label(from, to, cause, t)
     }
 }
 
-fn with_family_run(t_end: f64) -> (WithFamily, Trace<BoxMode>) {
+fn with_family_run(t_end: f64) -> (WithFamily, BoxMode, Trace<BoxMode>) {
     let (s, b) = box_scenario(
         "fig4-exact.json",
         json!({"estimator_init": "zero", "t_end": t_end, "solver": {"rtol": 1e-11, "atol": 1e-13}}),
@@ -186,33 +195,39 @@ fn with_family_run(t_end: f64) -> (WithFamily, Trace<BoxMode>) {
     };
     let mut y0 = b.y0.clone();
     for &p in &model.ps {
-        let e = b.model.estimate(&b.y0, p);
+        let e = b.model.estimate(0.0, &b.y0, p);
         y0.extend([e.ex, e.ey, e.ez]);
     }
     y0.extend(std::iter::repeat_n(b.pi0, model.ps.len()));
-    // The same tolerances for the added states: the errors' atol, and π0·atol for π̄.
-    let mut options = s.options.clone();
-    let hybridsim::Tolerance::PerComponent(atol) = &mut options.step.atol else {
-        panic!("per-component atol")
-    };
-    let (e_atol, pi_atol) = (atol[3], atol[11]);
-    atol.extend(std::iter::repeat_n(e_atol, 3 * model.ps.len()));
-    atol.extend(std::iter::repeat_n(pi_atol, model.ps.len()));
-    let trace = simulate(&model, b.mode0.clone(), 0.0, &y0, t_end, &options).unwrap();
+    let trace = simulate(&model, b.mode0.clone(), 0.0, &y0, t_end, &s.options).unwrap();
     assert!(matches!(trace.outcome, Outcome::Completed { .. }));
     assert!(trace.events.iter().any(|e| e.label.as_deref() == Some("switch")));
-    (model, trace)
+    assert!(
+        trace
+            .events
+            .iter()
+            .any(|e| e.to.representation == Representation::Minimum),
+        "the run should cover both representations"
+    );
+    (model, b.mode0, trace)
+}
+
+/// The mode in force at sample `m`.
+fn mode_at<'a>(trace: &'a Trace<BoxMode>, mode0: &'a BoxMode, m: usize) -> &'a BoxMode {
+    let j = trace.trajectory.j[m];
+    trace.events.iter().rev().find(|e| e.j < j).map_or(mode0, |e| &e.to)
 }
 
 #[test]
 fn state_sharing_equals_the_family_of_estimators() {
-    let (model, trace) = with_family_run(20.0);
+    let (model, _, trace) = with_family_run(20.0);
     let tr = &trace.trajectory;
+    let n = model.base();
     let mut worst: f64 = 0.0;
     for m in 0..tr.len() {
         let y = tr.y_at(m);
         for (k, &p) in model.ps.iter().enumerate() {
-            let shared = model.inner.estimate(&y[..17], p);
+            let shared = model.inner.estimate(tr.t[m], &y[..n], p);
             let i = model.family(k);
             let d = [
                 (shared.ex - y[i]).abs(),
@@ -226,18 +241,27 @@ fn state_sharing_equals_the_family_of_estimators() {
 }
 
 #[test]
-fn pi_from_the_six_coefficients_equals_pi_integrated_directly() {
-    let (model, trace) = with_family_run(20.0);
+fn pi_from_the_quadratic_equals_pi_integrated_directly_in_both_representations() {
+    let (model, mode0, trace) = with_family_run(20.0);
     let tr = &trace.trajectory;
-    let mut worst: f64 = 0.0;
+    let n = model.base();
+    let mut worst = [0.0f64; 2];
     for m in 0..tr.len() {
         let y = tr.y_at(m);
+        let mode = mode_at(&trace, &mode0, m);
+        let r = mode.representation;
         for (k, &p) in model.ps.iter().enumerate() {
-            let (quadratic, direct) = (model.inner.pi_bar(&y[..17], p), y[model.direct_pi(k)]);
-            worst = worst.max((quadratic - direct).abs() / direct);
+            let o = Offset::from_vec([p[0] - model.inner.p_true[0], p[1] - model.inner.p_true[1]]);
+            let quadratic = model.inner.ln_pi_bar(r, tr.t[m], &y[..n], &o);
+            let direct = y[model.direct_pi(k)].ln();
+            let w = &mut worst[usize::from(r == Representation::Minimum)];
+            *w = w.max((quadratic - direct).abs());
         }
     }
-    assert!(worst <= 1e-9, "relative difference {worst:e}");
+    assert!(
+        worst[0] <= 1e-9 && worst[1] <= 1e-9,
+        "|ln π̄ − ln π̄ direct| ≤ {worst:?} (coefficients, minimum)"
+    );
 }
 
 #[test]
@@ -249,14 +273,19 @@ fn every_switch_of_a_box_run_has_a_zero_guard_at_its_left_limit() {
         if e.label.as_deref() != Some("switch") || (k > 0 && trace.events[k - 1].t == e.t) {
             continue;
         }
-        let (_, min) = b.model.argmin(&e.y_minus);
-        let g = b.model.hysteresis(e.from.sigma, &e.y_minus);
+        let (_, _, ln_min) = b.model.argmin(e.from.representation, e.t, &e.y_minus);
+        let g = b.model.hysteresis(&e.from, e.t, &e.y_minus);
+        // Relative to π: the guard is linear in π̄ in coefficient form.
+        let relative = match e.from.representation {
+            Representation::Coefficients => g / ln_min.exp(),
+            Representation::Minimum => g,
+        };
         assert!(
-            g >= 0.0 && g / min <= 1e-9,
+            g >= 0.0 && relative <= 1e-9,
             "guard {g:e} at the left limit of the switch at t = {}",
             e.t
         );
-        assert!(b.model.hysteresis(e.to.sigma, &e.y_plus) < 0.0);
+        assert!(b.model.hysteresis(&e.to, e.t, &e.y_plus) < 0.0);
         checked += 1;
     }
     assert!(checked >= 3, "only {checked} located switches");

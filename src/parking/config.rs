@@ -81,8 +81,8 @@ pub struct BoxSetup {
     pub model: BoxSupervisor,
     /// The initial continuous state.
     pub y0: Vec<f64>,
-    /// The initial mode: `σ := argmin π(0)` (the corner `(a1, a2)` when all
-    /// coefficients but `Π0` vanish), `s` by rule 2.
+    /// The initial mode: `σ := argmin π(0)` (the corner `(a1, a2)`, since
+    /// `π` is constant at `t0`), `s` by rule 2.
     pub mode0: BoxMode,
     /// `π_p(0)`.
     pub pi0: f64,
@@ -203,9 +203,11 @@ impl ParkingFields {
                     h,
                     delta,
                     law,
+                    t0,
+                    pi0,
                 };
                 let y0 = model.initial_state(x_u, &init, pi0);
-                let mode0 = model.select(t0, &y0, 0);
+                let mode0 = model.initial_mode(x_u, &init, &y0);
                 Ok(Validated::Grid(ParkingSetup {
                     model,
                     y0,
@@ -240,16 +242,8 @@ impl ParkingFields {
                         p_true[0], p_true[1]
                     ));
                 }
-                let model = BoxSupervisor {
-                    bounds,
-                    p_true,
-                    lambda,
-                    h,
-                    delta,
-                    law,
-                };
-                let y0 = model.initial_state(x_u, &init, pi0);
-                let mode0 = model.select(t0, &y0, 0);
+                let (model, y0) = BoxSupervisor::new(bounds, p_true, lambda, h, delta, law, t0, pi0, x_u, &init);
+                let mode0 = model.mode0(&y0);
                 Ok(Validated::Box(BoxSetup {
                     model,
                     y0,

@@ -129,6 +129,37 @@ pub fn practical(p: [f64; 2], e: &Estimate, q: f64, r_star: f64) -> Option<[f64;
     ])
 }
 
+/// The practical-regulation control `k_p` of (25) with `ρ = r_p − r*`
+/// supplied by the caller, so that a caller who knows `ρ` without the
+/// cancellation of `r_p − r*` (see [`super::plant`]) keeps its digits:
+/// `−x_p + r* cos ψ_p = −ρ cos ψ_p` and `−y_p + r* sin ψ_p = −ρ sin ψ_p`.
+/// `None` when `r_p = 0`.
+#[inline]
+pub fn practical_rho(p: [f64; 2], e: &Estimate, q: f64, r_star: f64, rho: f64) -> Option<[f64; 2]> {
+    let r = e.r();
+    if r == 0.0 {
+        return None;
+    }
+    let (cos, sin) = (e.x / r, e.y / r);
+    let t = -rho * sin - e.z * cos / r_star + e.ey;
+    Some([(q * t - rho * cos + e.z * sin / r_star + e.ex) / p[0], t / p[1]])
+}
+
+/// [`candidate`] with `ρ = r_p − r*` supplied for practical regulation (it
+/// is ignored under exact regulation).
+#[inline]
+pub fn candidate_rho(law: Regulation, p: [f64; 2], e: &Estimate, q: f64, s_on: bool, rho: f64) -> [f64; 2] {
+    let regulated = if s_on {
+        match law {
+            Regulation::Exact => exact(p, e, q),
+            Regulation::Practical { r_star } => practical_rho(p, e, q, r_star, rho),
+        }
+    } else {
+        None
+    };
+    regulated.unwrap_or_else(|| escape(p, q))
+}
+
 /// The candidate law `ρ_p` of (14)/(26): the regulation control when `s = 1`
 /// and `r_p ≠ 0`, else the escape control.
 #[inline]

@@ -3,12 +3,14 @@
 //! performance signals (every π_p of a grid; for a box, π at σ beside its
 //! minimum, and σ's path through the box).
 
+use super::boxlog::Offset;
 use super::control::Regulation;
 use super::shared::{BoxMode, BoxSupervisor};
 use super::{GridSupervisor, SupervisorMode, SupervisorState};
 use crate::figures::{steps, Arrow, Chart, Series, PALETTE};
 use crate::trace::Trace;
 use plotters::style::RGBColor;
+use std::f64::consts::LN_10;
 
 /// The switching instants of a run.
 pub fn switch_times<M>(trace: &Trace<M>) -> Vec<f64> {
@@ -36,7 +38,7 @@ pub fn charts(
     t0: f64,
 ) -> Vec<(String, Chart)> {
     let mut out = common(mode0, trace, t0, &law_name(model.law), model.p_true);
-    out.push(("performance".into(), performance(model, trace)));
+    out.push(("performance".into(), performance(model, mode0, trace)));
     out
 }
 
@@ -45,7 +47,7 @@ pub fn charts(
 pub fn box_charts(model: &BoxSupervisor, mode0: &BoxMode, trace: &Trace<BoxMode>, t0: f64) -> Vec<(String, Chart)> {
     let mut out = common(mode0, trace, t0, &law_name(model.law), model.p_true);
     out.push(("sigma_path".into(), sigma_path(model, mode0, trace)));
-    out.push(("performance".into(), box_performance(model, trace)));
+    out.push(("performance".into(), box_performance(model, mode0, trace)));
     out
 }
 
@@ -184,36 +186,43 @@ pub fn common<M: SupervisorState>(
     ]
 }
 
-/// The number of rescalings before jump counter `j`.
-fn epochs<M>(trace: &Trace<M>) -> impl Fn(u64) -> u32 + '_ {
-    let rescales: Vec<u64> = trace
-        .events
-        .iter()
-        .filter(|e| e.label.as_deref() == Some("rescale"))
-        .map(|e| e.j)
-        .collect();
-    move |j| rescales.iter().filter(|&&jr| jr < j).count() as u32
+/// The mode in force at a sample with jump counter `j`: the mode after the
+/// last event before it.
+fn mode_at<'a, M>(trace: &'a Trace<M>, mode0: &'a M) -> impl Fn(u64) -> &'a M + 'a {
+    move |j| {
+        let k = trace.events.partition_point(|e| e.j < j);
+        if k == 0 {
+            mode0
+        } else {
+            &trace.events[k - 1].to
+        }
+    }
 }
 
-/// Every performance signal `π_p = π̄_p e^{−λ(t − t_e)}` of a grid, log scale.
-fn performance(model: &GridSupervisor, trace: &Trace<SupervisorMode>) -> Chart {
+/// Every performance signal of a grid as `log10 π_p` (π itself leaves the
+/// double range at long horizons).
+fn performance(model: &GridSupervisor, mode0: &SupervisorMode, trace: &Trace<SupervisorMode>) -> Chart {
     let tr = &trace.trajectory;
-    let epoch_of = epochs(trace);
+    let mode_of = mode_at(trace, mode0);
     Chart {
-        title: "Performance signals π_p (log scale)".into(),
+        title: "Performance signals, log10 π_p".into(),
         x_label: "t".into(),
-        y_label: "π_p".into(),
+        y_label: "log10 π_p".into(),
         series: model
             .candidates
             .iter()
             .enumerate()
             .map(|(k, p)| {
-                let i = model.perf(k);
                 let star = *p == model.p_true;
                 Series {
                     name: format!("p = ({}, {}){}", p[0], p[1], if star { " = p*" } else { "" }),
                     points: (0..tr.len())
-                        .map(|m| (tr.t[m], model.pi(epoch_of(tr.j[m]), tr.t[m], tr.y_at(m)[i])))
+                        .map(|m| {
+                            (
+                                tr.t[m],
+                                model.ln_pi(mode_of(tr.j[m]).form, tr.t[m], tr.y_at(m), k) / LN_10,
+                            )
+                        })
                         .collect(),
                     color: PALETTE[k % PALETTE.len()],
                     width: if star { 3 } else { 1 },
@@ -222,7 +231,7 @@ fn performance(model: &GridSupervisor, trace: &Trace<SupervisorMode>) -> Chart {
             .collect(),
         markers: switch_times(trace),
         marker_name: "switch".into(),
-        log_y: true,
+        log_y: false,
         ..Chart::default()
     }
 }
@@ -270,33 +279,25 @@ fn sigma_path(model: &BoxSupervisor, mode0: &BoxMode, trace: &Trace<BoxMode>) ->
     }
 }
 
-/// `π_σ`, `min_P π` and `π_{p*}` on a log scale.
-fn box_performance(model: &BoxSupervisor, trace: &Trace<BoxMode>) -> Chart {
+/// `log10` of `π_σ`, `min_P π` and `π_{p*}`.
+fn box_performance(model: &BoxSupervisor, mode0: &BoxMode, trace: &Trace<BoxMode>) -> Chart {
     let tr = &trace.trajectory;
-    let epoch_of = epochs(trace);
-    let sigma0 = trace.events.first().map_or(trace.mode_final.sigma, |e| e.from.sigma);
-    // σ in force at a sample: the mode after the last event before its j.
-    let sigma_at = |j: u64| {
-        trace
-            .events
-            .iter()
-            .rev()
-            .find(|e| e.j < j)
-            .map_or(sigma0, |e| e.to.sigma)
-    };
+    let mode_of = mode_at(trace, mode0);
     let mut at_sigma = Vec::with_capacity(tr.len());
     let mut minimum = Vec::with_capacity(tr.len());
     let mut at_star = Vec::with_capacity(tr.len());
+    let scale = |t: f64| model.lambda * (t - model.t0);
     for k in 0..tr.len() {
-        let (t, y, e) = (tr.t[k], tr.y_at(k), epoch_of(tr.j[k]));
-        at_sigma.push((t, model.pi(e, t, model.pi_bar(y, sigma_at(tr.j[k])))));
-        minimum.push((t, model.pi(e, t, model.argmin(y).1)));
-        at_star.push((t, model.pi(e, t, model.pi_bar(y, model.p_true))));
+        let (t, y, mode) = (tr.t[k], tr.y_at(k), mode_of(tr.j[k]));
+        let r = mode.representation;
+        at_sigma.push((t, (model.ln_pi_bar(r, t, y, &mode.offset) - scale(t)) / LN_10));
+        minimum.push((t, (model.argmin(r, t, y).2 - scale(t)) / LN_10));
+        at_star.push((t, (model.ln_pi_bar(r, t, y, &Offset::ZERO) - scale(t)) / LN_10));
     }
     Chart {
-        title: "Performance over the box: π at σ, its minimum over P, π at p* (log scale)".into(),
+        title: "Performance over the box: log10 of π at σ, its minimum over P, π at p*".into(),
         x_label: "t".into(),
-        y_label: "π".into(),
+        y_label: "log10 π".into(),
         series: vec![
             Series {
                 name: "π_σ".into(),
@@ -319,7 +320,7 @@ fn box_performance(model: &BoxSupervisor, trace: &Trace<BoxMode>) -> Chart {
         ],
         markers: switch_times(trace),
         marker_name: "switch".into(),
-        log_y: true,
+        log_y: false,
         ..Chart::default()
     }
 }

@@ -1,36 +1,71 @@
-//! The state-shared supervisor for a box of candidates (Section 5; MODEL.md
-//! section 7): one shared estimator of 8 states (30) replaces the family, the
-//! performance signal is a convex quadratic in `p` with 6 coefficients, and
-//! `σ` is a point of the box found by exact minimization.
+//! The state-shared supervisor for a box of candidates (Section 5;
+//! `docs/model.md` sections 7 and 8): one shared estimator replaces the
+//! family, the performance signal is a convex quadratic in `p`, and `σ` is a
+//! point of the box found by exact minimization.
 //!
-//! State layout (17): `[x1, x2, θ, a0, a1, a2, b0, b2, c0, c1, c2,
-//! Π̄0, Π̄1, Π̄2, Π̄11, Π̄12, Π̄22]` with `a0 = x̂1 − x`, `a1 = x̂2`, `a2 = x̂3`,
-//! `b0 = ŷ1 − y`, `b2 = ŷ2`, `c0 = ẑ1 − z`, `c1 = ẑ2`, `c2 = ẑ3`, so that the
-//! errors are affine in `p`: `x̃_p = a0 + a1 p1 + a2 p2`, `ỹ_p = b0 + b2 p2`,
-//! `z̃_p = c0 + c1 p1 + c2 p2`. Storing `x̂1 − x` rather than `x̂1` keeps the
-//! error of `p*` free of the cancellation described in the module above;
-//! `Π̄_m = e^{λ(t − t_e)} Π_m` as there.
+//! The estimation errors are affine in `p` and anchored at `p*`, the one
+//! point whose error is known exactly: `e_p = ε + J (p − p*)` with
+//! `ε = e_{p*} = e^{−(t−t0)} ε0` in closed form (identity (10)) and `J` the
+//! 3×2 regressor `[[a1, a2], [0, b2], [c1, c2]]` of the shared states of
+//! (30) (`a1 = x̂2`, `a2 = x̂3`, `b2 = ŷ2`, `c1 = ẑ2`, `c2 = ẑ3`). The
+//! scaled signal `π̄_p = e^{λ(t−t0)} π_p` is a quadratic in `d = p − p*`,
+//! held in one of two exact representations ([`Representation`]):
+//!
+//! - **coefficients** from `t0`: `π̄ = Ā + b̄ᵀ d + dᵀ H̄ d` with `Ā` in
+//!   closed form, `b̄' = 2 e^{(λ−1)(t−t0)} Jᵀ ε0`, `H̄' = e^{λ(t−t0)} JᵀJ`.
+//!   `H̄(t0) = 0` is singular, so the minimum form cannot start there; the
+//!   coefficient form is sound while `λ(t − t0)` is small;
+//! - **minimum form** ([`super::boxlog`]) from the instant `H̄` is well
+//!   conditioned (`det H̄ ≥ 1e-4 · tr(H̄)²`, a jump set located like any
+//!   guard), reached by an exact change of variables
+//!   (`δ = −H̄⁻¹ b̄ / 2`, `m̄ = Ā + b̄ᵀ δ / 2`):
+//!   `μ̄' = e^{λ(t−t0) − μ̄} |ε + J δ|²`, `δ' = −H⁻¹ Jᵀ (ε + J δ)`,
+//!   `H̄' = e^{λ(t−t0)} JᵀJ`, each in its log-scaled form.
+//!
+//! State layout (16, then `[D, z]` under practical regulation,
+//! [`super::plant`]): `[x1, x2, θ, a1, a2, b2, c1, c2, S0..S7]` with
+//! `S = [b̄1, b̄2, H̄11, H̄12, H̄22, 0, 0, 0]` in coefficient form and
+//! `S = [μ̄, ℓ, u1, u2, s, N11, N12, N22]` in minimum form
+//! (`δ = e^ℓ u`, `H̄ = e^s N`).
+//!
+//! `σ` is carried in the mode as an exact offset from the anchor
+//! ([`Offset`]), so that switching decisions stay right after `σ − p*` falls
+//! below one ulp of `p*`; `σ` as floats drives the candidate control.
 
-use super::boxmin::{self, Coefficients};
-use super::control::{self, brockett, candidate, Brockett, Estimate, Regulation};
+use super::boxlog::{MinimumForm, Offset};
+use super::boxmin;
+use super::control::{self, brockett, candidate_rho, Brockett, Estimate, Regulation};
+use super::plant::{self, Circle};
 use super::{logic, SupervisorState};
 use crate::model::{Cause, Guard, HybridModel};
 use serde::Serialize;
 use std::borrow::Cow;
 
+/// Which exact representation of `π̄` a mode uses.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Representation {
+    /// `Ā + b̄ᵀ d + dᵀ H̄ d`, from `t0` until `H̄` is well conditioned.
+    Coefficients,
+    /// `μ̄`, `δ = e^ℓ u`, `H̄ = e^s N`.
+    Minimum,
+}
+
 /// The box supervisor's discrete state.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct BoxMode {
-    /// The selected candidate `σ`, a point of the box.
+    /// The selected candidate `σ`, a point of the box, as floats (what the
+    /// candidate control uses).
     pub sigma: [f64; 2],
+    /// `σ − p*` exactly, reported as `log10 |σ − p*|` and its direction.
+    pub offset: Offset,
     /// `s = 1`: regulate; `s = 0`: escape until the deadline.
     pub s: u8,
     /// The end of the dwell interval while `s = 0`.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub deadline: Option<f64>,
-    /// Number of common rescalings of `Π̄` so far.
-    #[serde(skip)]
-    pub epoch: u32,
+    /// The representation of `π̄` in force.
+    pub representation: Representation,
 }
 
 impl SupervisorState for BoxMode {
@@ -53,17 +88,23 @@ pub enum SharedInit {
     Explicit([f64; 8]),
 }
 
-/// First index of the shared estimator and of the coefficients.
-pub const EST: usize = 3;
-/// First index of `Π̄`.
-pub const PI: usize = 11;
+/// First index of the regressor `J` (`a1, a2, b2, c1, c2`).
+pub const J: usize = 3;
+/// First index of the representation's slots `S0..S7`.
+pub const S: usize = 8;
+/// `det H̄ ≥ CONDITIONED · tr(H̄)²` (condition number ≲ 1e4) switches to
+/// the minimum form.
+pub const CONDITIONED: f64 = 1e-4;
+/// … but not before `t − t0 = SETTLED` (see there).
+pub use super::logic::SETTLED;
 
 /// The supervisor on a box `P = [a1, b1] × [a2, b2]`.
 #[derive(Debug, Clone, PartialEq)]
 pub struct BoxSupervisor {
     /// `[[a1, b1], [a2, b2]]`.
     pub bounds: [[f64; 2]; 2],
-    /// The true parameters `p*`.
+    /// The true parameters `p*`, the anchor of the representation (a change
+    /// of variables; the supervisor's decisions never use it).
     pub p_true: [f64; 2],
     /// `0 < λ < 2`.
     pub lambda: f64,
@@ -73,63 +114,249 @@ pub struct BoxSupervisor {
     pub delta: f64,
     /// Exact or practical regulation.
     pub law: Regulation,
+    /// The start time.
+    pub t0: f64,
+    /// `π_p(t0)`.
+    pub pi0: f64,
+    /// `ε0 = e_{p*}(t0)`.
+    pub eps0: [f64; 3],
 }
 
-/// The affine error coefficients read from a state.
+/// The regressor `J` read from a state.
 #[derive(Debug, Clone, Copy)]
-struct Affine {
-    a: [f64; 3],
-    b: [f64; 2],
-    c: [f64; 3],
+struct Regressor {
+    a1: f64,
+    a2: f64,
+    b2: f64,
+    c1: f64,
+    c2: f64,
 }
 
-impl Affine {
+impl Regressor {
     fn of(y: &[f64]) -> Self {
-        Affine {
-            a: [y[3], y[4], y[5]],
-            b: [y[6], y[7]],
-            c: [y[8], y[9], y[10]],
+        let f = plant::flush_subnormal;
+        Regressor {
+            a1: f(y[J]),
+            a2: f(y[J + 1]),
+            b2: f(y[J + 2]),
+            c1: f(y[J + 3]),
+            c2: f(y[J + 4]),
         }
     }
-    /// `e_p = (x̃_p, ỹ_p, z̃_p)`.
-    fn error(&self, p: [f64; 2]) -> [f64; 3] {
+    /// `J d`.
+    fn apply(&self, d: [f64; 2]) -> [f64; 3] {
         [
-            self.a[0] + self.a[1] * p[0] + self.a[2] * p[1],
-            self.b[0] + self.b[1] * p[1],
-            self.c[0] + self.c[1] * p[0] + self.c[2] * p[1],
+            self.a1 * d[0] + self.a2 * d[1],
+            self.b2 * d[1],
+            self.c1 * d[0] + self.c2 * d[1],
         ]
+    }
+    /// `Jᵀ v`.
+    fn transpose_apply(&self, v: [f64; 3]) -> [f64; 2] {
+        [
+            self.a1 * v[0] + self.c1 * v[2],
+            self.a2 * v[0] + self.b2 * v[1] + self.c2 * v[2],
+        ]
+    }
+    /// `JᵀJ` as `[K11, K12, K22]`.
+    fn gram(&self) -> [f64; 3] {
+        [
+            self.a1 * self.a1 + self.c1 * self.c1,
+            self.a1 * self.a2 + self.c1 * self.c2,
+            self.a2 * self.a2 + self.b2 * self.b2 + self.c2 * self.c2,
+        ]
+    }
+    /// `(ln max |J_ik|, J / max |J_ik|)`; `(0, 0)` for `J = 0`.
+    fn normalized(&self) -> (f64, Regressor) {
+        let m = [self.a1, self.a2, self.b2, self.c1, self.c2]
+            .iter()
+            .fold(0.0f64, |m, v| m.max(v.abs()));
+        if m > 0.0 && m.is_finite() {
+            // Divided, not multiplied by 1/m, which overflows for a subnormal m.
+            (
+                m.ln(),
+                Regressor {
+                    a1: self.a1 / m,
+                    a2: self.a2 / m,
+                    b2: self.b2 / m,
+                    c1: self.c1 / m,
+                    c2: self.c2 / m,
+                },
+            )
+        } else {
+            (
+                0.0,
+                Regressor {
+                    a1: 0.0,
+                    a2: 0.0,
+                    b2: 0.0,
+                    c1: 0.0,
+                    c2: 0.0,
+                },
+            )
+        }
     }
 }
 
+/// The coefficient form read from a state: `[Ā, b̄1, b̄2, H̄11, H̄12, H̄22]`.
+type CoefficientForm = [f64; 6];
+
 impl BoxSupervisor {
-    /// Time between common rescalings of `Π̄`.
-    pub fn rescale_period(&self) -> f64 {
-        300.0 / self.lambda
+    /// A box supervisor starting at `t0` from the plant pose `x_u` and the
+    /// shared estimator's start, with its initial state.
+    #[allow(clippy::too_many_arguments)]
+    pub fn new(
+        bounds: [[f64; 2]; 2],
+        p_true: [f64; 2],
+        lambda: f64,
+        h: f64,
+        delta: f64,
+        law: Regulation,
+        t0: f64,
+        pi0: f64,
+        x_u: [f64; 3],
+        init: &SharedInit,
+    ) -> (Self, Vec<f64>) {
+        let b = brockett(x_u[0], x_u[1], x_u[2]);
+        let hat = match init {
+            SharedInit::Plant => [b.x, 0.0, 0.0, b.y, 0.0, b.z, 0.0, 0.0],
+            SharedInit::Zero => [0.0; 8],
+            SharedInit::Explicit(v) => *v,
+        };
+        // e_{p*}(t0) from (31): x_p = x̂1 + p1 x̂2 + p2 x̂3, …
+        let eps0 = [
+            (hat[0] - b.x) + hat[1] * p_true[0] + hat[2] * p_true[1],
+            (hat[3] - b.y) + hat[4] * p_true[1],
+            (hat[5] - b.z) + hat[6] * p_true[0] + hat[7] * p_true[1],
+        ];
+        let model = BoxSupervisor {
+            bounds,
+            p_true,
+            lambda,
+            h,
+            delta,
+            law,
+            t0,
+            pi0,
+            eps0,
+        };
+        let mut y = vec![0.0; model.dim()];
+        y[..3].copy_from_slice(&x_u);
+        y[J..J + 5].copy_from_slice(&[hat[1], hat[2], hat[4], hat[6], hat[7]]);
+        if let Some(c) = model.circle() {
+            y[c.index..c.index + 2].copy_from_slice(&c.initial(x_u));
+        }
+        (model, y)
     }
 
-    /// The `Π̄` coefficients in `y`.
-    pub fn coefficients(y: &[f64]) -> Coefficients {
-        [y[PI], y[PI + 1], y[PI + 2], y[PI + 3], y[PI + 4], y[PI + 5]]
+    /// The circle coordinates under practical regulation.
+    #[inline]
+    pub fn circle(&self) -> Option<Circle> {
+        Circle::for_law(self.law, S + 8)
     }
 
-    /// `π̄_p` from the coefficients in `y`.
-    pub fn pi_bar(&self, y: &[f64], p: [f64; 2]) -> f64 {
-        boxmin::value(&Self::coefficients(y), p)
+    /// `ε = e_{p*}(t) = e^{−(t−t0)} ε0`.
+    #[inline]
+    pub fn eps(&self, t: f64) -> [f64; 3] {
+        let decay = (-(t - self.t0)).exp();
+        self.eps0.map(|c| c * decay)
     }
 
-    /// `argmin_{p ∈ P} π̄_p` and the minimum.
-    pub fn argmin(&self, y: &[f64]) -> ([f64; 2], f64) {
-        boxmin::minimize(&Self::coefficients(y), self.bounds)
+    /// `Ā(t) = π0 + |ε0|² (1 − e^{−(2−λ)(t−t0)})/(2 − λ)`.
+    fn a_bar(&self, t: f64) -> f64 {
+        let k = 2.0 - self.lambda;
+        let e2: f64 = self.eps0.iter().map(|c| c * c).sum();
+        self.pi0 + e2 * (-(-k * (t - self.t0)).exp_m1()) / k
     }
 
-    /// The hysteresis guard `π̄_σ − (1 + h)·min_P π̄`.
-    pub fn hysteresis(&self, sigma: [f64; 2], y: &[f64]) -> f64 {
-        self.pi_bar(y, sigma) - (1.0 + self.h) * self.argmin(y).1
+    fn coefficient_form(&self, t: f64, y: &[f64]) -> CoefficientForm {
+        [self.a_bar(t), y[S], y[S + 1], y[S + 2], y[S + 3], y[S + 4]]
     }
 
-    /// The estimate `x_p = x_i + e_p` for any `p`, from the shared states.
-    pub fn estimate_at(&self, y: &[f64], p: [f64; 2], b: &Brockett) -> Estimate {
-        let [ex, ey, ez] = Affine::of(y).error(p);
+    /// The coefficient form as the six `boxmin` coefficients in `d`.
+    fn boxmin_coefficients(c: &CoefficientForm) -> boxmin::Coefficients {
+        [c[0], c[1], c[2], c[3], 2.0 * c[4], c[5]]
+    }
+
+    /// The minimum form in `y` (valid in [`Representation::Minimum`]).
+    pub fn minimum_form(y: &[f64]) -> MinimumForm {
+        MinimumForm {
+            mu: y[S],
+            delta: Offset {
+                l: y[S + 1],
+                u: [y[S + 2], y[S + 3]],
+            },
+            s: y[S + 4],
+            n: [y[S + 5], y[S + 6], y[S + 7]],
+        }
+    }
+
+    /// `ln π̄` at the point `p* + o`, in representation `r`.
+    pub fn ln_pi_bar(&self, r: Representation, t: f64, y: &[f64], o: &Offset) -> f64 {
+        match r {
+            Representation::Coefficients => {
+                boxmin::value(&Self::boxmin_coefficients(&self.coefficient_form(t, y)), o.value()).ln()
+            }
+            Representation::Minimum => Self::minimum_form(y).ln_pi_bar(o),
+        }
+    }
+
+    /// `ln π_p(t)` at the point `p* + o`.
+    pub fn ln_pi(&self, r: Representation, t: f64, y: &[f64], o: &Offset) -> f64 {
+        self.ln_pi_bar(r, t, y, o) - self.lambda * (t - self.t0)
+    }
+
+    /// `argmin_{p ∈ P} π_p` as its offset from `p*` and as floats, and
+    /// `ln min_P π̄`.
+    pub fn argmin(&self, r: Representation, t: f64, y: &[f64]) -> (Offset, [f64; 2], f64) {
+        match r {
+            Representation::Coefficients => {
+                let c = Self::boxmin_coefficients(&self.coefficient_form(t, y));
+                let shifted = [0, 1].map(|i| self.bounds[i].map(|v| v - self.p_true[i]));
+                let (d, min) = boxmin::minimize(&c, shifted);
+                // A coordinate clamped to a bound is that bound exactly.
+                let sigma = [0, 1].map(|i| {
+                    if d[i] == shifted[i][0] {
+                        self.bounds[i][0]
+                    } else if d[i] == shifted[i][1] {
+                        self.bounds[i][1]
+                    } else {
+                        self.p_true[i] + d[i]
+                    }
+                });
+                (Offset::from_vec(d), sigma, min.ln())
+            }
+            Representation::Minimum => Self::minimum_form(y).minimize(self.p_true, self.bounds),
+        }
+    }
+
+    /// The hysteresis guard of `mode` at `(t, y)`: in coefficient form
+    /// `π̄_σ − (1 + h) min_P π̄` (so that `π0 = 0` keeps its chattering at
+    /// `t0`), in minimum form `ln π̄_σ − ln(1 + h) − ln min_P π̄`.
+    pub fn hysteresis(&self, mode: &BoxMode, t: f64, y: &[f64]) -> f64 {
+        let at = self.ln_pi_bar(mode.representation, t, y, &mode.offset);
+        let min = self.argmin(mode.representation, t, y).2;
+        match mode.representation {
+            Representation::Coefficients => at.exp() - (1.0 + self.h) * min.exp(),
+            Representation::Minimum => at - self.h.ln_1p() - min,
+        }
+    }
+
+    /// The jump set of the change to minimum form: `t − t0 ≥ SETTLED` and
+    /// `det H̄ − CONDITIONED · tr(H̄)² − ν ≥ 0` (`ν` the smallest normal
+    /// float, so that `H̄ = 0` is outside it), as one continuous function.
+    fn conditioning(&self, t: f64, y: &[f64]) -> f64 {
+        let (h11, h12, h22) = (y[S + 2], y[S + 3], y[S + 4]);
+        let tr = h11 + h22;
+        let conditioned = h11 * h22 - h12 * h12 - CONDITIONED * tr * tr - f64::MIN_POSITIVE;
+        (t - self.t0 - SETTLED).min(conditioned)
+    }
+
+    /// The estimate `x_p = x_i + e_p` at `p* + o`.
+    pub fn estimate_offset(&self, t: f64, y: &[f64], o: &Offset, b: &Brockett) -> Estimate {
+        let eps = self.eps(t);
+        let jd = Regressor::of(y).apply(o.value());
+        let (ex, ey, ez) = (eps[0] + jd[0], eps[1] + jd[1], eps[2] + jd[2]);
         Estimate {
             x: b.x + ex,
             y: b.y + ey,
@@ -140,59 +367,61 @@ impl BoxSupervisor {
         }
     }
 
-    /// [`Self::estimate_at`] computing the plant's coordinates.
-    pub fn estimate(&self, y: &[f64], p: [f64; 2]) -> Estimate {
-        self.estimate_at(y, p, &brockett(y[0], y[1], y[2]))
+    /// The estimate at the point `p` (floats).
+    pub fn estimate(&self, t: f64, y: &[f64], p: [f64; 2]) -> Estimate {
+        let o = Offset::from_vec([p[0] - self.p_true[0], p[1] - self.p_true[1]]);
+        self.estimate_offset(t, y, &o, &plant::view(y, self.circle()))
     }
 
     /// The applied control `w = ρ_σ`.
-    pub fn control_at(&self, mode: &BoxMode, y: &[f64], b: &Brockett) -> [f64; 2] {
-        let e = self.estimate_at(y, mode.sigma, b);
-        candidate(self.law, mode.sigma, &e, b.q, mode.s == 1)
+    pub fn control_at(&self, mode: &BoxMode, t: f64, y: &[f64], b: &Brockett) -> [f64; 2] {
+        let e = self.estimate_offset(t, y, &mode.offset, b);
+        let rho = plant::rho(&e, b, y, self.circle());
+        candidate_rho(self.law, mode.sigma, &e, b.q, mode.s == 1, rho)
     }
 
-    /// The mode selected at a switching instant `t` (rule 2).
-    pub fn select(&self, t: f64, y: &[f64], epoch: u32) -> BoxMode {
-        let (sigma, _) = self.argmin(y);
-        let r = self.estimate(y, sigma).r();
-        let (s, deadline) = if r != 0.0 { (1, None) } else { (0, Some(t + self.delta)) };
+    /// The mode selected at a switching instant `t` (rule 2), in
+    /// representation `r`.
+    pub fn select(&self, r: Representation, t: f64, y: &[f64]) -> BoxMode {
+        let (offset, sigma, _) = self.argmin(r, t, y);
+        let e = self.estimate_offset(t, y, &offset, &plant::view(y, self.circle()));
+        let (s, deadline) = logic::regulation_flag(e.r(), t, self.delta);
         BoxMode {
             sigma,
+            offset,
             s,
             deadline,
-            epoch,
+            representation: r,
         }
     }
 
-    /// The initial state.
-    pub fn initial_state(&self, x_u: [f64; 3], init: &SharedInit, pi0: f64) -> Vec<f64> {
-        let b = brockett(x_u[0], x_u[1], x_u[2]);
-        let hat = match init {
-            SharedInit::Plant => [b.x, 0.0, 0.0, b.y, 0.0, b.z, 0.0, 0.0],
-            SharedInit::Zero => [0.0; 8],
-            SharedInit::Explicit(v) => *v,
-        };
-        let mut y = vec![0.0; 17];
-        y[..3].copy_from_slice(&x_u);
-        // [x̂1 − x, x̂2, x̂3, ŷ1 − y, ŷ2, ẑ1 − z, ẑ2, ẑ3]
-        let stored = [
-            hat[0] - b.x,
-            hat[1],
-            hat[2],
-            hat[3] - b.y,
-            hat[4],
-            hat[5] - b.z,
-            hat[6],
-            hat[7],
-        ];
-        y[EST..EST + 8].copy_from_slice(&stored);
-        y[PI] = pi0;
-        y
+    /// The initial mode at `t0` (`σ := argmin π(t0)`: the corner `(a1, a2)`
+    /// by the tie rule, since `π` is constant there).
+    pub fn mode0(&self, y0: &[f64]) -> BoxMode {
+        self.select(Representation::Coefficients, self.t0, y0)
     }
 
-    /// `π_p` from `π̄_p` in the epoch of `epoch` at time `t`.
-    pub fn pi(&self, epoch: u32, t: f64, pi_bar: f64) -> f64 {
-        pi_bar * (-self.lambda * (t - epoch as f64 * self.rescale_period())).exp()
+    /// The exact change from coefficient to minimum form at `t`.
+    fn to_minimum_form(&self, t: f64, y: &mut [f64]) {
+        let [a, b1, b2, h11, h12, h22] = self.coefficient_form(t, y);
+        let det = h11 * h22 - h12 * h12;
+        // δ = −H̄⁻¹ b̄ / 2, m̄ = Ā + b̄ᵀ δ / 2.
+        let delta = [
+            -(h22 * b1 - h12 * b2) / (2.0 * det),
+            -(h11 * b2 - h12 * b1) / (2.0 * det),
+        ];
+        let m = a + 0.5 * (b1 * delta[0] + b2 * delta[1]);
+        let d = Offset::from_vec(delta);
+        let tr = h11 + h22;
+        y[S..S + 8].copy_from_slice(&[m.ln(), d.l, d.u[0], d.u[1], tr.ln(), h11 / tr, h12 / tr, h22 / tr]);
+    }
+
+    /// Indices of the hysteresis and conditioning guards in `mode`'s list.
+    fn guard_indices(mode: &BoxMode, pi0: f64) -> (Option<usize>, Option<usize>) {
+        let hysteresis = (mode.s == 1).then_some(0);
+        let conditioning =
+            (mode.representation == Representation::Coefficients && pi0 > 0.0).then_some(usize::from(mode.s == 1));
+        (hysteresis, conditioning)
     }
 }
 
@@ -200,72 +429,181 @@ impl HybridModel for BoxSupervisor {
     type Mode = BoxMode;
 
     fn dim(&self) -> usize {
-        17
+        S + 8
+            + if matches!(self.law, Regulation::Practical { .. }) {
+                2
+            } else {
+                0
+            }
     }
 
     fn flow(&self, mode: &BoxMode, t: f64, y: &[f64], dy: &mut [f64]) {
-        let b = brockett(y[0], y[1], y[2]);
-        let w = self.control_at(mode, y, &b);
+        let circle = self.circle();
+        let b = plant::view(y, circle);
+        let w = self.control_at(mode, t, y, &b);
         dy[0] = self.p_true[0] * w[0] * b.cos;
         dy[1] = self.p_true[0] * w[0] * b.sin;
         dy[2] = self.p_true[1] * w[1];
         let u = control::f_p(self.p_true, w, b.q);
         let v = control::g_p(self.p_true, w);
         let (x, yy, q) = (b.x, b.y, b.q);
-        // (30), with x̂1, ŷ1, ẑ1 replaced by their differences from x, y, z.
-        dy[3] = -y[3] - u;
-        dy[4] = -y[4] + w[0];
-        dy[5] = -y[5] - w[1] * q;
-        dy[6] = -y[6] - v;
-        dy[7] = -y[7] + w[1];
-        dy[8] = -y[8] - (x * v - yy * u);
-        dy[9] = -y[9] - yy * w[0];
-        dy[10] = -y[10] + x * w[1] + yy * w[1] * q;
-        // Π̄_m' = e^{λ(t − t_e)} K_m.
-        let f = Affine::of(y);
-        let ([a0, a1, a2], [b0, b2], [c0, c1, c2]) = (f.a, f.b, f.c);
-        let scale = (self.lambda * (t - mode.epoch as f64 * self.rescale_period())).exp();
-        dy[PI] = scale * (a0 * a0 + b0 * b0 + c0 * c0);
-        dy[PI + 1] = scale * 2.0 * (a0 * a1 + c0 * c1);
-        dy[PI + 2] = scale * 2.0 * (a0 * a2 + b0 * b2 + c0 * c2);
-        dy[PI + 3] = scale * (a1 * a1 + c1 * c1);
-        dy[PI + 4] = scale * 2.0 * (a1 * a2 + c1 * c2);
-        dy[PI + 5] = scale * (a2 * a2 + b2 * b2 + c2 * c2);
+        // (30) for x̂2, x̂3, ŷ2, ẑ2, ẑ3.
+        dy[J] = -y[J] + w[0];
+        dy[J + 1] = -y[J + 1] - w[1] * q;
+        dy[J + 2] = -y[J + 2] + w[1];
+        dy[J + 3] = -y[J + 3] - yy * w[0];
+        dy[J + 4] = -y[J + 4] + x * w[1] + yy * w[1] * q;
+        let jac = Regressor::of(y);
+        let tau = t - self.t0;
+        let lt = self.lambda * tau;
+        match mode.representation {
+            Representation::Coefficients => {
+                let jt = jac.transpose_apply(self.eps0);
+                let fb = 2.0 * ((self.lambda - 1.0) * tau).exp();
+                let [k11, k12, k22] = jac.gram();
+                let fh = lt.exp();
+                dy[S..S + 8].copy_from_slice(&[fb * jt[0], fb * jt[1], fh * k11, fh * k12, fh * k22, 0.0, 0.0, 0.0]);
+            }
+            Representation::Minimum => {
+                let f = Self::minimum_form(y);
+                let (jl, jn) = jac.normalized();
+                let eta = lt - f.s;
+                // ε + J δ = e^{−τ} ε0 + e^{jl + ℓ} Ĵ u = e^κ r.
+                let ju = jn.apply(f.delta.u);
+                let has_eps = self.eps0 != [0.0; 3];
+                let has_ju = ju != [0.0; 3];
+                let kappa = match (has_eps, has_ju) {
+                    (true, true) => (-tau).max(jl + f.delta.l),
+                    (true, false) => -tau,
+                    (false, true) => jl + f.delta.l,
+                    (false, false) => 0.0,
+                };
+                let (ce, cj) = ((-tau - kappa).exp(), (jl + f.delta.l - kappa).exp());
+                let r = [0, 1, 2]
+                    .map(|i| (if has_eps { self.eps0[i] * ce } else { 0.0 }) + if has_ju { ju[i] * cj } else { 0.0 });
+                let r2 = r[0] * r[0] + r[1] * r[1] + r[2] * r[2];
+                let dmu = if r2 > 0.0 {
+                    (lt - f.mu + 2.0 * kappa).exp() * r2
+                } else {
+                    0.0
+                };
+                // G = e^{−ℓ} δ' = −e^{η + jl + κ − ℓ} N⁻¹ Ĵᵀ r.
+                let [n11, n12, n22] = f.n;
+                let det = n11 * n22 - n12 * n12;
+                let jr = jn.transpose_apply(r);
+                let g = if r2 > 0.0 {
+                    let c = (eta + jl + kappa - f.delta.l).exp() / det;
+                    [-c * (n22 * jr[0] - n12 * jr[1]), -c * (n11 * jr[1] - n12 * jr[0])]
+                } else {
+                    [0.0, 0.0]
+                };
+                let u = f.delta.u;
+                let uu = u[0] * u[0] + u[1] * u[1];
+                let dl = if uu > 0.0 {
+                    (u[0] * g[0] + u[1] * g[1]) / uu
+                } else {
+                    0.0
+                };
+                // H̄' = e^{λτ} JᵀJ = e^{s} e^{η + 2 jl} ĴᵀĴ.
+                let [k11, k12, k22] = jn.gram();
+                // J = 0 (underflowed) adds nothing, however large e^η.
+                let c = if k11 + k22 > 0.0 { (eta + 2.0 * jl).exp() } else { 0.0 };
+                let ds = c * (k11 + k22) / (n11 + n22);
+                dy[S..S + 8].copy_from_slice(&[
+                    dmu,
+                    dl,
+                    g[0] - dl * u[0],
+                    g[1] - dl * u[1],
+                    ds,
+                    c * k11 - ds * n11,
+                    c * k12 - ds * n12,
+                    c * k22 - ds * n22,
+                ]);
+            }
+        }
+        if let Some(c) = circle {
+            c.flow(&b, u, v, dy);
+        }
     }
 
     fn guards(&self, mode: &BoxMode, guards: &mut Vec<Guard>) {
-        logic::guards(mode.s, guards)
+        guards.clear();
+        let (hysteresis, conditioning) = Self::guard_indices(mode, self.pi0);
+        if hysteresis.is_some() {
+            guards.push(Guard::jump_set("hysteresis"));
+        }
+        if conditioning.is_some() {
+            guards.push(Guard::jump_set("conditioned"));
+        }
     }
 
-    fn eval_guards(&self, mode: &BoxMode, _t: f64, y: &[f64], g: &mut [f64]) {
-        if mode.s == 1 {
-            g[0] = self.hysteresis(mode.sigma, y);
+    fn eval_guards(&self, mode: &BoxMode, t: f64, y: &[f64], g: &mut [f64]) {
+        let (hysteresis, conditioning) = Self::guard_indices(mode, self.pi0);
+        if let Some(i) = hysteresis {
+            g[i] = self.hysteresis(mode, t, y);
+        }
+        if let Some(i) = conditioning {
+            g[i] = self.conditioning(t, y);
         }
     }
 
     fn time_event(&self, mode: &BoxMode, _t: f64) -> Option<f64> {
-        logic::next_time_event(mode.deadline, mode.epoch, self.rescale_period())
+        mode.deadline
     }
 
     fn jump(&self, mode: &BoxMode, cause: Cause<'_>, t: f64, y: &mut [f64]) -> BoxMode {
         match cause {
-            Cause::Guards(_) => self.select(t, y, mode.epoch),
-            Cause::TimeEvent if logic::is_dwell_end(mode.deadline, t) => BoxMode {
+            Cause::Guards(fired) => {
+                let (hysteresis, conditioning) = Self::guard_indices(mode, self.pi0);
+                let mut to = mode.clone();
+                if conditioning.is_some_and(|i| fired.contains(&i)) {
+                    self.to_minimum_form(t, y);
+                    to.representation = Representation::Minimum;
+                }
+                if hysteresis.is_some_and(|i| fired.contains(&i)) {
+                    to = self.select(to.representation, t, y);
+                }
+                to
+            }
+            // Rule 3: the end of the dwell; σ is kept.
+            Cause::TimeEvent => BoxMode {
                 s: 1,
                 deadline: None,
                 ..mode.clone()
             },
-            Cause::TimeEvent => {
-                logic::rescale(&mut y[PI..PI + 6], self.lambda, self.rescale_period());
-                BoxMode {
-                    epoch: mode.epoch + 1,
-                    ..mode.clone()
-                }
-            }
         }
     }
 
+    fn max_step(&self) -> Option<f64> {
+        Some(logic::MAX_STEP)
+    }
+
+    fn after_jump(&self, from: &BoxMode, to: &BoxMode, cause: Cause<'_>, t: f64, y: &[f64]) -> Result<(), String> {
+        let (hysteresis, _) = Self::guard_indices(from, self.pi0);
+        let switched = matches!(cause, Cause::Guards(f) if hysteresis.is_some_and(|i| f.contains(&i)));
+        if self.pi0 > 0.0 && switched && to.s == 1 && self.hysteresis(to, t, y) >= 0.0 {
+            return Err(logic::lost_precision(
+                t,
+                self.ln_pi_bar(to.representation, t, y, &to.offset),
+                self.argmin(to.representation, t, y).2,
+                self.h.ln_1p(),
+            ));
+        }
+        Ok(())
+    }
+
     fn label(&self, from: &BoxMode, to: &BoxMode, cause: Cause<'_>, _t: f64) -> Option<Cow<'static, str>> {
-        logic::label(from.s, to.s, cause)
+        match cause {
+            Cause::Guards(fired) => {
+                let (hysteresis, _) = Self::guard_indices(from, self.pi0);
+                if hysteresis.is_some_and(|i| fired.contains(&i)) {
+                    logic::label(from.s, to.s, cause)
+                } else {
+                    debug_assert_ne!(from.representation, to.representation);
+                    Some(Cow::Borrowed("change_of_variables"))
+                }
+            }
+            Cause::TimeEvent => logic::label(from.s, to.s, cause),
+        }
     }
 }
