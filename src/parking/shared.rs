@@ -25,8 +25,8 @@
 //! State layout (16, then `[D, z]` under practical regulation,
 //! [`super::plant`]): `[x1, x2, θ, a1, a2, b2, c1, c2, S0..S7]` with
 //! `S = [b̄1, b̄2, H̄11, H̄12, H̄22, 0, 0, 0]` in coefficient form and
-//! `S = [μ̄, ℓ, u1, u2, s, N11, N12, N22]` in minimum form
-//! (`δ = e^ℓ u`, `H̄ = e^s N`).
+//! `S = [μ̄, ℓ + λτ, u1, u2, s − λτ, N11, N12, N22]` in minimum form
+//! (`δ = e^ℓ u`, `H̄ = e^s N`, `τ = t − t0`).
 //!
 //! `σ` is carried in the mode as an exact offset from the anchor
 //! ([`Offset`]), so that switching decisions stay right after `σ − p*` falls
@@ -278,15 +278,20 @@ impl BoxSupervisor {
         [c[0], c[1], c[2], c[3], 2.0 * c[4], c[5]]
     }
 
-    /// The minimum form in `y` (valid in [`Representation::Minimum`]).
-    pub fn minimum_form(y: &[f64]) -> MinimumForm {
+    /// The minimum form in `y` at `t` (valid in [`Representation::Minimum`]).
+    /// The state holds `ℓ + λ(t − t0)` and `s − λ(t − t0)` (`ln` of `δ`
+    /// relative to `e^{−λ(t−t0)}`, `ln` of the unscaled `H`), which stay
+    /// O(1)–O(10) under exact regulation where `ℓ` and `s` themselves grow
+    /// like `∓λt`: an error `rtol·|y|` would otherwise grow with the horizon.
+    pub fn minimum_form(&self, t: f64, y: &[f64]) -> MinimumForm {
+        let lt = self.lambda * (t - self.t0);
         MinimumForm {
             mu: y[S],
             delta: Offset {
-                l: y[S + 1],
+                l: y[S + 1] - lt,
                 u: [y[S + 2], y[S + 3]],
             },
-            s: y[S + 4],
+            s: y[S + 4] + lt,
             n: [y[S + 5], y[S + 6], y[S + 7]],
         }
     }
@@ -297,7 +302,7 @@ impl BoxSupervisor {
             Representation::Coefficients => {
                 boxmin::value(&Self::boxmin_coefficients(&self.coefficient_form(t, y)), o.value()).ln()
             }
-            Representation::Minimum => Self::minimum_form(y).ln_pi_bar(o),
+            Representation::Minimum => self.minimum_form(t, y).ln_pi_bar(o),
         }
     }
 
@@ -326,7 +331,7 @@ impl BoxSupervisor {
                 });
                 (Offset::from_vec(d), sigma, min.ln())
             }
-            Representation::Minimum => Self::minimum_form(y).minimize(self.p_true, self.bounds),
+            Representation::Minimum => self.minimum_form(t, y).minimize(self.p_true, self.bounds),
         }
     }
 
@@ -413,7 +418,17 @@ impl BoxSupervisor {
         let m = a + 0.5 * (b1 * delta[0] + b2 * delta[1]);
         let d = Offset::from_vec(delta);
         let tr = h11 + h22;
-        y[S..S + 8].copy_from_slice(&[m.ln(), d.l, d.u[0], d.u[1], tr.ln(), h11 / tr, h12 / tr, h22 / tr]);
+        let lt = self.lambda * (t - self.t0);
+        y[S..S + 8].copy_from_slice(&[
+            m.ln(),
+            d.l + lt,
+            d.u[0],
+            d.u[1],
+            tr.ln() - lt,
+            h11 / tr,
+            h12 / tr,
+            h22 / tr,
+        ]);
     }
 
     /// Indices of the hysteresis and conditioning guards in `mode`'s list.
@@ -465,7 +480,7 @@ impl HybridModel for BoxSupervisor {
                 dy[S..S + 8].copy_from_slice(&[fb * jt[0], fb * jt[1], fh * k11, fh * k12, fh * k22, 0.0, 0.0, 0.0]);
             }
             Representation::Minimum => {
-                let f = Self::minimum_form(y);
+                let f = self.minimum_form(t, y);
                 let (jl, jn) = jac.normalized();
                 let eta = lt - f.s;
                 // ε + J δ = e^{−τ} ε0 + e^{jl + ℓ} Ĵ u = e^κ r.
@@ -511,10 +526,10 @@ impl HybridModel for BoxSupervisor {
                 let ds = c * (k11 + k22) / (n11 + n22);
                 dy[S..S + 8].copy_from_slice(&[
                     dmu,
-                    dl,
+                    dl + self.lambda,
                     g[0] - dl * u[0],
                     g[1] - dl * u[1],
-                    ds,
+                    ds - self.lambda,
                     c * k11 - ds * n11,
                     c * k12 - ds * n12,
                     c * k22 - ds * n22,

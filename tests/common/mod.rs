@@ -4,6 +4,8 @@
 
 use hybridsim::model::{Cause, Guard, HybridModel};
 
+pub mod reference;
+
 type FlowFn = Box<dyn Fn(u32, f64, &[f64], &mut [f64])>;
 type GuardFn = Box<dyn Fn(u32, f64, &[f64], &mut [f64])>;
 type JumpFn = Box<dyn Fn(u32, Cause<'_>, f64, &mut [f64]) -> u32>;

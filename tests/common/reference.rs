@@ -284,7 +284,6 @@ impl HybridModel for ScaledGrid {
     }
 }
 
-
 /// First index of the shared estimator and of the coefficients.
 pub const EST: usize = 3;
 /// First index of `Π̄`.
