@@ -67,5 +67,40 @@ fn bench(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, bench);
+/// The cost of the long horizons the paper's claims are about (λT = 3000).
+fn long(c: &mut Criterion) {
+    let mut g = c.benchmark_group("parking_t3000");
+    g.sample_size(10);
+    for file in ["parking-exact.json", "fig4-exact.json", "fig4-exact-away.json"] {
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("models")
+            .join(file);
+        let mut doc: serde_json::Value = serde_json::from_slice(&std::fs::read(&path).unwrap()).unwrap();
+        doc["t_end"] = serde_json::json!(3000.0);
+        doc["output"] = serde_json::json!({"refine": 0});
+        let s = hybridsim::scenario::parse(&path, &serde_json::to_vec(&doc).unwrap()).unwrap();
+        let run = || match &s.setup {
+            ModelSetup::Parking(p) => {
+                simulate(&p.model, p.mode0.clone(), s.t0, &p.y0, s.t_end, &s.options)
+                    .unwrap()
+                    .stats
+            }
+            ModelSetup::ParkingBox(b) => {
+                simulate(&b.model, b.mode0.clone(), s.t0, &b.y0, s.t_end, &s.options)
+                    .unwrap()
+                    .stats
+            }
+            _ => unreachable!(),
+        };
+        let st = run();
+        eprintln!(
+            "{file} to t = 3000: {} RHS evaluations, {} steps",
+            st.rhs_evals, st.steps_accepted
+        );
+        g.bench_function(file.trim_end_matches(".json"), |b| b.iter(|| black_box(run())));
+    }
+    g.finish();
+}
+
+criterion_group!(benches, bench, long);
 criterion_main!(benches);

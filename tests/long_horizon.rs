@@ -37,7 +37,10 @@ fn summary<M>(o: &Outcome<M>) -> (&'static str, String) {
 
 /// Runs a shipped parking file (grid or box) with `edits`: the switches,
 /// the outcome's status and message, the final state.
-fn run_any(file: &str, edits: Value) -> (Vec<(f64, [f64; 2])>, (&'static str, String), Vec<f64>) {
+/// What a run gives the tests: switches, `(status, message)`, final state.
+type RunResult = (Vec<(f64, [f64; 2])>, (&'static str, String), Vec<f64>);
+
+fn run_any(file: &str, edits: Value) -> RunResult {
     let s = parking(file, edits);
     match &s.setup {
         hybridsim::scenario::ModelSetup::Parking(p) => {

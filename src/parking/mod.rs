@@ -397,6 +397,8 @@ impl HybridModel for GridSupervisor {
         let u = control::f_p(self.p_true, w, b.q);
         let v = control::g_p(self.p_true, w);
         let lt = self.lambda * (t - self.t0);
+        // e^{λ(t−t0)}, used only in linear form.
+        let growth = if mode.form == Form::Linear { lt.exp() } else { 0.0 };
         for (k, &p) in self.candidates.iter().enumerate() {
             // The estimator's forcing in error form; exactly 0 for p = p*.
             let df = control::f_p(p, w, b.q) - u;
@@ -439,7 +441,7 @@ impl HybridModel for GridSupervisor {
                     for c in 0..3 {
                         dy[i + c] = -e[c] + phi[c];
                     }
-                    dy[perf] = lt.exp() * square;
+                    dy[perf] = growth * square;
                 }
             }
         }
