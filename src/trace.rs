@@ -288,3 +288,17 @@ pub struct Trace<M> {
     /// Final mode.
     pub mode_final: M,
 }
+
+impl<M> Trace<M> {
+    /// The mode in force at hybrid time `(·, j)`: the mode after the last
+    /// jump with a counter below `j`, or `mode0` (the mode the run started
+    /// in) before the first jump. With `j = trajectory.j[k]` it is the mode
+    /// of sample `k`.
+    pub fn mode_at<'a>(&'a self, mode0: &'a M, j: u64) -> &'a M {
+        // The event log is in jump order.
+        match self.events.partition_point(|e| e.j < j) {
+            0 => mode0,
+            k => &self.events[k - 1].to,
+        }
+    }
+}

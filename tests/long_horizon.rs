@@ -5,12 +5,13 @@
 
 mod common;
 
+use common::family::WithFamily;
 use common::reference::{self, CoefficientBox, ScaledGrid};
 use common::{box_scenario, parking, run_parking, SplitMix};
-use hybridsim::model::{Cause, Guard, HybridModel};
+use hybridsim::model::{Cause, HybridModel};
 use hybridsim::parking::boxlog::Offset;
-use hybridsim::parking::control::{brockett, f_p, g_p};
-use hybridsim::parking::shared::{BoxMode, Representation};
+use hybridsim::parking::control::brockett;
+use hybridsim::parking::shared::Representation;
 use hybridsim::parking::{EstimatorInit, Form, SupervisorMode};
 use hybridsim::{simulate, Outcome, Tolerance, Trace};
 use serde_json::{json, Value};
@@ -115,10 +116,7 @@ fn norm3(v: &[f64]) -> f64 {
 fn grid_20_random_starts_stop_switching_by_t_30_and_decay_like_1_over_t_to_3000() {
     let mut rng = SplitMix(11);
     for case in 0..20 {
-        let x0 = [rng.uniform(-2.0, 2.0), rng.uniform(-2.0, 2.0), rng.uniform(-3.0, 3.0)];
-        let init: Vec<[f64; 3]> = (0..9)
-            .map(|_| [rng.uniform(-1.0, 1.0), rng.uniform(-1.0, 1.0), rng.uniform(-1.0, 1.0)])
-            .collect();
+        let (x0, init) = rng.grid_start();
         let s = parking(
             "parking-exact.json",
             json!({"x0": x0, "estimator_init": init, "t_end": 3000.0}),
@@ -263,11 +261,9 @@ fn minimum_form_and_the_previous_coefficient_form_agree_on_the_box_to_t_12() {
         delta: m.delta,
         law: m.law,
     };
-    let serde_json::Value::Array(init) = &parking("fig4-exact-away.json", json!({})).setup_json()["estimator_init"]
-    else {
-        panic!()
-    };
-    let init: Vec<f64> = init.iter().map(|v| v.as_f64().unwrap()).collect();
+    // The shared estimator's start as the file gives it.
+    let doc: Value = serde_json::from_slice(&std::fs::read(&s.file).unwrap()).unwrap();
+    let init: Vec<f64> = serde_json::from_value(doc["estimator_init"].clone()).unwrap();
     let y0 = old.initial_state(
         [-1.0, 2.0, 1.0],
         &reference::SharedInit::Explicit(init.try_into().unwrap()),
@@ -292,81 +288,6 @@ fn minimum_form_and_the_previous_coefficient_form_agree_on_the_box_to_t_12() {
     same_switches(&switch_list(&trace), &old_switches, 1e-9, "minimum vs coefficient form");
 }
 
-/// Extension trait: the scenario document of a shipped file.
-trait SetupJson {
-    fn setup_json(&self) -> Value;
-}
-
-impl SetupJson for hybridsim::scenario::Scenario {
-    fn setup_json(&self) -> Value {
-        serde_json::from_slice(&std::fs::read(&self.file).unwrap()).unwrap()
-    }
-}
-
-/// The box supervisor with, beside it, per-candidate estimators in error
-/// form and their signals `π̄_p` integrated directly for a fixed set
-/// of points `p` (every σ the run visits and a few others): a computation of
-/// `ln π_p` that never uses the quadratic.
-struct WithDirect {
-    inner: hybridsim::parking::shared::BoxSupervisor,
-    ps: Vec<[f64; 2]>,
-}
-
-impl WithDirect {
-    fn base(&self) -> usize {
-        self.inner.dim()
-    }
-    fn err(&self, k: usize) -> usize {
-        self.base() + 3 * k
-    }
-    fn v(&self, k: usize) -> usize {
-        self.base() + 3 * self.ps.len() + k
-    }
-}
-
-impl HybridModel for WithDirect {
-    type Mode = BoxMode;
-    fn dim(&self) -> usize {
-        self.base() + 4 * self.ps.len()
-    }
-    fn flow(&self, mode: &BoxMode, t: f64, y: &[f64], dy: &mut [f64]) {
-        let n = self.base();
-        self.inner.flow(mode, t, &y[..n], &mut dy[..n]);
-        let b = brockett(y[0], y[1], y[2]);
-        let w = self.inner.control_at(mode, t, &y[..n], &b);
-        let (u, v) = (f_p(self.inner.p_true, w, b.q), g_p(self.inner.p_true, w));
-        let lt = self.inner.lambda * t;
-        for (k, &p) in self.ps.iter().enumerate() {
-            let (df, dg) = (f_p(p, w, b.q) - u, g_p(p, w) - v);
-            let i = self.err(k);
-            let e = [y[i], y[i + 1], y[i + 2]];
-            dy[i] = -e[0] + df;
-            dy[i + 1] = -e[1] + dg;
-            dy[i + 2] = -e[2] + b.x * dg - b.y * df;
-            dy[self.v(k)] = (e[0] * e[0] + e[1] * e[1] + e[2] * e[2]) * lt.exp();
-        }
-    }
-    fn guards(&self, mode: &BoxMode, guards: &mut Vec<Guard>) {
-        self.inner.guards(mode, guards)
-    }
-    fn eval_guards(&self, mode: &BoxMode, t: f64, y: &[f64], g: &mut [f64]) {
-        self.inner.eval_guards(mode, t, &y[..self.base()], g)
-    }
-    fn time_event(&self, mode: &BoxMode, t: f64) -> Option<f64> {
-        self.inner.time_event(mode, t)
-    }
-    fn jump(&self, mode: &BoxMode, cause: Cause<'_>, t: f64, y: &mut [f64]) -> BoxMode {
-        let n = self.base();
-        self.inner.jump(mode, cause, t, &mut y[..n])
-    }
-    fn max_step(&self) -> Option<f64> {
-        self.inner.max_step()
-    }
-    fn label(&self, from: &BoxMode, to: &BoxMode, cause: Cause<'_>, t: f64) -> Option<std::borrow::Cow<'static, str>> {
-        self.inner.label(from, to, cause, t)
-    }
-}
-
 #[test]
 fn box_hysteresis_agrees_with_an_integration_that_does_not_use_the_quadratic_to_t_100() {
     // Exact law, estimators away from the plant: σ keeps switching, with
@@ -381,16 +302,7 @@ fn box_hysteresis_agrees_with_an_integration_that_does_not_use_the_quadratic_to_
     ps.extend(switch_list(&first).iter().map(|(_, s)| *s));
     // The σ values near p* are p* to the last float; add points off it.
     ps.extend([[0.3, 0.4], [1.7, 2.6], [1.0, 1.0]]);
-    let model = WithDirect {
-        inner: b.model.clone(),
-        ps,
-    };
-    let mut y0 = b.y0.clone();
-    for &p in &model.ps {
-        let e = b.model.estimate(0.0, &b.y0, p);
-        y0.extend([e.ex, e.ey, e.ez]);
-    }
-    y0.extend(std::iter::repeat_n(b.pi0, model.ps.len()));
+    let (model, y0) = WithFamily::new(&b, ps);
     // The added states are left out of the error norm (tolerances that never
     // bind) and the model's own tolerances scaled by sqrt(n/N), so that the
     // RMS norm, and with it the step sequence, is that of the first run up
@@ -433,7 +345,7 @@ fn box_hysteresis_agrees_with_an_integration_that_does_not_use_the_quadratic_to_
     let mut checked = 0;
     for e in trace.events.iter().filter(|e| e.label.as_deref() == Some("switch")) {
         let (k_from, k_to) = (nearest(e.from.sigma), nearest(e.to.sigma));
-        let direct = (e.y_minus[model.v(k_from)] / e.y_minus[model.v(k_to)]).ln();
+        let direct = (e.y_minus[model.pi_bar(k_from)] / e.y_minus[model.pi_bar(k_to)]).ln();
         let off = e.from.offset.minus(&e.to.offset);
         // Only where σ as floats still resolves the offset of the switch.
         if off.0 > -30.0 && k_from != k_to {
@@ -452,13 +364,12 @@ fn box_hysteresis_agrees_with_an_integration_that_does_not_use_the_quadratic_to_
     let mode0 = b.mode0.clone();
     let mut worst: f64 = 0.0;
     for m in 0..tr.len() {
-        let j = tr.j[m];
-        let mode = trace.events.iter().rev().find(|e| e.j < j).map_or(&mode0, |e| &e.to);
+        let mode = trace.mode_at(&mode0, tr.j[m]);
         let y = tr.y_at(m);
         for (k, p) in model.ps.iter().enumerate().skip(model.ps.len() - 3) {
             let o = Offset::from_vec([p[0] - b.model.p_true[0], p[1] - b.model.p_true[1]]);
             let rep = b.model.ln_pi_bar(mode.representation, tr.t[m], &y[..n], &o);
-            worst = worst.max((rep - y[model.v(k)].ln()).abs());
+            worst = worst.max((rep - y[model.pi_bar(k)].ln()).abs());
         }
     }
     assert!(worst <= 1e-8, "|ln π̄ (representation) − ln π̄ (direct)| up to {worst:e}");

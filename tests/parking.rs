@@ -178,17 +178,6 @@ fn error_coordinates_agree_with_the_paper_coordinates_at_every_event() {
     }
 }
 
-/// The form of the signals in force at sample `m`.
-fn form_at(trace: &Trace<SupervisorMode>, mode0: &SupervisorMode, m: usize) -> Form {
-    let j = trace.trajectory.j[m];
-    trace
-        .events
-        .iter()
-        .rev()
-        .find(|e| e.j < j)
-        .map_or(mode0.form, |e| e.to.form)
-}
-
 #[test]
 fn scaled_performance_signals_never_decrease() {
     // π̄_p = e^{λt} π_p is nondecreasing: in both forms, across the change.
@@ -198,8 +187,9 @@ fn scaled_performance_signals_never_decrease() {
     assert!(trace.events.iter().any(|e| e.to.form == Form::Log));
     for k in 0..p.model.n() {
         for m in 1..tr.len() {
-            let a = p.model.ln_pi_bar(form_at(&trace, &p.mode0, m - 1), tr.y_at(m - 1), k);
-            let b = p.model.ln_pi_bar(form_at(&trace, &p.mode0, m), tr.y_at(m), k);
+            let form = |m: usize| trace.mode_at(&p.mode0, tr.j[m]).form;
+            let a = p.model.ln_pi_bar(form(m - 1), tr.y_at(m - 1), k);
+            let b = p.model.ln_pi_bar(form(m), tr.y_at(m), k);
             // The change of variables itself may round ln π̄ by an ulp.
             assert!(
                 b >= a - 4.0 * f64::EPSILON * a.abs(),
@@ -241,10 +231,7 @@ fn every_located_switch_has_a_zero_guard_at_its_left_limit() {
 fn no_chattering_for_20_random_initial_conditions() {
     let mut rng = SplitMix(7);
     for case in 0..20 {
-        let x0 = [rng.uniform(-2.0, 2.0), rng.uniform(-2.0, 2.0), rng.uniform(-3.0, 3.0)];
-        let init: Vec<[f64; 3]> = (0..9)
-            .map(|_| [rng.uniform(-1.0, 1.0), rng.uniform(-1.0, 1.0), rng.uniform(-1.0, 1.0)])
-            .collect();
+        let (x0, init) = rng.grid_start();
         let s = parking(
             "parking-exact.json",
             json!({"x0": x0, "estimator_init": init, "t_end": 20.0}),
@@ -412,10 +399,7 @@ fn switch_sequence_is_robust_to_the_tolerance_z_axis() {
 fn switch_sequence_is_robust_to_the_tolerance_with_estimators_off_the_plant() {
     let mut rng = SplitMix(11);
     for _ in 0..3 {
-        let x0 = [rng.uniform(-2.0, 2.0), rng.uniform(-2.0, 2.0), rng.uniform(-3.0, 3.0)];
-        let init: Vec<[f64; 3]> = (0..9)
-            .map(|_| [rng.uniform(-1.0, 1.0), rng.uniform(-1.0, 1.0), rng.uniform(-1.0, 1.0)])
-            .collect();
+        let (x0, init) = rng.grid_start();
         assert_robust("parking-exact.json", json!({"x0": x0, "estimator_init": init}));
     }
 }

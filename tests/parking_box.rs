@@ -3,13 +3,12 @@
 
 mod common;
 
+use common::family::WithFamily;
 use common::{box_scenario, SplitMix};
-use hybridsim::model::{Cause, Guard, HybridModel};
 use hybridsim::parking::boxlog::Offset;
 use hybridsim::parking::boxmin::{minimize, value, Coefficients};
-use hybridsim::parking::control::{brockett, f_p, g_p};
 use hybridsim::parking::neighbourhood_entry;
-use hybridsim::parking::shared::{BoxMode, BoxSupervisor, Representation};
+use hybridsim::parking::shared::{BoxMode, Representation};
 use hybridsim::{simulate, Outcome, Trace};
 use proptest::prelude::*;
 use serde_json::json;
@@ -117,69 +116,6 @@ fn minimizer_ties_go_to_the_corner_a1_a2() {
     assert_eq!(minimize(&[0.01, 0.0, 0.0, 0.0, 0.0, 0.0], BOX).0, [0.1, 0.1]);
 }
 
-/// The box supervisor with, beside it, the per-candidate estimators (8) in
-/// error form and their performance signals integrated directly, for sample
-/// candidates, all driven by the box supervisor's applied control.
-struct WithFamily {
-    inner: BoxSupervisor,
-    ps: Vec<[f64; 2]>,
-}
-
-impl WithFamily {
-    fn base(&self) -> usize {
-        self.inner.dim()
-    }
-    fn family(&self, k: usize) -> usize {
-        self.base() + 3 * k
-    }
-    fn direct_pi(&self, k: usize) -> usize {
-        self.base() + 3 * self.ps.len() + k
-    }
-}
-
-impl HybridModel for WithFamily {
-    type Mode = BoxMode;
-    fn dim(&self) -> usize {
-        self.base() + 4 * self.ps.len()
-    }
-    fn flow(&self, mode: &BoxMode, t: f64, y: &[f64], dy: &mut [f64]) {
-        let n = self.base();
-        self.inner.flow(mode, t, &y[..n], &mut dy[..n]);
-        let b = brockett(y[0], y[1], y[2]);
-        let w = self.inner.control_at(mode, t, &y[..n], &b);
-        let (u, v) = (f_p(self.inner.p_true, w, b.q), g_p(self.inner.p_true, w));
-        let scale = (self.inner.lambda * t).exp();
-        for (k, &p) in self.ps.iter().enumerate() {
-            let (df, dg) = (f_p(p, w, b.q) - u, g_p(p, w) - v);
-            let i = self.family(k);
-            let e = [y[i], y[i + 1], y[i + 2]];
-            dy[i] = -e[0] + df;
-            dy[i + 1] = -e[1] + dg;
-            dy[i + 2] = -e[2] + b.x * dg - b.y * df;
-            dy[self.direct_pi(k)] = scale * (e[0] * e[0] + e[1] * e[1] + e[2] * e[2]);
-        }
-    }
-    fn guards(&self, mode: &BoxMode, guards: &mut Vec<Guard>) {
-        self.inner.guards(mode, guards)
-    }
-    fn eval_guards(&self, mode: &BoxMode, t: f64, y: &[f64], g: &mut [f64]) {
-        self.inner.eval_guards(mode, t, &y[..self.base()], g)
-    }
-    fn time_event(&self, mode: &BoxMode, t: f64) -> Option<f64> {
-        self.inner.time_event(mode, t)
-    }
-    fn jump(&self, mode: &BoxMode, cause: Cause<'_>, t: f64, y: &mut [f64]) -> BoxMode {
-        let n = self.base();
-        self.inner.jump(mode, cause, t, &mut y[..n])
-    }
-    fn max_step(&self) -> Option<f64> {
-        self.inner.max_step()
-    }
-    fn label(&self, from: &BoxMode, to: &BoxMode, cause: Cause<'_>, t: f64) -> Option<std::borrow::Cow<'static, str>> {
-        self.inner.label(from, to, cause, t)
-    }
-}
-
 fn with_family_run(t_end: f64) -> (WithFamily, BoxMode, Trace<BoxMode>) {
     let (s, b) = box_scenario(
         "fig4-exact.json",
@@ -189,16 +125,7 @@ fn with_family_run(t_end: f64) -> (WithFamily, BoxMode, Trace<BoxMode>) {
         .iter()
         .flat_map(|&a| [0.4, 1.2, 2.6].map(|c| [a, c]))
         .collect();
-    let model = WithFamily {
-        inner: b.model.clone(),
-        ps,
-    };
-    let mut y0 = b.y0.clone();
-    for &p in &model.ps {
-        let e = b.model.estimate(0.0, &b.y0, p);
-        y0.extend([e.ex, e.ey, e.ez]);
-    }
-    y0.extend(std::iter::repeat_n(b.pi0, model.ps.len()));
+    let (model, y0) = WithFamily::new(&b, ps);
     let trace = simulate(&model, b.mode0.clone(), 0.0, &y0, t_end, &s.options).unwrap();
     assert!(matches!(trace.outcome, Outcome::Completed { .. }));
     assert!(trace.events.iter().any(|e| e.label.as_deref() == Some("switch")));
@@ -212,12 +139,6 @@ fn with_family_run(t_end: f64) -> (WithFamily, BoxMode, Trace<BoxMode>) {
     (model, b.mode0, trace)
 }
 
-/// The mode in force at sample `m`.
-fn mode_at<'a>(trace: &'a Trace<BoxMode>, mode0: &'a BoxMode, m: usize) -> &'a BoxMode {
-    let j = trace.trajectory.j[m];
-    trace.events.iter().rev().find(|e| e.j < j).map_or(mode0, |e| &e.to)
-}
-
 #[test]
 fn state_sharing_equals_the_family_of_estimators() {
     let (model, _, trace) = with_family_run(20.0);
@@ -228,7 +149,7 @@ fn state_sharing_equals_the_family_of_estimators() {
         let y = tr.y_at(m);
         for (k, &p) in model.ps.iter().enumerate() {
             let shared = model.inner.estimate(tr.t[m], &y[..n], p);
-            let i = model.family(k);
+            let i = model.error(k);
             let d = [
                 (shared.ex - y[i]).abs(),
                 (shared.ey - y[i + 1]).abs(),
@@ -248,12 +169,12 @@ fn pi_from_the_quadratic_equals_pi_integrated_directly_in_both_representations()
     let mut worst = [0.0f64; 2];
     for m in 0..tr.len() {
         let y = tr.y_at(m);
-        let mode = mode_at(&trace, &mode0, m);
+        let mode = trace.mode_at(&mode0, tr.j[m]);
         let r = mode.representation;
         for (k, &p) in model.ps.iter().enumerate() {
             let o = Offset::from_vec([p[0] - model.inner.p_true[0], p[1] - model.inner.p_true[1]]);
             let quadratic = model.inner.ln_pi_bar(r, tr.t[m], &y[..n], &o);
-            let direct = y[model.direct_pi(k)].ln();
+            let direct = y[model.pi_bar(k)].ln();
             let w = &mut worst[usize::from(r == Representation::Minimum)];
             *w = w.max((quadratic - direct).abs());
         }

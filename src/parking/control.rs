@@ -114,19 +114,11 @@ pub fn exact(p: [f64; 2], e: &Estimate, q: f64) -> Option<[f64; 2]> {
     Some([(q * omega + e.ex - e.x * r + e.z * sin) / p[0], omega / p[1]])
 }
 
-/// The practical-regulation control `k_p` of (25); `None` when `r_p = 0`.
+/// The practical-regulation control `k_p` of (25) with `ρ = r_p − r*`
+/// formed directly; `None` when `r_p = 0`.
 #[inline]
 pub fn practical(p: [f64; 2], e: &Estimate, q: f64, r_star: f64) -> Option<[f64; 2]> {
-    let r = e.r();
-    if r == 0.0 {
-        return None;
-    }
-    let (cos, sin) = (e.x / r, e.y / r);
-    let t = -e.y + r_star * sin - e.z * cos / r_star + e.ey;
-    Some([
-        (q * t - e.x + r_star * cos + e.z * sin / r_star + e.ex) / p[0],
-        t / p[1],
-    ])
+    practical_rho(p, e, q, r_star, e.r() - r_star)
 }
 
 /// The practical-regulation control `k_p` of (25) with `ρ = r_p − r*`
@@ -164,13 +156,9 @@ pub fn candidate_rho(law: Regulation, p: [f64; 2], e: &Estimate, q: f64, s_on: b
 /// and `r_p ≠ 0`, else the escape control.
 #[inline]
 pub fn candidate(law: Regulation, p: [f64; 2], e: &Estimate, q: f64, s_on: bool) -> [f64; 2] {
-    let regulated = if s_on {
-        match law {
-            Regulation::Exact => exact(p, e, q),
-            Regulation::Practical { r_star } => practical(p, e, q, r_star),
-        }
-    } else {
-        None
+    let rho = match law {
+        Regulation::Exact => 0.0,
+        Regulation::Practical { r_star } => e.r() - r_star,
     };
-    regulated.unwrap_or_else(|| escape(p, q))
+    candidate_rho(law, p, e, q, s_on, rho)
 }

@@ -186,24 +186,10 @@ pub fn common<M: SupervisorState>(
     ]
 }
 
-/// The mode in force at a sample with jump counter `j`: the mode after the
-/// last event before it.
-fn mode_at<'a, M>(trace: &'a Trace<M>, mode0: &'a M) -> impl Fn(u64) -> &'a M + 'a {
-    move |j| {
-        let k = trace.events.partition_point(|e| e.j < j);
-        if k == 0 {
-            mode0
-        } else {
-            &trace.events[k - 1].to
-        }
-    }
-}
-
 /// Every performance signal of a grid as `log10 π_p` (π itself leaves the
 /// double range at long horizons).
 fn performance(model: &GridSupervisor, mode0: &SupervisorMode, trace: &Trace<SupervisorMode>) -> Chart {
     let tr = &trace.trajectory;
-    let mode_of = mode_at(trace, mode0);
     Chart {
         title: "Performance signals, log10 π_p".into(),
         x_label: "t".into(),
@@ -220,7 +206,7 @@ fn performance(model: &GridSupervisor, mode0: &SupervisorMode, trace: &Trace<Sup
                         .map(|m| {
                             (
                                 tr.t[m],
-                                model.ln_pi(mode_of(tr.j[m]).form, tr.t[m], tr.y_at(m), k) / LN_10,
+                                model.ln_pi(trace.mode_at(mode0, tr.j[m]).form, tr.t[m], tr.y_at(m), k) / LN_10,
                             )
                         })
                         .collect(),
@@ -282,13 +268,12 @@ fn sigma_path(model: &BoxSupervisor, mode0: &BoxMode, trace: &Trace<BoxMode>) ->
 /// `log10` of `π_σ`, `min_P π` and `π_{p*}`.
 fn box_performance(model: &BoxSupervisor, mode0: &BoxMode, trace: &Trace<BoxMode>) -> Chart {
     let tr = &trace.trajectory;
-    let mode_of = mode_at(trace, mode0);
     let mut at_sigma = Vec::with_capacity(tr.len());
     let mut minimum = Vec::with_capacity(tr.len());
     let mut at_star = Vec::with_capacity(tr.len());
     let scale = |t: f64| model.lambda * (t - model.t0);
     for k in 0..tr.len() {
-        let (t, y, mode) = (tr.t[k], tr.y_at(k), mode_of(tr.j[k]));
+        let (t, y, mode) = (tr.t[k], tr.y_at(k), trace.mode_at(mode0, tr.j[k]));
         let r = mode.representation;
         at_sigma.push((t, (model.ln_pi_bar(r, t, y, &mode.offset) - scale(t)) / LN_10));
         minimum.push((t, (model.argmin(r, t, y).2 - scale(t)) / LN_10));

@@ -78,9 +78,9 @@ pub enum Form {
     Log,
 }
 
-/// The switching logic both supervisors share (Section 3.4): the hysteresis
-/// jump set exists while `s = 1`; the only time event is the dwell deadline
-/// (rule 3: `s := 1`, σ kept).
+/// What both supervisors share: the switching logic of Section 3.4 (the
+/// hysteresis jump set while `s = 1`, the dwell deadline of rule 3, `s := 1`
+/// with σ kept) and the constants of their long-horizon representations.
 pub mod logic {
     use crate::model::Cause;
     use std::borrow::Cow;
@@ -329,18 +329,23 @@ impl GridSupervisor {
         }
     }
 
-    /// The initial mode at `t0`: `σ := argmin π(t0)` (the lowest index, as
-    /// every `π_p(t0)` is equal) and `s` by rule 2, with `r_σ(t0)` taken
-    /// from the estimators' start itself — the scaled errors in `y0` do not
-    /// reproduce an exact `r_σ = 0` (`(−x/√π0)·√π0 ≠ −x` in floats).
-    pub fn initial_mode(&self, x_u: [f64; 3], init: &EstimatorInit, y0: &[f64]) -> SupervisorMode {
-        let index = self.argmin(y0);
-        let b = brockett(x_u[0], x_u[1], x_u[2]);
-        let x_p = match init {
+    /// `x_p(t0)` of candidate `k` as the scenario gives it, for the plant
+    /// coordinates `b`.
+    fn start(init: &EstimatorInit, b: &Brockett, k: usize) -> [f64; 3] {
+        match init {
             EstimatorInit::Plant => [b.x, b.y, b.z],
             EstimatorInit::Zero => [0.0; 3],
-            EstimatorInit::Explicit(v) => v[index],
-        };
+            EstimatorInit::Explicit(v) => v[k],
+        }
+    }
+
+    /// The initial mode at `t0`: `σ := argmin π(t0)` (the lowest index, as
+    /// every `π_p(t0)` is equal) and `s` by rule 2, with `r_σ(t0)` taken
+    /// from the estimators' start itself, so that an exact `r_σ = 0` is seen
+    /// exactly whatever form the state is in.
+    pub fn initial_mode(&self, x_u: [f64; 3], init: &EstimatorInit, y0: &[f64]) -> SupervisorMode {
+        let index = self.argmin(y0);
+        let x_p = Self::start(init, &brockett(x_u[0], x_u[1], x_u[2]), index);
         let (s, deadline) = logic::regulation_flag(x_p[0].hypot(x_p[1]), self.t0, self.delta);
         SupervisorMode {
             sigma: self.candidates[index],
@@ -352,22 +357,15 @@ impl GridSupervisor {
     }
 
     /// The initial state at `t0` from the plant pose, the estimators' start
-    /// and `π_p(t0) = pi0` for every candidate (which must agree with
-    /// [`Self::signals`]).
+    /// and `π_p(t0) = pi0` for every candidate, in linear form.
     pub fn initial_state(&self, x_u: [f64; 3], init: &EstimatorInit, pi0: f64) -> Vec<f64> {
         let mut y = vec![0.0; self.dim()];
         y[..3].copy_from_slice(&x_u);
         let b = brockett(x_u[0], x_u[1], x_u[2]);
         for k in 0..self.n() {
-            let x_p = match init {
-                EstimatorInit::Plant => [b.x, b.y, b.z],
-                EstimatorInit::Zero => [0.0; 3],
-                EstimatorInit::Explicit(v) => v[k],
-            };
+            let x_p = Self::start(init, &b, k);
             let e = [x_p[0] - b.x, x_p[1] - b.y, x_p[2] - b.z];
-            for c in 0..3 {
-                y[est(k) + c] = e[c];
-            }
+            y[est(k)..est(k) + 3].copy_from_slice(&e);
             let i = self.perf(k);
             y[i] = pi0;
         }
@@ -382,7 +380,7 @@ impl HybridModel for GridSupervisor {
     type Mode = SupervisorMode;
 
     fn dim(&self) -> usize {
-        3 + 4 * self.n() + if self.circle().is_some() { 2 } else { 0 }
+        3 + 4 * self.n() + self.circle().map_or(0, |_| Circle::STATES)
     }
 
     fn flow(&self, mode: &SupervisorMode, t: f64, y: &[f64], dy: &mut [f64]) {

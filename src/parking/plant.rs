@@ -27,6 +27,9 @@ pub struct Circle {
 }
 
 impl Circle {
+    /// The number of states it adds: `D` and `z`.
+    pub const STATES: usize = 2;
+
     /// The circle coordinates of a model with `dim_without` other states,
     /// under `law`: present only for practical regulation.
     pub fn for_law(law: Regulation, dim_without: usize) -> Option<Circle> {

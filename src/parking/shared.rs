@@ -93,10 +93,8 @@ pub const J: usize = 3;
 /// First index of the representation's slots `S0..S7`.
 pub const S: usize = 8;
 /// `det H̄ ≥ CONDITIONED · tr(H̄)²` (condition number ≲ 1e4) switches to
-/// the minimum form.
+/// the minimum form, once `t − t0 ≥` [`logic::SETTLED`].
 pub const CONDITIONED: f64 = 1e-4;
-/// … but not before `t − t0 = SETTLED` (see there).
-pub use super::logic::SETTLED;
 
 /// The supervisor on a box `P = [a1, b1] × [a2, b2]`.
 #[derive(Debug, Clone, PartialEq)]
@@ -296,12 +294,33 @@ impl BoxSupervisor {
         }
     }
 
+    /// `π̄` at the point `p* + o`, in coefficient form.
+    fn coefficient_pi_bar(&self, t: f64, y: &[f64], o: &Offset) -> f64 {
+        boxmin::value(&Self::boxmin_coefficients(&self.coefficient_form(t, y)), o.value())
+    }
+
+    /// The box minimizer (offset, floats) and `min_P π̄`, in coefficient form.
+    fn coefficient_argmin(&self, t: f64, y: &[f64]) -> (Offset, [f64; 2], f64) {
+        let c = Self::boxmin_coefficients(&self.coefficient_form(t, y));
+        let shifted = [0, 1].map(|i| self.bounds[i].map(|v| v - self.p_true[i]));
+        let (d, min) = boxmin::minimize(&c, shifted);
+        // A coordinate clamped to a bound is that bound exactly.
+        let sigma = [0, 1].map(|i| {
+            if d[i] == shifted[i][0] {
+                self.bounds[i][0]
+            } else if d[i] == shifted[i][1] {
+                self.bounds[i][1]
+            } else {
+                self.p_true[i] + d[i]
+            }
+        });
+        (Offset::from_vec(d), sigma, min)
+    }
+
     /// `ln π̄` at the point `p* + o`, in representation `r`.
     pub fn ln_pi_bar(&self, r: Representation, t: f64, y: &[f64], o: &Offset) -> f64 {
         match r {
-            Representation::Coefficients => {
-                boxmin::value(&Self::boxmin_coefficients(&self.coefficient_form(t, y)), o.value()).ln()
-            }
+            Representation::Coefficients => self.coefficient_pi_bar(t, y, o).ln(),
             Representation::Minimum => self.minimum_form(t, y).ln_pi_bar(o),
         }
     }
@@ -316,20 +335,8 @@ impl BoxSupervisor {
     pub fn argmin(&self, r: Representation, t: f64, y: &[f64]) -> (Offset, [f64; 2], f64) {
         match r {
             Representation::Coefficients => {
-                let c = Self::boxmin_coefficients(&self.coefficient_form(t, y));
-                let shifted = [0, 1].map(|i| self.bounds[i].map(|v| v - self.p_true[i]));
-                let (d, min) = boxmin::minimize(&c, shifted);
-                // A coordinate clamped to a bound is that bound exactly.
-                let sigma = [0, 1].map(|i| {
-                    if d[i] == shifted[i][0] {
-                        self.bounds[i][0]
-                    } else if d[i] == shifted[i][1] {
-                        self.bounds[i][1]
-                    } else {
-                        self.p_true[i] + d[i]
-                    }
-                });
-                (Offset::from_vec(d), sigma, min.ln())
+                let (offset, sigma, min) = self.coefficient_argmin(t, y);
+                (offset, sigma, min.ln())
             }
             Representation::Minimum => self.minimum_form(t, y).minimize(self.p_true, self.bounds),
         }
@@ -339,22 +346,25 @@ impl BoxSupervisor {
     /// `π̄_σ − (1 + h) min_P π̄` (so that `π0 = 0` keeps its chattering at
     /// `t0`), in minimum form `ln π̄_σ − ln(1 + h) − ln min_P π̄`.
     pub fn hysteresis(&self, mode: &BoxMode, t: f64, y: &[f64]) -> f64 {
-        let at = self.ln_pi_bar(mode.representation, t, y, &mode.offset);
-        let min = self.argmin(mode.representation, t, y).2;
         match mode.representation {
-            Representation::Coefficients => at.exp() - (1.0 + self.h) * min.exp(),
-            Representation::Minimum => at - self.h.ln_1p() - min,
+            Representation::Coefficients => {
+                self.coefficient_pi_bar(t, y, &mode.offset) - (1.0 + self.h) * self.coefficient_argmin(t, y).2
+            }
+            Representation::Minimum => {
+                let f = self.minimum_form(t, y);
+                f.ln_pi_bar(&mode.offset) - self.h.ln_1p() - f.minimize(self.p_true, self.bounds).2
+            }
         }
     }
 
-    /// The jump set of the change to minimum form: `t − t0 ≥ SETTLED` and
+    /// The jump set of the change to minimum form: `t − t0 ≥ logic::SETTLED` and
     /// `det H̄ − CONDITIONED · tr(H̄)² − ν ≥ 0` (`ν` the smallest normal
     /// float, so that `H̄ = 0` is outside it), as one continuous function.
     fn conditioning(&self, t: f64, y: &[f64]) -> f64 {
         let (h11, h12, h22) = (y[S + 2], y[S + 3], y[S + 4]);
         let tr = h11 + h22;
         let conditioned = h11 * h22 - h12 * h12 - CONDITIONED * tr * tr - f64::MIN_POSITIVE;
-        (t - self.t0 - SETTLED).min(conditioned)
+        (t - self.t0 - logic::SETTLED).min(conditioned)
     }
 
     /// The estimate `x_p = x_i + e_p` at `p* + o`.
@@ -431,11 +441,12 @@ impl BoxSupervisor {
         ]);
     }
 
-    /// Indices of the hysteresis and conditioning guards in `mode`'s list.
-    fn guard_indices(mode: &BoxMode, pi0: f64) -> (Option<usize>, Option<usize>) {
+    /// Indices of the hysteresis and conditioning guards in `mode`'s list
+    /// (with `π0 = 0` the coefficient form is kept: `ln m̄` would be `−∞`).
+    fn guard_indices(&self, mode: &BoxMode) -> (Option<usize>, Option<usize>) {
         let hysteresis = (mode.s == 1).then_some(0);
         let conditioning =
-            (mode.representation == Representation::Coefficients && pi0 > 0.0).then_some(usize::from(mode.s == 1));
+            (mode.representation == Representation::Coefficients && self.pi0 > 0.0).then_some(usize::from(mode.s == 1));
         (hysteresis, conditioning)
     }
 }
@@ -444,12 +455,7 @@ impl HybridModel for BoxSupervisor {
     type Mode = BoxMode;
 
     fn dim(&self) -> usize {
-        S + 8
-            + if matches!(self.law, Regulation::Practical { .. }) {
-                2
-            } else {
-                0
-            }
+        S + 8 + self.circle().map_or(0, |_| Circle::STATES)
     }
 
     fn flow(&self, mode: &BoxMode, t: f64, y: &[f64], dy: &mut [f64]) {
@@ -543,7 +549,7 @@ impl HybridModel for BoxSupervisor {
 
     fn guards(&self, mode: &BoxMode, guards: &mut Vec<Guard>) {
         guards.clear();
-        let (hysteresis, conditioning) = Self::guard_indices(mode, self.pi0);
+        let (hysteresis, conditioning) = self.guard_indices(mode);
         if hysteresis.is_some() {
             guards.push(Guard::jump_set("hysteresis"));
         }
@@ -553,7 +559,7 @@ impl HybridModel for BoxSupervisor {
     }
 
     fn eval_guards(&self, mode: &BoxMode, t: f64, y: &[f64], g: &mut [f64]) {
-        let (hysteresis, conditioning) = Self::guard_indices(mode, self.pi0);
+        let (hysteresis, conditioning) = self.guard_indices(mode);
         if let Some(i) = hysteresis {
             g[i] = self.hysteresis(mode, t, y);
         }
@@ -569,7 +575,7 @@ impl HybridModel for BoxSupervisor {
     fn jump(&self, mode: &BoxMode, cause: Cause<'_>, t: f64, y: &mut [f64]) -> BoxMode {
         match cause {
             Cause::Guards(fired) => {
-                let (hysteresis, conditioning) = Self::guard_indices(mode, self.pi0);
+                let (hysteresis, conditioning) = self.guard_indices(mode);
                 let mut to = mode.clone();
                 if conditioning.is_some_and(|i| fired.contains(&i)) {
                     self.to_minimum_form(t, y);
@@ -594,7 +600,7 @@ impl HybridModel for BoxSupervisor {
     }
 
     fn after_jump(&self, from: &BoxMode, to: &BoxMode, cause: Cause<'_>, t: f64, y: &[f64]) -> Result<(), String> {
-        let (hysteresis, _) = Self::guard_indices(from, self.pi0);
+        let (hysteresis, _) = self.guard_indices(from);
         let switched = matches!(cause, Cause::Guards(f) if hysteresis.is_some_and(|i| f.contains(&i)));
         if self.pi0 > 0.0 && switched && to.s == 1 && self.hysteresis(to, t, y) >= 0.0 {
             return Err(logic::lost_precision(
@@ -610,7 +616,7 @@ impl HybridModel for BoxSupervisor {
     fn label(&self, from: &BoxMode, to: &BoxMode, cause: Cause<'_>, _t: f64) -> Option<Cow<'static, str>> {
         match cause {
             Cause::Guards(fired) => {
-                let (hysteresis, _) = Self::guard_indices(from, self.pi0);
+                let (hysteresis, _) = self.guard_indices(from);
                 if hysteresis.is_some_and(|i| fired.contains(&i)) {
                     logic::label(from.s, to.s, cause)
                 } else {

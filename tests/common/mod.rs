@@ -4,6 +4,7 @@
 
 use hybridsim::model::{Cause, Guard, HybridModel};
 
+pub mod family;
 pub mod reference;
 
 type FlowFn = Box<dyn Fn(u32, f64, &[f64], &mut [f64])>;
@@ -84,6 +85,26 @@ pub fn options(rtol: f64, atol: f64) -> hybridsim::SimOptions {
 pub struct SplitMix(pub u64);
 
 impl SplitMix {
+    /// A random start of the 3×3 grid scenario: a pose in
+    /// [−2, 2] × [−2, 2] × [−3, 3] and each estimator in [−1, 1]³.
+    pub fn grid_start(&mut self) -> ([f64; 3], Vec<[f64; 3]>) {
+        let x0 = [
+            self.uniform(-2.0, 2.0),
+            self.uniform(-2.0, 2.0),
+            self.uniform(-3.0, 3.0),
+        ];
+        let init = (0..9)
+            .map(|_| {
+                [
+                    self.uniform(-1.0, 1.0),
+                    self.uniform(-1.0, 1.0),
+                    self.uniform(-1.0, 1.0),
+                ]
+            })
+            .collect();
+        (x0, init)
+    }
+
     pub fn next_u64(&mut self) -> u64 {
         self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
         let mut z = self.0;
