@@ -3,9 +3,9 @@
 //! second. Run: `cargo bench --bench automaton`.
 
 use criterion::{black_box, criterion_group, criterion_main, Criterion};
+use hybridsim::io::scenario::{self, ModelSetup};
 use hybridsim::models::bouncing_ball::BallMode;
 use hybridsim::models::BouncingBall;
-use hybridsim::scenario::{self, ModelSetup};
 use hybridsim::simulate;
 use std::path::Path;
 

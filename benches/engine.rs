@@ -8,12 +8,15 @@
 //! guard evaluations) are printed once before the timings.
 
 use criterion::{black_box, criterion_group, criterion_main, Criterion};
-use hybridsim::model::{Cause, Direction, Guard, HybridModel};
+use hybridsim::engine::model::{Cause, Direction, Guard, HybridModel};
 use hybridsim::models::bouncing_ball::BallMode;
 use hybridsim::models::BouncingBall;
-use hybridsim::problems::{Flow, Ode, Single, SmoothRing};
-use hybridsim::stepper::Dopri5;
+#[path = "../tests/common/problems.rs"]
+#[allow(dead_code)] // shared with the tests, which use the rest
+mod problems;
+use hybridsim::engine::stepper::Dopri5;
 use hybridsim::{simulate, SimOptions, StepControl, Tolerance};
+use problems::{Flow, Ode, Single, SmoothRing};
 
 const T_END: f64 = 10.0;
 const TOL: f64 = 1e-9;

@@ -6,7 +6,7 @@
 //! Run: `cargo bench --bench parking`.
 
 use criterion::{black_box, criterion_group, criterion_main, Criterion};
-use hybridsim::scenario::{self, ModelSetup, Scenario};
+use hybridsim::io::scenario::{self, ModelSetup, Scenario};
 use hybridsim::{simulate, HybridModel, Tolerance};
 use std::path::Path;
 
@@ -78,7 +78,7 @@ fn long(c: &mut Criterion) {
         let mut doc: serde_json::Value = serde_json::from_slice(&std::fs::read(&path).unwrap()).unwrap();
         doc["t_end"] = serde_json::json!(3000.0);
         doc["output"] = serde_json::json!({"refine": 0});
-        let s = hybridsim::scenario::parse(&path, &serde_json::to_vec(&doc).unwrap()).unwrap();
+        let s = hybridsim::io::scenario::parse(&path, &serde_json::to_vec(&doc).unwrap()).unwrap();
         let run = || match &s.setup {
             ModelSetup::Parking(p) => {
                 simulate(&p.model, p.mode0.clone(), s.t0, &p.y0, s.t_end, &s.options)

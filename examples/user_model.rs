@@ -9,8 +9,8 @@
 //! (crossings with a direction, so touching the threshold does nothing). A
 //! time event closes the throttle 40 s after the start.
 
-use hybridsim::model::{Cause, Direction, Guard, HybridModel};
 use hybridsim::{simulate, Outcome, SimOptions};
+use hybridsim::{Cause, Direction, Guard, HybridModel};
 use serde::Serialize;
 
 /// The discrete state. Any `Clone + PartialEq + Debug + Serialize` type works.

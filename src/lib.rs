@@ -3,20 +3,25 @@
 //! Simulation of hybrid systems — continuous flows, guards, jumps and timers
 //! — that finds every switching instant to the resolution of the time axis.
 //!
-//! Layers, each in its own module:
-//! [`tableau`] (Dormand–Prince 5(4) as data) → [`stepper`] (one accepted step
-//! with PI control) → [`dense`] (the step's interpolant) → [`locator`] (guard
-//! events on an interpolant) → [`simulator`] (modes, guards, jumps, time
-//! events, event iteration, Zeno and chattering detection) → [`trace`]
-//! (samples, events, statistics, outcome). Models reach the engine only
-//! through the traits in [`model`].
+//! The crate is in three layers, each a module:
+//! - [`engine`]: the model traits, the Dormand–Prince stepper with dense
+//!   output, the event locator and the hybrid simulator, and the trace it
+//!   returns. It imports no model and no file format; its public API is
+//!   re-exported here.
+//! - [`models`]: the built-in models (bouncing ball, thermostat, the parking
+//!   supervisor, the appendix's linear supervisor, JSON automata) and the
+//!   [`models::registry`] that names them for scenario files.
+//! - [`io`]: scenario files, run reports, figures and the Fig. 4 command.
+//!
+//! The model that the parking supervisor implements is written up in
+//! `docs/model.md` of the repository.
 //!
 //! ## Writing a model
 //!
 //! A ball that bounces off the floor `height = 0` with restitution 0.5:
 //!
 //! ```
-//! use hybridsim::model::{Cause, Guard, HybridModel};
+//! use hybridsim::engine::model::{Cause, Guard, HybridModel};
 //! use hybridsim::{simulate, Outcome, SimOptions};
 //!
 //! struct Ball;
@@ -51,31 +56,16 @@
 //! }
 //! ```
 
-pub mod automaton;
-pub mod dense;
-pub mod fig4;
-pub mod figures;
-pub mod linear;
-pub mod locator;
-pub mod model;
+pub mod engine;
+pub mod io;
 pub mod models;
-pub mod norm;
-pub mod options;
-pub mod parking;
-pub mod problems;
-pub mod report;
-pub mod scenario;
-pub mod simulator;
-pub mod stepper;
-pub mod tableau;
-pub mod trace;
 
 /// The README's examples, compiled and run as doctests.
 #[cfg(doctest)]
 #[doc = include_str!("../README.md")]
 pub struct ReadmeDoctests;
 
-pub use model::{Cause, Direction, Guard, GuardKind, HybridModel};
-pub use options::{EventOptions, OutputOptions, SimOptions, StepControl, Tolerance};
-pub use simulator::{simulate, SetupError};
-pub use trace::{EventKind, EventRecord, Outcome, SimError, Stats, Trace, Trajectory};
+pub use engine::model::{Cause, Direction, Guard, GuardKind, HybridModel};
+pub use engine::options::{EventOptions, OutputOptions, SimOptions, StepControl, Tolerance};
+pub use engine::simulator::{simulate, SetupError};
+pub use engine::trace::{EventKind, EventRecord, Outcome, SimError, Stats, Trace, Trajectory};

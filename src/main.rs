@@ -1,8 +1,8 @@
 //! The `hybridsim` command.
 
 use clap::{Parser, Subcommand};
-use hybridsim::report::{run_scenario, write_dir};
-use hybridsim::scenario;
+use hybridsim::io::report::{run_scenario, write_dir};
+use hybridsim::io::scenario;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -69,7 +69,7 @@ fn fig4(
     practical: Option<&std::path::Path>,
     json: bool,
 ) -> ExitCode {
-    use hybridsim::fig4;
+    use hybridsim::io::fig4;
     let loaded = fig4::load(exact, fig4::EXACT, "models/fig4-exact.json")
         .and_then(|e| Ok((e, fig4::load(practical, fig4::PRACTICAL, "models/fig4-practical.json")?)))
         .and_then(|(e, p)| fig4::run(e, p));

@@ -2,8 +2,8 @@
 //! validation errors with their messages, a loader that never panics, and
 //! the documented outcomes of the shipped automata.
 
-use hybridsim::report::run_scenario;
-use hybridsim::scenario::{parse, ModelSetup, Scenario};
+use hybridsim::io::report::run_scenario;
+use hybridsim::io::scenario::{parse, ModelSetup, Scenario};
 use hybridsim::{simulate, Outcome};
 use proptest::prelude::*;
 use serde_json::{json, Value};
@@ -11,7 +11,7 @@ use std::path::Path;
 
 fn shipped(file: &str) -> Scenario {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("models").join(file);
-    hybridsim::scenario::load(&path).unwrap()
+    hybridsim::io::scenario::load(&path).unwrap()
 }
 
 fn event_times(s: &Scenario) -> (Vec<f64>, String) {

@@ -1,7 +1,7 @@
 //! The linear supervisor of the appendix (MODEL.md section 9).
 
-use hybridsim::linear::{place, spectral_abscissa, LinearSupervisor};
-use hybridsim::scenario::{parse, ModelSetup};
+use hybridsim::io::scenario::{parse, ModelSetup};
+use hybridsim::models::linear::{place, spectral_abscissa, LinearSupervisor};
 use hybridsim::{simulate, Outcome, Trace};
 use nalgebra::{DMatrix, DVector};
 use serde_json::{json, Value};
@@ -12,7 +12,7 @@ fn doc() -> Value {
     serde_json::from_slice(&std::fs::read(path).unwrap()).unwrap()
 }
 
-fn run(d: &Value) -> (LinearSupervisor, Trace<hybridsim::linear::LinearMode>) {
+fn run(d: &Value) -> (LinearSupervisor, Trace<hybridsim::models::linear::LinearMode>) {
     let s = parse(Path::new("linear.json"), &serde_json::to_vec(d).unwrap()).unwrap();
     let ModelSetup::Linear(l) = &s.setup else {
         panic!("not linear")

@@ -8,16 +8,16 @@ mod common;
 use common::family::WithFamily;
 use common::reference::{self, CoefficientBox, ScaledGrid};
 use common::{box_scenario, parking, run_parking, SplitMix};
-use hybridsim::model::{Cause, HybridModel};
-use hybridsim::parking::boxlog::Offset;
-use hybridsim::parking::control::brockett;
-use hybridsim::parking::shared::Representation;
-use hybridsim::parking::{EstimatorInit, Form, SupervisorMode};
+use hybridsim::engine::model::{Cause, HybridModel};
+use hybridsim::models::parking::boxlog::Offset;
+use hybridsim::models::parking::control::brockett;
+use hybridsim::models::parking::shared::Representation;
+use hybridsim::models::parking::{EstimatorInit, Form, SupervisorMode};
 use hybridsim::{simulate, Outcome, Tolerance, Trace};
 use serde_json::{json, Value};
 
 /// `(t, σ)` of every switch.
-fn switch_list<M: hybridsim::parking::SupervisorState>(trace: &Trace<M>) -> Vec<(f64, [f64; 2])> {
+fn switch_list<M: hybridsim::models::parking::SupervisorState>(trace: &Trace<M>) -> Vec<(f64, [f64; 2])> {
     trace
         .events
         .iter()
@@ -44,11 +44,11 @@ type RunResult = (Vec<(f64, [f64; 2])>, (&'static str, String), Vec<f64>);
 fn run_any(file: &str, edits: Value) -> RunResult {
     let s = parking(file, edits);
     match &s.setup {
-        hybridsim::scenario::ModelSetup::Parking(p) => {
+        hybridsim::io::scenario::ModelSetup::Parking(p) => {
             let trace = simulate(&p.model, p.mode0.clone(), s.t0, &p.y0, s.t_end, &s.options).unwrap();
             (switch_list(&trace), summary(&trace.outcome), trace.y_final.clone())
         }
-        hybridsim::scenario::ModelSetup::ParkingBox(b) => {
+        hybridsim::io::scenario::ModelSetup::ParkingBox(b) => {
             let trace = simulate(&b.model, b.mode0.clone(), s.t0, &b.y0, s.t_end, &s.options).unwrap();
             (switch_list(&trace), summary(&trace.outcome), trace.y_final.clone())
         }
@@ -62,8 +62,8 @@ fn run_any(file: &str, edits: Value) -> RunResult {
 fn completes_at_long_horizon(file: &str) {
     let s = parking(file, json!({}));
     let lambda = match &s.setup {
-        hybridsim::scenario::ModelSetup::Parking(p) => p.model.lambda,
-        hybridsim::scenario::ModelSetup::ParkingBox(b) => b.model.lambda,
+        hybridsim::io::scenario::ModelSetup::Parking(p) => p.model.lambda,
+        hybridsim::io::scenario::ModelSetup::ParkingBox(b) => b.model.lambda,
         _ => unreachable!(),
     };
     let (short, o_short, _) = run_any(file, json!({"t_end": 30.0}));

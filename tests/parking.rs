@@ -4,8 +4,8 @@
 mod common;
 
 use common::{parking, run_parking, SplitMix};
-use hybridsim::parking::control::{brockett, candidate, f_p, g_p, Estimate};
-use hybridsim::parking::{Form, GridSupervisor, SupervisorMode};
+use hybridsim::models::parking::control::{brockett, candidate, f_p, g_p, Estimate};
+use hybridsim::models::parking::{Form, GridSupervisor, SupervisorMode};
 use hybridsim::{Outcome, Trace};
 use serde_json::json;
 

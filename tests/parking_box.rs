@@ -5,10 +5,10 @@ mod common;
 
 use common::family::WithFamily;
 use common::{box_scenario, SplitMix};
-use hybridsim::parking::boxlog::Offset;
-use hybridsim::parking::boxmin::{minimize, value, Coefficients};
-use hybridsim::parking::neighbourhood_entry;
-use hybridsim::parking::shared::{BoxMode, Representation};
+use hybridsim::models::parking::boxlog::Offset;
+use hybridsim::models::parking::boxmin::{minimize, value, Coefficients};
+use hybridsim::models::parking::neighbourhood_entry;
+use hybridsim::models::parking::shared::{BoxMode, Representation};
 use hybridsim::{simulate, Outcome, Trace};
 use proptest::prelude::*;
 use serde_json::json;

@@ -1,7 +1,7 @@
 //! The scenario loader never panics, whatever it is given.
 
-use hybridsim::report::run_scenario;
-use hybridsim::scenario::parse;
+use hybridsim::io::report::run_scenario;
+use hybridsim::io::scenario::parse;
 use proptest::prelude::*;
 use serde_json::{json, Value};
 use std::path::Path;

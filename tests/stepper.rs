@@ -2,9 +2,10 @@
 //! solutions, agreement with `ode_solvers::Dopri5`, the dense output, and
 //! exact stop times.
 
-use hybridsim::norm::weighted_rms;
-use hybridsim::problems::{Analytic, ExponentialDecay, HarmonicOscillator, Ode, SmoothRing};
-use hybridsim::stepper::Dopri5;
+use hybridsim::engine::norm::weighted_rms;
+mod common;
+use common::problems::{Analytic, ExponentialDecay, HarmonicOscillator, Ode, SmoothRing};
+use hybridsim::engine::stepper::Dopri5;
 use hybridsim::{StepControl, Tolerance};
 
 fn control(rtol: f64, atol: f64) -> StepControl {
@@ -227,7 +228,7 @@ fn non_finite_derivative_is_an_error_naming_the_component() {
         }
     };
     match err {
-        hybridsim::stepper::StepError::NonFiniteDerivative { t, component } => {
+        hybridsim::engine::stepper::StepError::NonFiniteDerivative { t, component } => {
             assert_eq!(component, 1);
             assert!((t - 0.5).abs() < 1e-12, "stopped at t = {t}");
         }

@@ -4,9 +4,9 @@
 mod common;
 
 use common::{options, ROOM};
+use hybridsim::engine::trace::SampleKind;
 use hybridsim::models::bouncing_ball::BallMode;
 use hybridsim::models::{BouncingBall, Heater};
-use hybridsim::trace::SampleKind;
 use hybridsim::{simulate, Outcome, Trace};
 
 fn with_grid(dt: f64) -> hybridsim::SimOptions {

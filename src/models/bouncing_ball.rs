@@ -1,7 +1,7 @@
 //! A ball falling under gravity and bouncing with restitution `e`: the
 //! classic Zeno system.
 
-use crate::model::{Cause, Guard, HybridModel};
+use crate::engine::model::{Cause, Guard, HybridModel};
 use serde::Serialize;
 
 /// State `y = (height, velocity)`; one mode; the jump set

@@ -1,6 +1,9 @@
 //! Built-in models, used by the tests, the benches and the command line.
 
+pub mod automaton;
 pub mod bouncing_ball;
+pub mod linear;
+pub mod parking;
 pub mod thermostat;
 
 pub use bouncing_ball::BouncingBall;

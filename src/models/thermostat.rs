@@ -1,7 +1,7 @@
 //! A thermostat with hysteresis: two modes with exponential flows and
 //! closed-form switching times.
 
-use crate::model::{Cause, Guard, HybridModel};
+use crate::engine::model::{Cause, Guard, HybridModel};
 use serde::{Deserialize, Serialize};
 
 /// The heater's mode.

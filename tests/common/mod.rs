@@ -2,9 +2,10 @@
 //! guards and jumps in a few lines — through the public traits only.
 #![allow(dead_code)]
 
-use hybridsim::model::{Cause, Guard, HybridModel};
+use hybridsim::engine::model::{Cause, Guard, HybridModel};
 
 pub mod family;
+pub mod problems;
 pub mod reference;
 
 type FlowFn = Box<dyn Fn(u32, f64, &[f64], &mut [f64])>;
@@ -120,7 +121,7 @@ impl SplitMix {
 }
 
 /// A parking scenario from a shipped file with some fields replaced.
-pub fn parking(file: &str, edits: serde_json::Value) -> hybridsim::scenario::Scenario {
+pub fn parking(file: &str, edits: serde_json::Value) -> hybridsim::io::scenario::Scenario {
     let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
         .join("models")
         .join(file);
@@ -130,17 +131,17 @@ pub fn parking(file: &str, edits: serde_json::Value) -> hybridsim::scenario::Sce
             doc[k] = v;
         }
     }
-    hybridsim::scenario::parse(&path, &serde_json::to_vec(&doc).unwrap()).unwrap()
+    hybridsim::io::scenario::parse(&path, &serde_json::to_vec(&doc).unwrap()).unwrap()
 }
 
 /// Runs a parking scenario; returns the setup and the trace.
 pub fn run_parking(
-    s: &hybridsim::scenario::Scenario,
+    s: &hybridsim::io::scenario::Scenario,
 ) -> (
-    hybridsim::parking::config::ParkingSetup,
-    hybridsim::Trace<hybridsim::parking::SupervisorMode>,
+    hybridsim::models::parking::config::ParkingSetup,
+    hybridsim::Trace<hybridsim::models::parking::SupervisorMode>,
 ) {
-    let hybridsim::scenario::ModelSetup::Parking(p) = &s.setup else {
+    let hybridsim::io::scenario::ModelSetup::Parking(p) = &s.setup else {
         panic!("not a parking scenario")
     };
     let trace = hybridsim::simulate(&p.model, p.mode0.clone(), s.t0, &p.y0, s.t_end, &s.options).unwrap();
@@ -151,9 +152,12 @@ pub fn run_parking(
 pub fn box_scenario(
     file: &str,
     edits: serde_json::Value,
-) -> (hybridsim::scenario::Scenario, hybridsim::parking::config::BoxSetup) {
+) -> (
+    hybridsim::io::scenario::Scenario,
+    hybridsim::models::parking::config::BoxSetup,
+) {
     let s = parking(file, edits);
-    let hybridsim::scenario::ModelSetup::ParkingBox(b) = &s.setup else {
+    let hybridsim::io::scenario::ModelSetup::ParkingBox(b) = &s.setup else {
         panic!("not a box scenario")
     };
     let b = (**b).clone();

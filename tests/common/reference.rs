@@ -5,9 +5,9 @@
 //! representations against them over short horizons, where both are sound.
 #![allow(dead_code)]
 
-use hybridsim::model::{Cause, Guard, HybridModel};
-use hybridsim::parking::boxmin::{self, Coefficients};
-use hybridsim::parking::control::{self, brockett, candidate, Brockett, Estimate, Regulation};
+use hybridsim::engine::model::{Cause, Guard, HybridModel};
+use hybridsim::models::parking::boxmin::{self, Coefficients};
+use hybridsim::models::parking::control::{self, brockett, candidate, Brockett, Estimate, Regulation};
 use serde::Serialize;
 use std::borrow::Cow;
 
@@ -32,7 +32,7 @@ pub struct BoxMode {
     pub epoch: u32,
 }
 
-pub use hybridsim::parking::EstimatorInit;
+pub use hybridsim::models::parking::EstimatorInit;
 
 /// How the shared estimator starts.
 #[derive(Debug, Clone, PartialEq)]
@@ -43,7 +43,7 @@ pub enum SharedInit {
 }
 
 mod logic {
-    use hybridsim::model::{Cause, Guard};
+    use hybridsim::engine::model::{Cause, Guard};
     use std::borrow::Cow;
     pub fn guards(s: u8, guards: &mut Vec<Guard>) {
         guards.clear();

@@ -6,11 +6,11 @@
 //! repeatedly, every jump set that holds (all together, in guard order); then
 //! a due time event; until nothing applies.
 
-use crate::locator::{GuardSet, Locator, Search};
-use crate::model::{Cause, Guard, HybridModel};
-use crate::options::{OptionsError, SimOptions};
-use crate::stepper::Dopri5;
-use crate::trace::{EventKind, EventRecord, Outcome, SampleKind, SimError, Stats, Trace, Trajectory};
+use crate::engine::locator::{GuardSet, Locator, Search};
+use crate::engine::model::{Cause, Guard, HybridModel};
+use crate::engine::options::{OptionsError, SimOptions};
+use crate::engine::stepper::Dopri5;
+use crate::engine::trace::{EventKind, EventRecord, Outcome, SampleKind, SimError, Stats, Trace, Trajectory};
 use std::time::Instant;
 use thiserror::Error;
 

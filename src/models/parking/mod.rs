@@ -46,7 +46,7 @@ pub mod figures;
 pub mod plant;
 pub mod shared;
 
-use crate::model::{Cause, Guard, HybridModel};
+use crate::engine::model::{Cause, Guard, HybridModel};
 use control::{brockett, candidate_rho, Brockett, Estimate, Regulation};
 use plant::Circle;
 use serde::Serialize;
@@ -82,7 +82,7 @@ pub enum Form {
 /// hysteresis jump set while `s = 1`, the dwell deadline of rule 3, `s := 1`
 /// with σ kept) and the constants of their long-horizon representations.
 pub mod logic {
-    use crate::model::Cause;
+    use crate::engine::model::Cause;
     use std::borrow::Cow;
 
     /// The change from the starting representation of the performance
@@ -120,7 +120,7 @@ pub mod logic {
         }
     }
 
-    /// The error of [`crate::model::HybridModel::after_jump`] when the
+    /// The error of [`crate::engine::model::HybridModel::after_jump`] when the
     /// hysteresis test still holds right after a switch with `π0 > 0`:
     /// impossible for the true closed loop (after a switch `π_σ = min π > 0`),
     /// so the signals have lost precision.
@@ -527,7 +527,7 @@ impl HybridModel for GridSupervisor {
 /// When the plant's `r = sqrt(x² + y²)` (Brockett coordinates) first comes
 /// within `radius`, and from when on it stays within it until the end of
 /// the run; interpolated linearly between samples.
-pub fn neighbourhood_entry(trajectory: &crate::trace::Trajectory, radius: f64) -> (Option<f64>, Option<f64>) {
+pub fn neighbourhood_entry(trajectory: &crate::engine::trace::Trajectory, radius: f64) -> (Option<f64>, Option<f64>) {
     let r = |k: usize| {
         let y = trajectory.y_at(k);
         let b = brockett(y[0], y[1], y[2]);

@@ -1,7 +1,7 @@
 //! Dense output of one accepted Dormand–Prince step: Hairer's fourth-order
 //! continuous extension (`dopri5.f`, `CONTD5`), valid on `[t0, t0 + h]`.
 
-use crate::tableau::D;
+use crate::engine::tableau::D;
 
 /// The interpolant of one step. Built by the stepper, read by the event
 /// locator and the output grid; it never calls the right-hand side.

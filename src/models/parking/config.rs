@@ -1,5 +1,5 @@
 //! The parking scenario's own fields (those besides the common ones of
-//! [`crate::scenario`]), validated into a ready-to-run supervisor.
+//! [`crate::io::scenario`]), validated into a ready-to-run supervisor.
 
 use super::control::Regulation;
 use super::shared::{BoxMode, BoxSupervisor, SharedInit};

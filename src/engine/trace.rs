@@ -1,7 +1,7 @@
 //! What a run leaves behind: samples, the event log, statistics and the
 //! outcome. Everything serializes with serde; the trajectory also as CSV.
 
-use crate::stepper::StepError;
+use crate::engine::stepper::StepError;
 use serde::Serialize;
 use std::borrow::Cow;
 use std::io::{self, Write};
@@ -194,7 +194,7 @@ pub enum SimError {
         t_event: f64,
     },
     /// The model found its own invariants violated right after a jump
-    /// ([`crate::model::HybridModel::after_jump`]).
+    /// ([`crate::engine::model::HybridModel::after_jump`]).
     #[error("the model stopped the run at t = {t}: {message}")]
     Model {
         /// Time of the jump.

@@ -5,7 +5,7 @@
 //! hysteresis `min_p π_p + h ≤ π_σ`. Matrices are nalgebra's; the flow runs
 //! on slices without allocation.
 
-use crate::model::{Cause, Guard, HybridModel};
+use crate::engine::model::{Cause, Guard, HybridModel};
 use nalgebra::DMatrix;
 use serde::{Deserialize, Serialize};
 use std::borrow::Cow;

@@ -7,8 +7,8 @@ use super::boxlog::Offset;
 use super::control::Regulation;
 use super::shared::{BoxMode, BoxSupervisor};
 use super::{GridSupervisor, SupervisorMode, SupervisorState};
-use crate::figures::{steps, Arrow, Chart, Series, PALETTE};
-use crate::trace::Trace;
+use crate::engine::trace::Trace;
+use crate::io::figures::{steps, Arrow, Chart, Series, PALETTE};
 use plotters::style::RGBColor;
 use std::f64::consts::LN_10;
 

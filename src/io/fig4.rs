@@ -2,23 +2,23 @@
 //! under the exact and the practical law over the box of candidates, side
 //! by side, both paths on one plot, and an animation of both manoeuvres.
 
-use crate::figures::{Chart, PALETTE};
-use crate::parking::config::BoxSetup;
-use crate::parking::control::Regulation;
-use crate::parking::figures::{law_name, path_series, states_chart, switch_times};
-use crate::parking::shared::BoxMode;
-use crate::parking::{animation, neighbourhood_entry};
-use crate::report::{run_box, write_all_atomic, write_dir, Report};
-use crate::scenario::{self, ModelSetup, Scenario, ScenarioError};
-use crate::trace::Trace;
+use crate::engine::trace::Trace;
+use crate::io::figures::{Chart, PALETTE};
+use crate::io::report::{run_box, write_all_atomic, write_dir, Report};
+use crate::io::scenario::{self, ModelSetup, Scenario, ScenarioError};
+use crate::models::parking::config::BoxSetup;
+use crate::models::parking::control::Regulation;
+use crate::models::parking::figures::{law_name, path_series, states_chart, switch_times};
+use crate::models::parking::shared::BoxMode;
+use crate::models::parking::{animation, neighbourhood_entry};
 use serde_json::{json, Value};
 use std::io;
 use std::path::{Path, PathBuf};
 
 /// The shipped scenario of the exact law (`models/fig4-exact.json`).
-pub const EXACT: &str = include_str!("../models/fig4-exact.json");
+pub const EXACT: &str = include_str!("../../models/fig4-exact.json");
 /// The shipped scenario of the practical law (`models/fig4-practical.json`).
-pub const PRACTICAL: &str = include_str!("../models/fig4-practical.json");
+pub const PRACTICAL: &str = include_str!("../../models/fig4-practical.json");
 
 /// One of the two runs.
 pub struct Run {

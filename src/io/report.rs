@@ -2,9 +2,9 @@
 //! summary, the event log, the trajectory CSV and a short human summary;
 //! and writing them atomically.
 
-use crate::scenario::{ModelSetup, Scenario};
-use crate::simulator::{simulate, SetupError};
-use crate::trace::{Outcome, Trace};
+use crate::engine::simulator::{simulate, SetupError};
+use crate::engine::trace::{Outcome, Trace};
+use crate::io::scenario::{ModelSetup, Scenario};
 use serde::Serialize;
 use serde_json::{json, Value};
 use std::fmt::Write as _;
@@ -25,7 +25,7 @@ pub struct Report {
     /// A few lines for a person.
     pub human: String,
     /// Figures by file stem, rendered to SVG and PNG by [`write_dir`].
-    pub charts: Vec<(String, crate::figures::Chart)>,
+    pub charts: Vec<(String, crate::io::figures::Chart)>,
 }
 
 impl Report {
@@ -63,7 +63,7 @@ pub fn run_scenario(scenario: &Scenario) -> Result<Report, SetupError> {
         ModelSetup::Parking(p) => {
             let trace = simulate(&p.model, p.mode0.clone(), t0, &p.y0, t_end, opts)?;
             let mut report = build(scenario, &trace, &names);
-            report.charts = crate::parking::figures::charts(&p.model, &p.mode0, &trace, t0);
+            report.charts = crate::models::parking::figures::charts(&p.model, &p.mode0, &trace, t0);
             let ctx = ParkingContext {
                 mode0: &p.mode0,
                 t0,
@@ -96,8 +96,8 @@ pub fn run_scenario(scenario: &Scenario) -> Result<Report, SetupError> {
 /// Runs a box scenario; returns its report and its trace.
 pub fn run_box(
     scenario: &Scenario,
-    p: &crate::parking::config::BoxSetup,
-) -> Result<(Report, Trace<crate::parking::shared::BoxMode>), SetupError> {
+    p: &crate::models::parking::config::BoxSetup,
+) -> Result<(Report, Trace<crate::models::parking::shared::BoxMode>), SetupError> {
     let names = scenario.setup.state_names();
     let trace = simulate(
         &p.model,
@@ -108,7 +108,7 @@ pub fn run_box(
         &scenario.options,
     )?;
     let mut report = build(scenario, &trace, &names);
-    report.charts = crate::parking::figures::box_charts(&p.model, &p.mode0, &trace, scenario.t0);
+    report.charts = crate::models::parking::figures::box_charts(&p.model, &p.mode0, &trace, scenario.t0);
     let ctx = ParkingContext {
         mode0: &p.mode0,
         t0: scenario.t0,
@@ -122,10 +122,10 @@ pub fn run_box(
 
 /// One event as JSON: `kind` is the model's label where it gives one (for
 /// the supervisor: `switch`, `dwell_end`), else the engine's `cause`.
-fn event_json<M: Serialize>(e: &crate::trace::EventRecord<M>) -> Value {
+fn event_json<M: Serialize>(e: &crate::engine::trace::EventRecord<M>) -> Value {
     let cause = match e.kind {
-        crate::trace::EventKind::Guard => "guard",
-        crate::trace::EventKind::Time => "time",
+        crate::engine::trace::EventKind::Guard => "guard",
+        crate::engine::trace::EventKind::Time => "time",
     };
     json!({
         "t": e.t,
@@ -157,7 +157,7 @@ pub struct ParkingContext<'a, M> {
 /// The supervisor's additions: the initial selection as the first event,
 /// the switch count, the last switch time, `x_u` and `σ` at the end, and the
 /// warnings of the setup.
-fn parking_report<M: Serialize + crate::parking::SupervisorState>(
+fn parking_report<M: Serialize + crate::models::parking::SupervisorState>(
     report: &mut Report,
     ctx: ParkingContext<'_, M>,
     trace: &Trace<M>,
@@ -230,8 +230,8 @@ pub fn build<M: Serialize>(scenario: &Scenario, trace: &Trace<M>, names: &[Strin
 }
 
 /// Every state component against `t`, with the jump instants marked.
-fn states_chart<M>(scenario: &Scenario, trace: &Trace<M>, names: &[String]) -> crate::figures::Chart {
-    use crate::figures::{Chart, Series, PALETTE};
+fn states_chart<M>(scenario: &Scenario, trace: &Trace<M>, names: &[String]) -> crate::io::figures::Chart {
+    use crate::io::figures::{Chart, Series, PALETTE};
     let tr = &trace.trajectory;
     Chart {
         title: format!("{}: state against time", scenario.setup.name()),

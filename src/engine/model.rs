@@ -130,7 +130,7 @@ pub trait HybridModel {
 
     /// Checks the model's own invariants right after the jump `from → to` at
     /// `t`, with `y = y(t⁺)`. An `Err` stops the run with
-    /// [`crate::trace::SimError::Model`] carrying the message: a model uses it
+    /// [`crate::engine::trace::SimError::Model`] carrying the message: a model uses it
     /// to report that its state can no longer be trusted (for example lost
     /// precision) instead of letting the run go on to a misleading outcome.
     /// Default: no check.

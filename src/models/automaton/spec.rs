@@ -4,7 +4,7 @@
 
 use super::expr::{is_identifier, is_reserved, Expr, Names, Slot};
 use super::{Automaton, Edge, Mode, Timing};
-use crate::model::{Direction, Guard, GuardKind};
+use crate::engine::model::{Direction, Guard, GuardKind};
 use serde::Deserialize;
 use std::collections::{BTreeMap, HashMap};
 use std::sync::Arc;

@@ -8,10 +8,10 @@
 //! still supplies the PI controller (`controller::Controller`, Hairer's
 //! constants) and serves as the independent check in tests and benches.
 
-use crate::dense::DenseOutput;
-use crate::norm::{initial_step, weighted_rms};
-use crate::options::{OptionsError, StepControl};
-use crate::tableau::{A, C, E, ERROR_ORDER, STAGES};
+use crate::engine::dense::DenseOutput;
+use crate::engine::norm::{initial_step, weighted_rms};
+use crate::engine::options::{OptionsError, StepControl};
+use crate::engine::tableau::{A, C, E, ERROR_ORDER, STAGES};
 use ode_solvers::controller::Controller;
 use serde::Serialize;
 use thiserror::Error;

@@ -14,7 +14,7 @@
 //! - every guard whose refined time lies within that tolerance of the
 //!   earliest fires with it; the event time is the latest of their far ends.
 
-use crate::model::{Direction, GuardKind};
+use crate::engine::model::{Direction, GuardKind};
 use std::cell::Cell;
 
 /// Which side of its boundary a guard is on.

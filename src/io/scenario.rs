@@ -6,9 +6,9 @@
 //! ([`EventOptions`]), `"output"` ([`OutputOptions`]). Every other field
 //! belongs to the model. Unknown fields are errors.
 
+use crate::engine::options::{EventOptions, OptionsError, OutputOptions, SimOptions, StepControl};
+use crate::models::parking::config::{BoxSetup, ParkingFields, ParkingSetup, Validated};
 use crate::models::{BouncingBall, Heater, Thermostat};
-use crate::options::{EventOptions, OptionsError, OutputOptions, SimOptions, StepControl};
-use crate::parking::config::{BoxSetup, ParkingFields, ParkingSetup, Validated};
 use serde::de::DeserializeOwned;
 use serde::Deserialize;
 use serde_json::{Map, Value};
@@ -72,10 +72,16 @@ pub enum ModelSetup {
     /// `"parking"` with `"candidates": {"box": ...}`: state sharing.
     ParkingBox(Box<BoxSetup>),
     /// `"automaton"`: a hybrid automaton written in the file.
-    Automaton(Box<crate::automaton::Automaton>),
+    Automaton(Box<crate::models::automaton::Automaton>),
     /// `"linear-supervisor"`: the appendix's supervisor for linear plants,
     /// with its initial state and mode.
-    Linear(Box<(crate::linear::LinearSupervisor, Vec<f64>, crate::linear::LinearMode)>),
+    Linear(
+        Box<(
+            crate::models::linear::LinearSupervisor,
+            Vec<f64>,
+            crate::models::linear::LinearMode,
+        )>,
+    ),
 }
 
 impl ModelSetup {
@@ -305,11 +311,11 @@ pub fn parse(file: &Path, bytes: &[u8]) -> Result<Scenario, ScenarioError> {
             }
         }
         "linear-supervisor" => {
-            let f: crate::linear::LinearFields = located(file, typed(rest))?;
+            let f: crate::models::linear::LinearFields = located(file, typed(rest))?;
             ModelSetup::Linear(Box::new(located(file, f.validate())?))
         }
         "automaton" => {
-            let f: crate::automaton::spec::AutomatonFields = located(file, typed(rest))?;
+            let f: crate::models::automaton::spec::AutomatonFields = located(file, typed(rest))?;
             ModelSetup::Automaton(Box::new(located(file, f.validate())?))
         }
         other => {

@@ -37,7 +37,7 @@ use super::boxmin;
 use super::control::{self, brockett, candidate_rho, Brockett, Estimate, Regulation};
 use super::plant::{self, Circle};
 use super::{logic, SupervisorState};
-use crate::model::{Cause, Guard, HybridModel};
+use crate::engine::model::{Cause, Guard, HybridModel};
 use serde::Serialize;
 use std::borrow::Cow;
 

@@ -9,7 +9,7 @@
 pub mod expr;
 pub mod spec;
 
-use crate::model::{Cause, Guard, GuardKind, HybridModel};
+use crate::engine::model::{Cause, Guard, GuardKind, HybridModel};
 use expr::Expr;
 use serde::{Serialize, Serializer};
 use std::borrow::Cow;

@@ -2,7 +2,7 @@
 //! heading move along its path, with the paths drawn behind and a time bar.
 //! SMIL animations play in any browser without scripts.
 
-use crate::trace::Trajectory;
+use crate::engine::trace::Trajectory;
 use std::fmt::Write as _;
 
 /// One robot to animate.

@@ -1,0 +1,21 @@
+//! The engine: everything needed to simulate a hybrid model, and nothing
+//! that knows a particular model or a file format.
+//!
+//! Layers, each in its own module:
+//! [`tableau`] (Dormand–Prince 5(4) as data) → [`stepper`] (one accepted step
+//! with PI control) → [`dense`] (the step's interpolant) → [`locator`] (guard
+//! events on an interpolant, refined by [`root`]) → [`simulator`] (modes,
+//! guards, jumps, time events, event iteration, Zeno and chattering
+//! detection) → [`trace`] (samples, events, statistics, outcome). Models
+//! reach the engine only through the traits in [`model`]; [`options`] holds
+//! the settings and [`norm`] the error norm.
+
+pub mod dense;
+pub mod locator;
+pub mod model;
+pub mod norm;
+pub mod options;
+pub mod simulator;
+pub mod stepper;
+pub mod tableau;
+pub mod trace;
