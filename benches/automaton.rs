@@ -3,7 +3,8 @@
 //! second. Run: `cargo bench --bench automaton`.
 
 use criterion::{black_box, criterion_group, criterion_main, Criterion};
-use hybridsim::io::scenario::{self, ModelSetup};
+use hybridsim::io::scenario;
+use hybridsim::models::automaton::Automaton;
 use hybridsim::models::bouncing_ball::BallMode;
 use hybridsim::models::BouncingBall;
 use hybridsim::simulate;
@@ -12,9 +13,7 @@ use std::path::Path;
 fn bench(c: &mut Criterion) {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("models/automaton-bouncing-ball.json");
     let s = scenario::load(&path).expect("the shipped automaton is valid");
-    let ModelSetup::Automaton(a) = &s.setup else {
-        unreachable!()
-    };
+    let a: &Automaton = s.setup().expect("an automaton scenario");
     let ball = BouncingBall {
         gravity: 9.81,
         restitution: 0.8,
@@ -23,7 +22,7 @@ fn bench(c: &mut Criterion) {
     let t_end = 0.5 * (impacts[49] + impacts[50]);
     let mut opts = s.options.clone();
     opts.output.refine = 0;
-    let json_trace = simulate(&**a, a.mode0(0.0), 0.0, &a.init, t_end, &opts).unwrap();
+    let json_trace = simulate(a, a.mode0(0.0), 0.0, &a.init, t_end, &opts).unwrap();
     let rust_trace = simulate(&ball, BallMode::Flight, 0.0, &[10.0, 0.0], t_end, &opts).unwrap();
     assert_eq!(json_trace.events.len(), 50);
     assert_eq!(json_trace.stats.rhs_evals, rust_trace.stats.rhs_evals, "the same steps");
@@ -36,7 +35,7 @@ fn bench(c: &mut Criterion) {
         b.iter(|| black_box(simulate(&ball, BallMode::Flight, 0.0, black_box(&[10.0, 0.0]), t_end, &opts).unwrap()))
     });
     g.bench_function("json", |b| {
-        b.iter(|| black_box(simulate(&**a, a.mode0(0.0), 0.0, black_box(&a.init), t_end, &opts).unwrap()))
+        b.iter(|| black_box(simulate(a, a.mode0(0.0), 0.0, black_box(&a.init), t_end, &opts).unwrap()))
     });
     // The flow alone, to count RHS evaluations per second.
     let mode = a.mode0(0.0);
@@ -44,7 +43,7 @@ fn bench(c: &mut Criterion) {
         let mut dy = [0.0; 2];
         b.iter(|| {
             for k in 0..1000 {
-                hybridsim::HybridModel::flow(&**a, &mode, 0.0, black_box(&[10.0 - k as f64 * 1e-3, -1.0]), &mut dy);
+                hybridsim::HybridModel::flow(a, &mode, 0.0, black_box(&[10.0 - k as f64 * 1e-3, -1.0]), &mut dy);
                 black_box(&dy);
             }
         })

@@ -6,7 +6,8 @@
 //! Run: `cargo bench --bench parking`.
 
 use criterion::{black_box, criterion_group, criterion_main, Criterion};
-use hybridsim::io::scenario::{self, ModelSetup, Scenario};
+use hybridsim::io::scenario::{self, Scenario};
+use hybridsim::models::parking::config::{BoxSetup, ParkingSetup};
 use hybridsim::{simulate, HybridModel, Tolerance};
 use std::path::Path;
 
@@ -26,9 +27,7 @@ fn bench(c: &mut Criterion) {
     let mut g = c.benchmark_group("parking_exact_3x3_t30");
     for rtol in [1e-8, 1e-10] {
         let s = load(rtol);
-        let ModelSetup::Parking(p) = &s.setup else {
-            unreachable!()
-        };
+        let p: &ParkingSetup = s.setup().expect("a grid scenario");
         let trace = simulate(&p.model, p.mode0.clone(), s.t0, &p.y0, s.t_end, &s.options).unwrap();
         let st = trace.stats;
         eprintln!(
@@ -79,18 +78,18 @@ fn long(c: &mut Criterion) {
         doc["t_end"] = serde_json::json!(3000.0);
         doc["output"] = serde_json::json!({"refine": 0});
         let s = hybridsim::io::scenario::parse(&path, &serde_json::to_vec(&doc).unwrap()).unwrap();
-        let run = || match &s.setup {
-            ModelSetup::Parking(p) => {
+        let run = || match (s.setup::<ParkingSetup>(), s.setup::<BoxSetup>()) {
+            (Some(p), _) => {
                 simulate(&p.model, p.mode0.clone(), s.t0, &p.y0, s.t_end, &s.options)
                     .unwrap()
                     .stats
             }
-            ModelSetup::ParkingBox(b) => {
+            (_, Some(b)) => {
                 simulate(&b.model, b.mode0.clone(), s.t0, &b.y0, s.t_end, &s.options)
                     .unwrap()
                     .stats
             }
-            _ => unreachable!(),
+            _ => unreachable!("a parking scenario"),
         };
         let st = run();
         eprintln!(

@@ -3,7 +3,8 @@
 //! the documented outcomes of the shipped automata.
 
 use hybridsim::io::report::run_scenario;
-use hybridsim::io::scenario::{parse, ModelSetup, Scenario};
+use hybridsim::io::scenario::{parse, Scenario};
+use hybridsim::models::automaton::Automaton;
 use hybridsim::{simulate, Outcome};
 use proptest::prelude::*;
 use serde_json::{json, Value};
@@ -16,14 +17,8 @@ fn shipped(file: &str) -> Scenario {
 
 fn event_times(s: &Scenario) -> (Vec<f64>, String) {
     let r = run_scenario(s).unwrap();
-    let times = r
-        .events
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|e| e["t"].as_f64().unwrap())
-        .collect();
-    (times, r.status.to_string())
+    let times = r.summary.events.iter().map(|e| e.t).collect();
+    (times, r.status().to_string())
 }
 
 fn assert_same_times(json_file: &str, rust_file: &str) {
@@ -61,13 +56,13 @@ fn base() -> Value {
 /// The validation error of `doc`, as "field: message".
 fn error_of(doc: Value) -> String {
     let e = parse(Path::new("automaton.json"), &serde_json::to_vec(&doc).unwrap()).unwrap_err();
-    format!("{}: {}", e.field.unwrap_or_default(), e.message)
+    format!("{}: {}", e.field.unwrap_or_default(), e.kind)
 }
 
 #[test]
 fn base_document_is_valid() {
     let s = parse(Path::new("a.json"), &serde_json::to_vec(&base()).unwrap()).unwrap();
-    assert!(matches!(s.setup, ModelSetup::Automaton(_)));
+    assert!(s.setup::<Automaton>().is_some());
 }
 
 #[test]
@@ -202,10 +197,8 @@ fn every_timer_fires_at_exact_multiples_and_after_once() {
         "t_end": 1.0
     });
     let s = parse(Path::new("timer.json"), &serde_json::to_vec(&d).unwrap()).unwrap();
-    let ModelSetup::Automaton(a) = &s.setup else {
-        unreachable!()
-    };
-    let trace = simulate(&**a, a.mode0(0.0), 0.0, &a.init, 1.0, &s.options).unwrap();
+    let a = s.setup::<Automaton>().unwrap();
+    let trace = simulate(a, a.mode0(0.0), 0.0, &a.init, 1.0, &s.options).unwrap();
     let times: Vec<f64> = trace.events.iter().map(|e| e.t).collect();
     let want: Vec<f64> = (1..=5).map(|k| k as f64 * 0.1).chain([0.55]).collect();
     assert_eq!(times, want);
@@ -255,8 +248,12 @@ proptest! {
 fn shipped_two_tank_is_zeno_at_the_closed_form_time() {
     let s = shipped("automaton-two-tank.json");
     let r = run_scenario(&s).unwrap();
-    assert_eq!(r.status, "zeno");
-    let t_acc = r.summary["outcome"]["t_accumulation"].as_f64().unwrap();
+    let Outcome::Zeno {
+        t_accumulation: t_acc, ..
+    } = r.summary.outcome
+    else {
+        panic!("expected Zeno, got {:?}", r.summary.outcome)
+    };
     // (x1(0) + x2(0) − r1 − r2)/(v1 + v2 − w) = 2/0.25.
     assert!((t_acc - 8.0).abs() < 1e-3, "t_accumulation = {t_acc}");
 }
@@ -264,10 +261,8 @@ fn shipped_two_tank_is_zeno_at_the_closed_form_time() {
 #[test]
 fn shipped_lotka_volterra_nominal_orbit_passes_the_circle_tangentially() {
     let s = shipped("automaton-lotka-volterra.json");
-    let ModelSetup::Automaton(a) = &s.setup else {
-        unreachable!()
-    };
-    let trace = simulate(&**a, a.mode0(0.0), 0.0, &a.init, s.t_end, &s.options).unwrap();
+    let a = s.setup::<Automaton>().unwrap();
+    let trace = simulate(a, a.mode0(0.0), 0.0, &a.init, s.t_end, &s.options).unwrap();
     assert!(matches!(trace.outcome, Outcome::Completed { .. }));
     assert!(
         trace.events.is_empty(),
@@ -288,10 +283,8 @@ fn lotka_volterra_from_the_edge_of_the_initial_box_crosses_the_circle() {
     let mut d: Value = serde_json::from_slice(&std::fs::read(&path).unwrap()).unwrap();
     d["variables"][0]["init"] = json!(1.292);
     let s = parse(&path, &serde_json::to_vec(&d).unwrap()).unwrap();
-    let ModelSetup::Automaton(a) = &s.setup else {
-        unreachable!()
-    };
-    let trace = simulate(&**a, a.mode0(0.0), 0.0, &a.init, s.t_end, &s.options).unwrap();
+    let a = s.setup::<Automaton>().unwrap();
+    let trace = simulate(a, a.mode0(0.0), 0.0, &a.init, s.t_end, &s.options).unwrap();
     let names: Vec<&str> = trace.events.iter().map(|e| e.label.as_deref().unwrap()).collect();
     assert_eq!(names, ["enter", "leave"]);
     for e in &trace.events {
@@ -306,10 +299,8 @@ fn lotka_volterra_from_the_edge_of_the_initial_box_crosses_the_circle() {
 #[test]
 fn shipped_spacecraft_closes_in_then_aborts_at_120() {
     let s = shipped("automaton-spacecraft.json");
-    let ModelSetup::Automaton(a) = &s.setup else {
-        unreachable!()
-    };
-    let trace = simulate(&**a, a.mode0(0.0), 0.0, &a.init, s.t_end, &s.options).unwrap();
+    let a = s.setup::<Automaton>().unwrap();
+    let trace = simulate(a, a.mode0(0.0), 0.0, &a.init, s.t_end, &s.options).unwrap();
     assert!(matches!(trace.outcome, Outcome::Completed { .. }));
     let names: Vec<&str> = trace.events.iter().map(|e| e.label.as_deref().unwrap()).collect();
     assert_eq!(names, ["close_in", "abort"]);

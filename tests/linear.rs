@@ -1,6 +1,7 @@
 //! The linear supervisor of the appendix (MODEL.md section 9).
 
-use hybridsim::io::scenario::{parse, ModelSetup};
+use hybridsim::io::scenario::parse;
+use hybridsim::models::linear::scenario::LinearSetup;
 use hybridsim::models::linear::{place, spectral_abscissa, LinearSupervisor};
 use hybridsim::{simulate, Outcome, Trace};
 use nalgebra::{DMatrix, DVector};
@@ -14,12 +15,9 @@ fn doc() -> Value {
 
 fn run(d: &Value) -> (LinearSupervisor, Trace<hybridsim::models::linear::LinearMode>) {
     let s = parse(Path::new("linear.json"), &serde_json::to_vec(d).unwrap()).unwrap();
-    let ModelSetup::Linear(l) = &s.setup else {
-        panic!("not linear")
-    };
-    let (model, y0, mode0) = &**l;
-    let trace = simulate(model, mode0.clone(), 0.0, y0, s.t_end, &s.options).unwrap();
-    (model.clone(), trace)
+    let l: &LinearSetup = s.setup().expect("a linear-supervisor scenario");
+    let trace = simulate(&l.model, l.mode0.clone(), 0.0, &l.y0, s.t_end, &s.options).unwrap();
+    (l.model.clone(), trace)
 }
 
 #[test]
@@ -84,9 +82,11 @@ fn hurwitz_check_rejects_an_unstable_observer_naming_the_candidate() {
     let e = parse(Path::new("linear.json"), &serde_json::to_vec(&d).unwrap()).unwrap_err();
     assert_eq!(e.field.as_deref(), Some("candidates[2].K"));
     assert!(
-        e.message.contains("candidate `a0.5_b2`: A + K C is not Hurwitz"),
+        e.kind
+            .to_string()
+            .contains("candidate `a0.5_b2`: A + K C is not Hurwitz"),
         "{}",
-        e.message
+        e.kind.to_string()
     );
 }
 
@@ -99,9 +99,9 @@ fn hurwitz_check_rejects_an_unstable_controller_naming_the_candidate() {
     let e = parse(Path::new("linear.json"), &serde_json::to_vec(&d).unwrap()).unwrap_err();
     assert_eq!(e.field.as_deref(), Some("candidates[0].F"));
     assert!(
-        e.message.contains("candidate `a1_b1`: A + B F is not Hurwitz"),
+        e.kind.to_string().contains("candidate `a1_b1`: A + B F is not Hurwitz"),
         "{}",
-        e.message
+        e.kind.to_string()
     );
 }
 

@@ -10,6 +10,7 @@ use common::reference::{self, CoefficientBox, ScaledGrid};
 use common::{box_scenario, parking, run_parking, SplitMix};
 use hybridsim::engine::model::{Cause, HybridModel};
 use hybridsim::models::parking::boxlog::Offset;
+use hybridsim::models::parking::config::{BoxSetup, ParkingSetup};
 use hybridsim::models::parking::control::brockett;
 use hybridsim::models::parking::shared::Representation;
 use hybridsim::models::parking::{EstimatorInit, Form, SupervisorMode};
@@ -43,16 +44,13 @@ type RunResult = (Vec<(f64, [f64; 2])>, (&'static str, String), Vec<f64>);
 
 fn run_any(file: &str, edits: Value) -> RunResult {
     let s = parking(file, edits);
-    match &s.setup {
-        hybridsim::io::scenario::ModelSetup::Parking(p) => {
-            let trace = simulate(&p.model, p.mode0.clone(), s.t0, &p.y0, s.t_end, &s.options).unwrap();
-            (switch_list(&trace), summary(&trace.outcome), trace.y_final.clone())
-        }
-        hybridsim::io::scenario::ModelSetup::ParkingBox(b) => {
-            let trace = simulate(&b.model, b.mode0.clone(), s.t0, &b.y0, s.t_end, &s.options).unwrap();
-            (switch_list(&trace), summary(&trace.outcome), trace.y_final.clone())
-        }
-        _ => panic!("not a parking scenario"),
+    if let Some(p) = s.setup::<ParkingSetup>() {
+        let trace = simulate(&p.model, p.mode0.clone(), s.t0, &p.y0, s.t_end, &s.options).unwrap();
+        (switch_list(&trace), summary(&trace.outcome), trace.y_final.clone())
+    } else {
+        let b: &BoxSetup = s.setup().expect("a parking scenario");
+        let trace = simulate(&b.model, b.mode0.clone(), s.t0, &b.y0, s.t_end, &s.options).unwrap();
+        (switch_list(&trace), summary(&trace.outcome), trace.y_final.clone())
     }
 }
 
@@ -61,10 +59,9 @@ fn run_any(file: &str, edits: Value) -> RunResult {
 /// whatever switches come later).
 fn completes_at_long_horizon(file: &str) {
     let s = parking(file, json!({}));
-    let lambda = match &s.setup {
-        hybridsim::io::scenario::ModelSetup::Parking(p) => p.model.lambda,
-        hybridsim::io::scenario::ModelSetup::ParkingBox(b) => b.model.lambda,
-        _ => unreachable!(),
+    let lambda = match s.setup::<ParkingSetup>() {
+        Some(p) => p.model.lambda,
+        None => s.setup::<BoxSetup>().expect("a parking scenario").model.lambda,
     };
     let (short, o_short, _) = run_any(file, json!({"t_end": 30.0}));
     let (long, o_long, _) = run_any(file, json!({"t_end": 3000.0 / lambda}));

@@ -290,6 +290,64 @@ pub struct Trace<M> {
 }
 
 impl<M> Trace<M> {
+    /// The same trace with every mode mapped by `f` (for example to a
+    /// serialized form), the rest moved as it is.
+    pub fn map_modes<N>(self, mut f: impl FnMut(M) -> N) -> Trace<N> {
+        let events = self
+            .events
+            .into_iter()
+            .map(|e| EventRecord {
+                t: e.t,
+                j: e.j,
+                kind: e.kind,
+                label: e.label,
+                guards: e.guards,
+                from: f(e.from),
+                to: f(e.to),
+                y_minus: e.y_minus,
+                y_plus: e.y_plus,
+            })
+            .collect();
+        let outcome = match self.outcome {
+            Outcome::Completed { t } => Outcome::Completed { t },
+            Outcome::Zeno {
+                t,
+                t_accumulation,
+                jumps,
+                message,
+            } => Outcome::Zeno {
+                t,
+                t_accumulation,
+                jumps,
+                message,
+            },
+            Outcome::Chattering {
+                t,
+                mode,
+                guards,
+                jumps,
+                message,
+            } => Outcome::Chattering {
+                t,
+                mode: f(mode),
+                guards,
+                jumps,
+                message,
+            },
+            Outcome::Error { t, error, message } => Outcome::Error { t, error, message },
+        };
+        Trace {
+            trajectory: self.trajectory,
+            events,
+            stats: self.stats,
+            outcome,
+            t_final: self.t_final,
+            j_final: self.j_final,
+            y_final: self.y_final,
+            mode_final: f(self.mode_final),
+        }
+    }
+
     /// The mode in force at hybrid time `(·, j)`: the mode after the last
     /// jump with a counter below `j`, or `mode0` (the mode the run started
     /// in) before the first jump. With `j = trajectory.j[k]` it is the mode

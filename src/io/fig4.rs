@@ -4,11 +4,12 @@
 
 use crate::engine::trace::Trace;
 use crate::io::figures::{Chart, PALETTE};
-use crate::io::report::{run_box, write_all_atomic, write_dir, Report};
-use crate::io::scenario::{self, ModelSetup, Scenario, ScenarioError};
+use crate::io::report::{build, write_all_atomic, write_dir, Report};
+use crate::io::scenario::{self, Scenario, ScenarioError, ScenarioErrorKind};
 use crate::models::parking::config::BoxSetup;
 use crate::models::parking::control::Regulation;
 use crate::models::parking::figures::{law_name, path_series, states_chart, switch_times};
+use crate::models::parking::scenario::run_box;
 use crate::models::parking::shared::BoxMode;
 use crate::models::parking::{animation, neighbourhood_entry};
 use serde_json::{json, Value};
@@ -55,35 +56,33 @@ pub fn load(file: Option<&Path>, shipped: &str, label: &str) -> Result<Scenario,
 }
 
 fn box_setup(s: &Scenario, want: &str) -> Result<BoxSetup, ScenarioError> {
-    match &s.setup {
-        ModelSetup::ParkingBox(b) => {
-            let is_practical = matches!(b.model.law, Regulation::Practical { .. });
-            if (want == "practical") != is_practical {
-                return Err(ScenarioError {
-                    file: s.file.clone(),
-                    field: Some("regulation".into()),
-                    message: format!("fig4 needs \"{want}\" regulation in this file"),
-                });
-            }
-            Ok((**b).clone())
-        }
-        _ => Err(ScenarioError {
-            file: s.file.clone(),
-            field: Some("candidates".into()),
-            message: "fig4 needs a parking scenario with a box of candidates ({\"box\": [[a1, b1], [a2, b2]]})".into(),
-        }),
+    let Some(b) = s.setup::<BoxSetup>() else {
+        return Err(ScenarioError::new(
+            &s.file,
+            Some("candidates".into()),
+            ScenarioErrorKind::Invalid(
+                "fig4 needs a parking scenario with a box of candidates ({\"box\": [[a1, b1], [a2, b2]]})".into(),
+            ),
+        ));
+    };
+    let is_practical = matches!(b.model.law, Regulation::Practical { .. });
+    if (want == "practical") != is_practical {
+        return Err(ScenarioError::new(
+            &s.file,
+            Some("regulation".into()),
+            ScenarioErrorKind::Invalid(format!("fig4 needs \"{want}\" regulation in this file")),
+        ));
     }
+    Ok(b.clone())
 }
 
 /// Runs both scenarios.
 pub fn run(exact: Scenario, practical: Scenario) -> Result<Fig4, ScenarioError> {
     let one = |s: Scenario, want: &str, radius: Option<f64>| -> Result<(Run, f64), ScenarioError> {
         let setup = box_setup(&s, want)?;
-        let (report, trace) = run_box(&s, &setup).map_err(|e| ScenarioError {
-            file: s.file.clone(),
-            field: None,
-            message: e.to_string(),
-        })?;
+        let (run, trace) = run_box(&setup, s.t0, s.t_end, &s.options)
+            .map_err(|e| ScenarioError::new(&s.file, None, ScenarioErrorKind::Setup(e)))?;
+        let report = build(&s, run);
         let r_star = match setup.model.law {
             Regulation::Practical { r_star } => r_star,
             Regulation::Exact => f64::NAN,
@@ -173,7 +172,7 @@ impl Fig4 {
             x_label: "x1".into(),
             y_label: "x2".into(),
             series: vec![exact, practical],
-            dots: vec![("start".into(), (y0[0], y0[1]), plotters::style::RGBColor(0, 0, 0))],
+            dots: vec![("start".into(), (y0[0], y0[1]), crate::io::figures::BLACK)],
             arrows,
             equal_aspect: true,
             ..Chart::default()

@@ -1,7 +1,10 @@
 //! Files in and out: scenario files, run reports, figures and the Fig. 4
 //! command. The command-line binary (`main.rs`) is a thin layer over this.
 
+#[cfg(feature = "figures")]
 pub mod fig4;
 pub mod figures;
+#[cfg(feature = "figures")]
+pub mod render;
 pub mod report;
 pub mod scenario;

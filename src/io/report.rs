@@ -1,12 +1,14 @@
-//! Turning a trace into what the command line prints and writes: the JSON
-//! summary, the event log, the trajectory CSV and a short human summary;
-//! and writing them atomically.
+//! Turning a run into what the command line prints and writes: the JSON
+//! summary, the event log, the trajectory CSV, the figures and a short
+//! human summary; and writing them atomically.
 
-use crate::engine::simulator::{simulate, SetupError};
-use crate::engine::trace::{Outcome, Trace};
-use crate::io::scenario::{ModelSetup, Scenario};
+use crate::engine::simulator::SetupError;
+use crate::engine::trace::{EventKind, EventRecord, Outcome, Stats, Trace};
+use crate::io::figures::{Chart, Series, PALETTE};
+use crate::io::scenario::Scenario;
+use crate::models::registry::{ModelReport, ModelRun};
 use serde::Serialize;
-use serde_json::{json, Value};
+use serde_json::{Map, Value};
 use std::fmt::Write as _;
 use std::io;
 use std::path::Path;
@@ -14,227 +16,211 @@ use std::path::Path;
 /// Everything one run of a scenario produces, ready to print or write.
 #[derive(Debug, Clone)]
 pub struct Report {
-    /// `completed`, `zeno`, `chattering` or `error`.
-    pub status: &'static str,
     /// The JSON document of `--json` and `summary.json`.
-    pub summary: Value,
-    /// The event log (`events.json`).
-    pub events: Value,
+    pub summary: Summary,
     /// The trajectory (`trajectory.csv`).
     pub csv: String,
     /// A few lines for a person.
     pub human: String,
     /// Figures by file stem, rendered to SVG and PNG by [`write_dir`].
-    pub charts: Vec<(String, crate::io::figures::Chart)>,
+    pub charts: Vec<(String, Chart)>,
+}
+
+/// The summary of a run (`summary.json`, `--json`).
+#[derive(Debug, Clone, Serialize)]
+pub struct Summary {
+    /// The scenario file.
+    pub scenario: String,
+    /// The model's name.
+    pub model: &'static str,
+    /// The scenario's description.
+    pub description: Option<String>,
+    /// How the run ended, with `status` one of `completed`, `zeno`,
+    /// `chattering`, `error`.
+    pub outcome: Outcome<Value>,
+    /// The event log, as in `events.json`.
+    pub events: Vec<EventEntry>,
+    /// The final point, with the model's own final fields.
+    #[serde(rename = "final")]
+    pub final_point: FinalPoint,
+    /// The engine's counters.
+    pub stats: Stats,
+    /// The model's own fields (for the supervisor: `switches`,
+    /// `last_switch_t`, the candidate set, `p_true`, `warnings`).
+    #[serde(flatten)]
+    pub model_fields: Map<String, Value>,
+}
+
+/// The final point of a run.
+#[derive(Debug, Clone, Serialize)]
+pub struct FinalPoint {
+    /// Time.
+    pub t: f64,
+    /// Jump counter.
+    pub j: u64,
+    /// State.
+    pub x: Vec<f64>,
+    /// Mode.
+    pub mode: Value,
+    /// The model's own final fields (for the supervisor: `x_u`, `norm_x_u`,
+    /// `sigma`).
+    #[serde(flatten)]
+    pub model_fields: Map<String, Value>,
+}
+
+/// One entry of the event log (`events.json`).
+///
+/// `kind` is the model's label where it gives one (for the supervisor:
+/// `switch`, `dwell_end`, `change_of_variables`), else the engine's cause.
+/// `cause` is what made the jump: `guard` (a located state event or a jump
+/// set that holds; `guards` names them), `time` (a time event) or, for the
+/// first entry of models that report their initial mode, `initial`.
+#[derive(Debug, Clone, Serialize)]
+pub struct EventEntry {
+    /// Time.
+    pub t: f64,
+    /// Jump counter before the jump.
+    pub j: u64,
+    /// The model's label, else the cause.
+    pub kind: String,
+    /// `guard`, `time` or `initial`.
+    pub cause: &'static str,
+    /// The guards that fired (absent for the initial entry).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub guards: Option<Vec<String>>,
+    /// Mode before (absent for the initial entry).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub from: Option<Value>,
+    /// Mode after.
+    pub to: Value,
+    /// `y(t⁻)` (absent for the initial entry).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub y_minus: Option<Vec<f64>>,
+    /// `y(t⁺)` (absent for the initial entry).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub y_plus: Option<Vec<f64>>,
+}
+
+impl EventEntry {
+    fn of(e: &EventRecord<Value>) -> Self {
+        let cause = match e.kind {
+            EventKind::Guard => "guard",
+            EventKind::Time => "time",
+        };
+        EventEntry {
+            t: e.t,
+            j: e.j,
+            kind: e.label.as_deref().unwrap_or(cause).to_string(),
+            cause,
+            guards: Some(e.guards.clone()),
+            from: Some(e.from.clone()),
+            to: e.to.clone(),
+            y_minus: Some(e.y_minus.clone()),
+            y_plus: Some(e.y_plus.clone()),
+        }
+    }
+
+    fn initial(t0: f64, mode0: Value) -> Self {
+        EventEntry {
+            t: t0,
+            j: 0,
+            kind: "initial".into(),
+            cause: "initial",
+            guards: None,
+            from: None,
+            to: mode0,
+            y_minus: None,
+            y_plus: None,
+        }
+    }
+}
+
+/// The process exit code for an outcome: 0 completed, 3 Zeno or
+/// chattering, 4 a simulation error. (1 and 2, output and input errors, are
+/// the command's own.)
+pub fn exit_code<M>(outcome: &Outcome<M>) -> u8 {
+    match outcome {
+        Outcome::Completed { .. } => 0,
+        Outcome::Zeno { .. } | Outcome::Chattering { .. } => 3,
+        Outcome::Error { .. } => 4,
+    }
 }
 
 impl Report {
-    /// The process exit code for this outcome: 0 completed, 3 Zeno or
-    /// chattering, 4 a simulation error.
-    pub fn exit_code(&self) -> i32 {
-        match self.status {
-            "completed" => 0,
-            "zeno" | "chattering" => 3,
-            _ => 4,
-        }
+    /// The process exit code of this run's outcome ([`exit_code`]).
+    pub fn exit_code(&self) -> u8 {
+        exit_code(&self.summary.outcome)
+    }
+
+    /// `completed`, `zeno`, `chattering` or `error`.
+    pub fn status(&self) -> &'static str {
+        self.summary.outcome.status()
     }
 }
 
 /// Runs a validated scenario.
 pub fn run_scenario(scenario: &Scenario) -> Result<Report, SetupError> {
-    let names = scenario.setup.state_names();
-    let (t0, t_end, opts) = (scenario.t0, scenario.t_end, &scenario.options);
-    Ok(match &scenario.setup {
-        ModelSetup::BouncingBall { model, x0 } => {
-            let trace = simulate(
-                model,
-                crate::models::bouncing_ball::BallMode::Flight,
-                t0,
-                x0,
-                t_end,
-                opts,
-            )?;
-            build(scenario, &trace, &names)
-        }
-        ModelSetup::Thermostat { model, x0, mode0 } => {
-            let trace = simulate(model, *mode0, t0, x0, t_end, opts)?;
-            build(scenario, &trace, &names)
-        }
-        ModelSetup::Parking(p) => {
-            let trace = simulate(&p.model, p.mode0.clone(), t0, &p.y0, t_end, opts)?;
-            let mut report = build(scenario, &trace, &names);
-            report.charts = crate::models::parking::figures::charts(&p.model, &p.mode0, &trace, t0);
-            let ctx = ParkingContext {
-                mode0: &p.mode0,
-                t0,
-                warnings: &p.warnings,
-                candidate_set: ("candidates", json!(p.model.candidates)),
-                p_true: p.model.p_true,
-            };
-            parking_report(&mut report, ctx, &trace);
-            report
-        }
-        ModelSetup::ParkingBox(p) => run_box(scenario, p)?.0,
-        ModelSetup::Linear(l) => {
-            let (model, y0, mode0) = &**l;
-            let trace = simulate(model, mode0.clone(), t0, y0, t_end, opts)?;
-            let mut report = build(scenario, &trace, &names);
-            let switches: Vec<f64> = trace.events.iter().map(|e| e.t).collect();
-            report.summary["switches"] = json!(switches.len());
-            report.summary["last_switch_t"] = json!(switches.last());
-            report.summary["final"]["norm_x"] =
-                json!(trace.y_final[..model.n()].iter().map(|v| v * v).sum::<f64>().sqrt());
-            report
-        }
-        ModelSetup::Automaton(a) => {
-            let trace = simulate(&**a, a.mode0(t0), t0, &a.init, t_end, opts)?;
-            build(scenario, &trace, &names)
-        }
-    })
+    Ok(build(scenario, scenario.run()?))
 }
 
-/// Runs a box scenario; returns its report and its trace.
-pub fn run_box(
-    scenario: &Scenario,
-    p: &crate::models::parking::config::BoxSetup,
-) -> Result<(Report, Trace<crate::models::parking::shared::BoxMode>), SetupError> {
-    let names = scenario.setup.state_names();
-    let trace = simulate(
-        &p.model,
-        p.mode0.clone(),
-        scenario.t0,
-        &p.y0,
-        scenario.t_end,
-        &scenario.options,
-    )?;
-    let mut report = build(scenario, &trace, &names);
-    report.charts = crate::models::parking::figures::box_charts(&p.model, &p.mode0, &trace, scenario.t0);
-    let ctx = ParkingContext {
-        mode0: &p.mode0,
-        t0: scenario.t0,
-        warnings: &p.warnings,
-        candidate_set: ("box", json!(p.model.bounds)),
-        p_true: p.model.p_true,
-    };
-    parking_report(&mut report, ctx, &trace);
-    Ok((report, trace))
-}
-
-/// One event as JSON: `kind` is the model's label where it gives one (for
-/// the supervisor: `switch`, `dwell_end`), else the engine's `cause`.
-fn event_json<M: Serialize>(e: &crate::engine::trace::EventRecord<M>) -> Value {
-    let cause = match e.kind {
-        crate::engine::trace::EventKind::Guard => "guard",
-        crate::engine::trace::EventKind::Time => "time",
-    };
-    json!({
-        "t": e.t,
-        "j": e.j,
-        "kind": e.label.as_deref().unwrap_or(cause),
-        "cause": cause,
-        "guards": e.guards,
-        "from": e.from,
-        "to": e.to,
-        "y_minus": e.y_minus,
-        "y_plus": e.y_plus,
-    })
-}
-
-/// What the supervisor's report needs beside its trace.
-pub struct ParkingContext<'a, M> {
-    /// The initial mode (the selection at `t0`).
-    pub mode0: &'a M,
-    /// The start time.
-    pub t0: f64,
-    /// Warnings of the setup.
-    pub warnings: &'a [String],
-    /// The candidate set, as JSON (`candidates` of a grid or `box`).
-    pub candidate_set: (&'static str, Value),
-    /// `p*`.
-    pub p_true: [f64; 2],
-}
-
-/// The supervisor's additions: the initial selection as the first event,
-/// the switch count, the last switch time, `x_u` and `σ` at the end, and the
-/// warnings of the setup.
-fn parking_report<M: Serialize + crate::models::parking::SupervisorState>(
-    report: &mut Report,
-    ctx: ParkingContext<'_, M>,
-    trace: &Trace<M>,
-) {
-    let initial = json!({"t": ctx.t0, "j": 0, "kind": "initial", "cause": "initial", "to": ctx.mode0});
-    let mut events = vec![initial];
-    events.extend(trace.events.iter().map(event_json));
-    let switches: Vec<f64> = trace
-        .events
-        .iter()
-        .filter(|e| e.label.as_deref() == Some("switch"))
-        .map(|e| e.t)
+/// Builds the report of a finished run.
+pub fn build(scenario: &Scenario, run: ModelRun) -> Report {
+    let ModelRun { trace, report } = run;
+    let ModelReport {
+        initial,
+        fields,
+        final_fields,
+        charts,
+        human: model_human,
+    } = report;
+    let names = scenario.model.state_names();
+    let mut events: Vec<EventEntry> = initial
+        .map(|m| EventEntry::initial(scenario.t0, m))
+        .into_iter()
         .collect();
-    let y = &trace.y_final;
-    let norm = (y[0] * y[0] + y[1] * y[1] + y[2] * y[2]).sqrt();
-    let sigma = trace.mode_final.sigma();
-    report.events = Value::Array(events);
-    let summary = &mut report.summary;
-    summary["events"] = report.events.clone();
-    summary["final"]["x_u"] = json!([y[0], y[1], y[2]]);
-    summary["final"]["norm_x_u"] = json!(norm);
-    summary["final"]["sigma"] = json!(sigma);
-    summary["switches"] = json!(switches.len());
-    summary["last_switch_t"] = json!(switches.last());
-    summary[ctx.candidate_set.0] = ctx.candidate_set.1;
-    summary["p_true"] = json!(ctx.p_true);
-    summary["warnings"] = json!(ctx.warnings);
-    let last = switches.last().map_or("none".to_string(), |t| format!("t = {t}"));
-    let _ = writeln!(
-        report.human,
-        "  parking: {} switches, last {last}; final σ = ({}, {}); |x_u(t_end)| = {norm:.3e}",
-        switches.len(),
-        sigma[0],
-        sigma[1],
-    );
-    for w in ctx.warnings {
-        let _ = writeln!(report.human, "  warning: {w}");
-    }
-}
-
-/// Builds the report of a finished trace.
-pub fn build<M: Serialize>(scenario: &Scenario, trace: &Trace<M>, names: &[String]) -> Report {
-    let events = Value::Array(trace.events.iter().map(event_json).collect());
-    let summary = json!({
-        "scenario": scenario.file.display().to_string(),
-        "model": scenario.setup.name(),
-        "description": scenario.description,
-        "outcome": trace.outcome,
-        "events": events,
-        "final": {
-            "t": trace.t_final,
-            "j": trace.j_final,
-            "x": trace.y_final,
-            "mode": trace.mode_final,
-        },
-        "stats": trace.stats,
-    });
+    events.extend(trace.events.iter().map(EventEntry::of));
     let mut csv = Vec::new();
     // Writing into a Vec cannot fail.
-    let _ = trace.trajectory.write_csv(&mut csv, names);
+    let _ = trace.trajectory.write_csv(&mut csv, &names);
     let csv = String::from_utf8(csv).unwrap_or_default();
-    Report {
-        status: trace.outcome.status(),
-        summary,
+    let mut human = human(scenario, &trace, &names);
+    for line in model_human {
+        let _ = writeln!(human, "{line}");
+    }
+    let charts = if charts.is_empty() {
+        vec![("states".into(), states_chart(scenario, &trace, &names))]
+    } else {
+        charts
+    };
+    let summary = Summary {
+        scenario: scenario.file.display().to_string(),
+        model: scenario.model_name,
+        description: scenario.description.clone(),
         events,
+        final_point: FinalPoint {
+            t: trace.t_final,
+            j: trace.j_final,
+            x: trace.y_final.clone(),
+            mode: trace.mode_final.clone(),
+            model_fields: final_fields,
+        },
+        stats: trace.stats,
+        model_fields: fields,
+        outcome: trace.outcome,
+    };
+    Report {
+        summary,
         csv,
-        human: human(scenario, trace, names),
-        charts: vec![("states".into(), states_chart(scenario, trace, names))],
+        human,
+        charts,
     }
 }
 
 /// Every state component against `t`, with the jump instants marked.
-fn states_chart<M>(scenario: &Scenario, trace: &Trace<M>, names: &[String]) -> crate::io::figures::Chart {
-    use crate::io::figures::{Chart, Series, PALETTE};
+fn states_chart(scenario: &Scenario, trace: &Trace<Value>, names: &[String]) -> Chart {
     let tr = &trace.trajectory;
     Chart {
-        title: format!("{}: state against time", scenario.setup.name()),
+        title: format!("{}: state against time", scenario.model_name),
         x_label: "t".into(),
         y_label: "state".into(),
         series: (0..tr.dim)
@@ -251,9 +237,9 @@ fn states_chart<M>(scenario: &Scenario, trace: &Trace<M>, names: &[String]) -> c
     }
 }
 
-fn human<M: Serialize>(scenario: &Scenario, trace: &Trace<M>, names: &[String]) -> String {
+fn human(scenario: &Scenario, trace: &Trace<Value>, names: &[String]) -> String {
     let mut s = String::new();
-    let _ = writeln!(s, "{} ({})", scenario.setup.name(), scenario.file.display());
+    let _ = writeln!(s, "{} ({})", scenario.model_name, scenario.file.display());
     let _ = match &trace.outcome {
         Outcome::Completed { t } => writeln!(s, "  outcome: completed at t = {t}"),
         Outcome::Zeno { message, .. } | Outcome::Chattering { message, .. } | Outcome::Error { message, .. } => {
@@ -275,8 +261,7 @@ fn human<M: Serialize>(scenario: &Scenario, trace: &Trace<M>, names: &[String]) 
                     e.guards.join("+")
                 }
             });
-            let to = serde_json::to_string(&e.to).unwrap_or_default();
-            let _ = writeln!(s, "    t = {:<22} j = {:<4} {what:<16} → {to}", e.t, e.j);
+            let _ = writeln!(s, "    t = {:<22} j = {:<4} {what:<16} → {}", e.t, e.j, e.to);
         }
     }
     let shown = 6;
@@ -290,8 +275,13 @@ fn human<M: Serialize>(scenario: &Scenario, trace: &Trace<M>, names: &[String]) 
     if trace.y_final.len() > shown {
         state.push(format!("… ({} components)", trace.y_final.len()));
     }
-    let mode = serde_json::to_string(&trace.mode_final).unwrap_or_default();
-    let _ = writeln!(s, "  final: t = {}, mode {mode}, {}", trace.t_final, state.join(", "));
+    let _ = writeln!(
+        s,
+        "  final: t = {}, mode {}, {}",
+        trace.t_final,
+        trace.mode_final,
+        state.join(", ")
+    );
     let st = &trace.stats;
     let _ = writeln!(
         s,
@@ -312,8 +302,10 @@ fn human<M: Serialize>(scenario: &Scenario, trace: &Trace<M>, names: &[String]) 
 pub fn write_dir(dir: &Path, report: &Report) -> io::Result<()> {
     std::fs::create_dir_all(dir)?;
     let summary = serde_json::to_string_pretty(&report.summary).map_err(io::Error::other)? + "\n";
-    let events = serde_json::to_string_pretty(&report.events).map_err(io::Error::other)? + "\n";
-    let mut rendered = Vec::new();
+    let events = serde_json::to_string_pretty(&report.summary.events).map_err(io::Error::other)? + "\n";
+    #[allow(unused_mut)] // without figures, nothing is rendered
+    let mut rendered: Vec<(String, Vec<u8>)> = Vec::new();
+    #[cfg(feature = "figures")]
     for (stem, chart) in &report.charts {
         let (svg, png) = chart.render().map_err(io::Error::other)?;
         rendered.push((format!("{stem}.svg"), svg.into_bytes()));

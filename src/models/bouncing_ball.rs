@@ -2,7 +2,11 @@
 //! classic Zeno system.
 
 use crate::engine::model::{Cause, Guard, HybridModel};
+use crate::engine::options::SimOptions;
+use crate::engine::simulator::SetupError;
+use crate::models::registry::{self, FieldError, LoadContext, LoadedModel, ModelRun};
 use serde::Serialize;
+use serde_json::Value;
 
 /// State `y = (height, velocity)`; one mode; the jump set
 /// `{height ≤ 0 and velocity ≤ 0}` written as `min(−height, −velocity) ≥ 0`;
@@ -75,5 +79,63 @@ impl BouncingBall {
         let e = self.restitution;
         let v1 = (v0 * v0 + 2.0 * g * h0).sqrt();
         (v0 + v1) / g + 2.0 * e * v1 / (g * (1.0 - e))
+    }
+}
+
+/// `"model": "bouncing-ball"`: fields `gravity`, `restitution`,
+/// `x0 = [height, velocity]`.
+pub struct Entry;
+
+#[derive(serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+struct Fields {
+    gravity: f64,
+    restitution: f64,
+    x0: Vec<f64>,
+}
+
+/// A ball with its initial state.
+#[derive(Debug, Clone, PartialEq)]
+pub struct BallSetup {
+    /// The model.
+    pub model: BouncingBall,
+    /// `[height, velocity]` at `t0`.
+    pub x0: Vec<f64>,
+}
+
+impl registry::ScenarioModel for Entry {
+    fn name(&self) -> &'static str {
+        "bouncing-ball"
+    }
+
+    fn load(&self, fields: Value, _ctx: &LoadContext) -> Result<Box<dyn LoadedModel>, FieldError> {
+        let f: Fields = registry::parse_fields(fields)?;
+        registry::check_state(&f.x0, 2, "[height, velocity]")?;
+        let g = f.gravity;
+        registry::check(g.is_finite() && g > 0.0, "gravity", "a finite number > 0", g)?;
+        let e = f.restitution;
+        registry::check((0.0..1.0).contains(&e), "restitution", "a number in [0, 1)", e)?;
+        let model = BouncingBall {
+            gravity: g,
+            restitution: e,
+        };
+        Ok(Box::new(BallSetup { model, x0: f.x0 }))
+    }
+}
+
+impl LoadedModel for BallSetup {
+    fn dim(&self) -> usize {
+        2
+    }
+
+    fn state_names(&self) -> Vec<String> {
+        vec!["height".into(), "velocity".into()]
+    }
+
+    fn run(&self, t0: f64, t_end: f64, options: &SimOptions) -> Result<ModelRun, SetupError> {
+        Ok(ModelRun {
+            trace: registry::run_erased(&self.model, BallMode::Flight, t0, &self.x0, t_end, options)?,
+            report: Default::default(),
+        })
     }
 }

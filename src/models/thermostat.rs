@@ -2,7 +2,11 @@
 //! closed-form switching times.
 
 use crate::engine::model::{Cause, Guard, HybridModel};
+use crate::engine::options::SimOptions;
+use crate::engine::simulator::SetupError;
+use crate::models::registry::{self, FieldError, LoadContext, LoadedModel, ModelRun};
 use serde::{Deserialize, Serialize};
+use serde_json::Value;
 
 /// The heater's mode.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -94,5 +98,91 @@ impl Thermostat {
             mode = next;
         }
         out
+    }
+}
+
+/// `"model": "thermostat"`: fields `rate`, `ambient`, `heater`, `low`,
+/// `high`, `x0 = [T]`, `initial_mode` (`"on"` or `"off"`).
+pub struct Entry;
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct Fields {
+    rate: f64,
+    ambient: f64,
+    heater: f64,
+    low: f64,
+    high: f64,
+    x0: Vec<f64>,
+    initial_mode: Heater,
+}
+
+/// A thermostat with its initial state and mode.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ThermostatSetup {
+    /// The model.
+    pub model: Thermostat,
+    /// `[T]` at `t0`.
+    pub x0: Vec<f64>,
+    /// The mode at `t0`.
+    pub mode0: Heater,
+}
+
+impl registry::ScenarioModel for Entry {
+    fn name(&self) -> &'static str {
+        "thermostat"
+    }
+
+    fn load(&self, fields: Value, _ctx: &LoadContext) -> Result<Box<dyn LoadedModel>, FieldError> {
+        let f: Fields = registry::parse_fields(fields)?;
+        registry::check_state(&f.x0, 1, "[temperature]")?;
+        registry::check(
+            f.rate.is_finite() && f.rate > 0.0,
+            "rate",
+            "a finite number > 0",
+            f.rate,
+        )?;
+        let ordered = [f.ambient, f.low, f.high, f.heater].iter().all(|v| v.is_finite())
+            && f.ambient < f.low
+            && f.low < f.high
+            && f.high < f.heater;
+        if !ordered {
+            return Err(FieldError::new(
+                "low",
+                format!(
+                    "the temperatures must satisfy ambient < low < high < heater, found {} < {} < {} < {}",
+                    f.ambient, f.low, f.high, f.heater
+                ),
+            ));
+        }
+        let model = Thermostat {
+            rate: f.rate,
+            ambient: f.ambient,
+            heater: f.heater,
+            low: f.low,
+            high: f.high,
+        };
+        Ok(Box::new(ThermostatSetup {
+            model,
+            x0: f.x0,
+            mode0: f.initial_mode,
+        }))
+    }
+}
+
+impl LoadedModel for ThermostatSetup {
+    fn dim(&self) -> usize {
+        1
+    }
+
+    fn state_names(&self) -> Vec<String> {
+        vec!["temperature".into()]
+    }
+
+    fn run(&self, t0: f64, t_end: f64, options: &SimOptions) -> Result<ModelRun, SetupError> {
+        Ok(ModelRun {
+            trace: registry::run_erased(&self.model, self.mode0, t0, &self.x0, t_end, options)?,
+            report: Default::default(),
+        })
     }
 }

@@ -141,11 +141,9 @@ pub fn run_parking(
     hybridsim::models::parking::config::ParkingSetup,
     hybridsim::Trace<hybridsim::models::parking::SupervisorMode>,
 ) {
-    let hybridsim::io::scenario::ModelSetup::Parking(p) = &s.setup else {
-        panic!("not a parking scenario")
-    };
+    let p: &hybridsim::models::parking::config::ParkingSetup = s.setup().expect("a grid parking scenario");
     let trace = hybridsim::simulate(&p.model, p.mode0.clone(), s.t0, &p.y0, s.t_end, &s.options).unwrap();
-    ((**p).clone(), trace)
+    (p.clone(), trace)
 }
 
 /// A box scenario from a shipped file with some fields replaced.
@@ -157,10 +155,7 @@ pub fn box_scenario(
     hybridsim::models::parking::config::BoxSetup,
 ) {
     let s = parking(file, edits);
-    let hybridsim::io::scenario::ModelSetup::ParkingBox(b) = &s.setup else {
-        panic!("not a box scenario")
-    };
-    let b = (**b).clone();
+    let b: hybridsim::models::parking::config::BoxSetup = s.setup().cloned().expect("a box scenario");
     (s, b)
 }
 

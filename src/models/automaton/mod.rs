@@ -7,6 +7,7 @@
 //! other model.
 
 pub mod expr;
+pub mod scenario;
 pub mod spec;
 
 use crate::engine::model::{Cause, Guard, GuardKind, HybridModel};

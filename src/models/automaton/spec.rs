@@ -92,8 +92,7 @@ pub struct EdgeSpec {
     pub priority: i64,
 }
 
-/// A validation error: `(field path, message)`.
-pub type FieldError = (String, String);
+pub use crate::models::registry::FieldError;
 
 struct Scope<'a> {
     variables: &'a HashMap<&'a str, usize>,
@@ -118,18 +117,18 @@ impl Names for Scope<'_> {
 }
 
 fn compile(text: &str, scope: &Scope<'_>, field: String) -> Result<Expr, FieldError> {
-    Expr::compile(text, scope).map_err(|e| (field, format!("{e} in `{text}`")))
+    Expr::compile(text, scope).map_err(|e| FieldError::new(field, format!("{e} in `{text}`")))
 }
 
 fn check_name(name: &str, field: String, what: &str) -> Result<(), FieldError> {
     if !is_identifier(name) {
-        return Err((
+        return Err(FieldError::new(
             field,
             format!("{what} `{name}` is not a name (letters, digits and _, not starting with a digit)"),
         ));
     }
     if is_reserved(name) {
-        return Err((
+        return Err(FieldError::new(
             field,
             format!("{what} `{name}` is reserved: it means the time, a function or a constant in expressions"),
         ));
@@ -141,19 +140,19 @@ impl AutomatonFields {
     /// Validates and compiles the automaton.
     pub fn validate(self) -> Result<Automaton, FieldError> {
         if self.variables.is_empty() {
-            return Err(("variables".into(), "must hold at least one variable".into()));
+            return Err(FieldError::new("variables", "must hold at least one variable"));
         }
         let mut variables: HashMap<&str, usize> = HashMap::new();
         for (i, v) in self.variables.iter().enumerate() {
             check_name(&v.name, format!("variables[{i}].name"), "variable")?;
             if variables.insert(v.name.as_str(), i).is_some() {
-                return Err((
+                return Err(FieldError::new(
                     format!("variables[{i}].name"),
                     format!("duplicate variable `{}`", v.name),
                 ));
             }
             if !v.init.is_finite() {
-                return Err((
+                return Err(FieldError::new(
                     format!("variables[{i}].init"),
                     format!("must be finite, found {}", v.init),
                 ));
@@ -162,13 +161,16 @@ impl AutomatonFields {
         for (name, value) in &self.parameters {
             check_name(name, format!("parameters.{name}"), "parameter")?;
             if variables.contains_key(name.as_str()) {
-                return Err((
+                return Err(FieldError::new(
                     format!("parameters.{name}"),
                     format!("`{name}` is both a variable and a parameter"),
                 ));
             }
             if !value.is_finite() {
-                return Err((format!("parameters.{name}"), format!("must be finite, found {value}")));
+                return Err(FieldError::new(
+                    format!("parameters.{name}"),
+                    format!("must be finite, found {value}"),
+                ));
             }
         }
         let scope = Scope {
@@ -182,20 +184,23 @@ impl AutomatonFields {
             allow_state: false,
         };
         if self.modes.is_empty() {
-            return Err(("modes".into(), "must hold at least one mode".into()));
+            return Err(FieldError::new("modes", "must hold at least one mode"));
         }
         let mut mode_index: HashMap<&str, usize> = HashMap::new();
         let mut modes = Vec::with_capacity(self.modes.len());
         for (m, spec) in self.modes.iter().enumerate() {
             if spec.name.is_empty() {
-                return Err((format!("modes[{m}].name"), "must not be empty".into()));
+                return Err(FieldError::new(format!("modes[{m}].name"), "must not be empty"));
             }
             if mode_index.insert(spec.name.as_str(), m).is_some() {
-                return Err((format!("modes[{m}].name"), format!("duplicate mode `{}`", spec.name)));
+                return Err(FieldError::new(
+                    format!("modes[{m}].name"),
+                    format!("duplicate mode `{}`", spec.name),
+                ));
             }
             for var in spec.flow.keys() {
                 if !variables.contains_key(var.as_str()) {
-                    return Err((
+                    return Err(FieldError::new(
                         format!("modes[{m}].flow.{var}"),
                         format!("unknown variable `{var}` in mode `{}`", spec.name),
                     ));
@@ -204,7 +209,7 @@ impl AutomatonFields {
             let mut flow = Vec::with_capacity(self.variables.len());
             for v in &self.variables {
                 let Some(text) = spec.flow.get(&v.name) else {
-                    return Err((
+                    return Err(FieldError::new(
                         format!("modes[{m}].flow"),
                         format!("mode `{}` has no flow for variable `{}`", spec.name, v.name),
                     ));
@@ -223,27 +228,30 @@ impl AutomatonFields {
         for (k, spec) in self.edges.iter().enumerate() {
             let field = |f: &str| format!("edges[{k}].{f}");
             let from = *mode_index.get(spec.from.as_str()).ok_or_else(|| {
-                (
+                FieldError::new(
                     field("from"),
                     format!("edge to or from an unknown mode `{}`", spec.from),
                 )
             })?;
             let to = *mode_index
                 .get(spec.to.as_str())
-                .ok_or_else(|| (field("to"), format!("edge to an unknown mode `{}`", spec.to)))?;
+                .ok_or_else(|| FieldError::new(field("to"), format!("edge to an unknown mode `{}`", spec.to)))?;
             let name = spec
                 .name
                 .clone()
                 .unwrap_or_else(|| format!("{}->{}", spec.from, spec.to));
             let triggers = [spec.guard.is_some(), spec.after.is_some(), spec.every.is_some()];
             if triggers.iter().filter(|&&b| b).count() != 1 {
-                return Err((
+                return Err(FieldError::new(
                     field("guard"),
-                    "each edge needs exactly one of `guard`, `after` and `every`".into(),
+                    "each edge needs exactly one of `guard`, `after` and `every`",
                 ));
             }
             if spec.kind.is_some() && spec.guard.is_none() {
-                return Err((field("kind"), "`kind` applies only to an edge with a `guard`".into()));
+                return Err(FieldError::new(
+                    field("kind"),
+                    "`kind` applies only to an edge with a `guard`",
+                ));
             }
             let guard = match &spec.guard {
                 Some(text) => {
@@ -263,7 +271,7 @@ impl AutomatonFields {
                 if v.is_finite() && v > 0.0 {
                     Ok(v)
                 } else {
-                    Err((
+                    Err(FieldError::new(
                         field(f),
                         format!("must evaluate to a finite number > 0, found {v} from `{text}`"),
                     ))
@@ -277,7 +285,7 @@ impl AutomatonFields {
             let mut reset = Vec::with_capacity(spec.reset.len());
             for (var, text) in &spec.reset {
                 let Some(&i) = variables.get(var.as_str()) else {
-                    return Err((
+                    return Err(FieldError::new(
                         format!("edges[{k}].reset.{var}"),
                         format!("reset of an unknown variable `{var}`"),
                     ));
@@ -304,7 +312,7 @@ impl AutomatonFields {
             });
         }
         let initial = *mode_index.get(self.initial_mode.as_str()).ok_or_else(|| {
-            (
+            FieldError::new(
                 "initial_mode".to_string(),
                 format!("unknown mode `{}`", self.initial_mode),
             )

@@ -5,6 +5,8 @@
 //! hysteresis `min_p π_p + h ≤ π_σ`. Matrices are nalgebra's; the flow runs
 //! on slices without allocation.
 
+pub mod scenario;
+
 use crate::engine::model::{Cause, Guard, HybridModel};
 use nalgebra::DMatrix;
 use serde::{Deserialize, Serialize};
@@ -216,25 +218,24 @@ pub struct LinearFields {
     pub pi0: f64,
 }
 
-/// A validation error: `(field path, message)`.
-pub type FieldError = (String, String);
+pub use crate::models::registry::FieldError;
 
 fn matrix(rows: &Rows, field: &str, shape: Option<(usize, usize)>) -> Result<DMatrix<f64>, FieldError> {
     let r = rows.len();
     let c = rows.first().map_or(0, |row| row.len());
     if r == 0 || c == 0 || rows.iter().any(|row| row.len() != c) {
-        return Err((
-            field.into(),
+        return Err(FieldError::new(
+            field,
             format!("must be a non-empty matrix with rows of equal length, found {r} rows"),
         ));
     }
     if let Some((er, ec)) = shape {
         if (r, c) != (er, ec) {
-            return Err((field.into(), format!("must be {er}×{ec}, found {r}×{c}")));
+            return Err(FieldError::new(field, format!("must be {er}×{ec}, found {r}×{c}")));
         }
     }
     if rows.iter().flatten().any(|v| !v.is_finite()) {
-        return Err((field.into(), "must hold finite numbers".into()));
+        return Err(FieldError::new(field, "must hold finite numbers"));
     }
     Ok(DMatrix::from_fn(r, c, |i, j| rows[i][j]))
 }
@@ -273,40 +274,55 @@ impl LinearFields {
     /// Validates into a supervisor, its initial state and mode.
     pub fn validate(self) -> Result<(LinearSupervisor, Vec<f64>, LinearMode), FieldError> {
         if self.candidates.is_empty() {
-            return Err(("candidates".into(), "must hold at least one candidate".into()));
+            return Err(FieldError::new("candidates", "must hold at least one candidate"));
         }
         if !(self.h.is_finite() && self.h > 0.0) {
-            return Err(("h".into(), format!("must be a finite number > 0, found {}", self.h)));
+            return Err(FieldError::new(
+                "h",
+                format!("must be a finite number > 0, found {}", self.h),
+            ));
         }
         if !(self.pi0.is_finite() && self.pi0 >= 0.0) {
-            return Err(("pi0".into(), format!("must be a finite number ≥ 0, found {}", self.pi0)));
+            return Err(FieldError::new(
+                "pi0",
+                format!("must be a finite number ≥ 0, found {}", self.pi0),
+            ));
         }
         let n = self.x0.len();
         if n == 0 || self.x0.iter().any(|v| !v.is_finite()) {
-            return Err(("x0".into(), "must be a non-empty list of finite numbers".into()));
+            return Err(FieldError::new("x0", "must be a non-empty list of finite numbers"));
         }
         let mut candidates: Vec<Candidate> = Vec::new();
         for (i, spec) in self.candidates.iter().enumerate() {
             let at = |f: &str| format!("candidates[{i}].{f}");
             if candidates.iter().any(|c| *c.name == *spec.name) {
-                return Err((at("name"), format!("duplicate candidate `{}`", spec.name)));
+                return Err(FieldError::new(
+                    at("name"),
+                    format!("duplicate candidate `{}`", spec.name),
+                ));
             }
             let a = matrix(&spec.a, &at("A"), Some((n, n)))?;
             let b = matrix(&spec.b, &at("B"), None)?;
             let c = matrix(&spec.c, &at("C"), None)?;
             let (m, k_out) = (b.ncols(), c.nrows());
             if b.nrows() != n || c.ncols() != n {
-                return Err((at("B"), format!("B must have {n} rows and C {n} columns")));
+                return Err(FieldError::new(
+                    at("B"),
+                    format!("B must have {n} rows and C {n} columns"),
+                ));
             }
             if m > MAX_IO || k_out > MAX_IO {
-                return Err((at("B"), format!("at most {MAX_IO} inputs and outputs are supported")));
+                return Err(FieldError::new(
+                    at("B"),
+                    format!("at most {MAX_IO} inputs and outputs are supported"),
+                ));
             }
             let k = match (&spec.k, &spec.observer_poles) {
                 (Some(rows), None) => matrix(rows, &at("K"), Some((n, k_out)))?,
                 (None, Some(poles)) => place(&a.transpose(), &c.transpose(), poles)
                     .map(|f| f.transpose())
                     .ok_or_else(|| {
-                        (
+                        FieldError::new(
                             at("observer_poles"),
                             format!(
                                 "cannot place {} poles: needs one output, n poles and an observable (A, C)",
@@ -314,12 +330,12 @@ impl LinearFields {
                             ),
                         )
                     })?,
-                _ => return Err((at("K"), "give exactly one of `K` and `observer_poles`".into())),
+                _ => return Err(FieldError::new(at("K"), "give exactly one of `K` and `observer_poles`")),
             };
             let f = match (&spec.f, &spec.controller_poles) {
                 (Some(rows), None) => matrix(rows, &at("F"), Some((m, n)))?,
                 (None, Some(poles)) => place(&a, &b, poles).ok_or_else(|| {
-                    (
+                    FieldError::new(
                         at("controller_poles"),
                         format!(
                             "cannot place {} poles: needs one input, n poles and a controllable (A, B)",
@@ -327,13 +343,18 @@ impl LinearFields {
                         ),
                     )
                 })?,
-                _ => return Err((at("F"), "give exactly one of `F` and `controller_poles`".into())),
+                _ => {
+                    return Err(FieldError::new(
+                        at("F"),
+                        "give exactly one of `F` and `controller_poles`",
+                    ))
+                }
             };
             let observer = &a + &k * &c;
             let closed = &a + &b * &f;
             let (so, sc) = (spectral_abscissa(&observer), spectral_abscissa(&closed));
             if so >= 0.0 {
-                return Err((
+                return Err(FieldError::new(
                     at("K"),
                     format!(
                         "candidate `{}`: A + K C is not Hurwitz (largest real part of an eigenvalue {so})",
@@ -342,7 +363,7 @@ impl LinearFields {
                 ));
             }
             if sc >= 0.0 {
-                return Err((
+                return Err(FieldError::new(
                     at("F"),
                     format!(
                         "candidate `{}`: A + B F is not Hurwitz (largest real part of an eigenvalue {sc})",
@@ -362,15 +383,15 @@ impl LinearFields {
         }
         let (m0, k0) = (candidates[0].b.ncols(), candidates[0].c.nrows());
         if let Some(i) = candidates.iter().position(|c| c.b.ncols() != m0 || c.c.nrows() != k0) {
-            return Err((
+            return Err(FieldError::new(
                 format!("candidates[{i}].B"),
-                "every candidate needs the same numbers of inputs and outputs".into(),
+                "every candidate needs the same numbers of inputs and outputs",
             ));
         }
         let p_true = candidates
             .iter()
             .position(|c| *c.name == *self.p_true)
-            .ok_or_else(|| ("p_true".to_string(), format!("unknown candidate `{}`", self.p_true)))?;
+            .ok_or_else(|| FieldError::new("p_true".to_string(), format!("unknown candidate `{}`", self.p_true)))?;
         let model = LinearSupervisor {
             candidates,
             p_true,
@@ -389,7 +410,7 @@ impl LinearFields {
             }
             Some(v) => {
                 let states: Vec<Vec<f64>> = serde_json::from_value(v.clone()).map_err(|_| {
-                    (
+                    FieldError::new(
                         "estimator_init".to_string(),
                         "expected \"zero\", \"plant\" or one initial state per candidate".to_string(),
                     )
@@ -397,8 +418,8 @@ impl LinearFields {
                 if states.len() != model.candidates.len()
                     || states.iter().any(|s| s.len() != n || s.iter().any(|v| !v.is_finite()))
                 {
-                    return Err((
-                        "estimator_init".into(),
+                    return Err(FieldError::new(
+                        "estimator_init",
                         format!("must hold {} finite states of {n} components", model.candidates.len()),
                     ));
                 }

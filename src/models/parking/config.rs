@@ -105,11 +105,10 @@ pub struct ParkingSetup {
     pub warnings: Vec<String>,
 }
 
-/// A field with a bad value: `(field path, message)`.
-pub type FieldError = (String, String);
+pub use crate::models::registry::FieldError;
 
 fn bad(field: &str, message: String) -> FieldError {
-    (field.to_string(), message)
+    FieldError::new(field, message)
 }
 
 fn finite_positive(field: &str, v: f64) -> Result<(), FieldError> {

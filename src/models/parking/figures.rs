@@ -8,8 +8,8 @@ use super::control::Regulation;
 use super::shared::{BoxMode, BoxSupervisor};
 use super::{GridSupervisor, SupervisorMode, SupervisorState};
 use crate::engine::trace::Trace;
-use crate::io::figures::{steps, Arrow, Chart, Series, PALETTE};
-use plotters::style::RGBColor;
+use crate::io::figures::{steps, Arrow, Chart, Rgb, Series, BLACK, PALETTE};
+
 use std::f64::consts::LN_10;
 
 /// The switching instants of a run.
@@ -77,7 +77,7 @@ pub fn states_chart<M>(trace: &Trace<M>, title: String) -> Chart {
 }
 
 /// The robot's path `(x1, x2)` with headings at about 25 points.
-pub fn path_series<M>(trace: &Trace<M>, name: &str, color: RGBColor) -> (Series, Vec<Arrow>) {
+pub fn path_series<M>(trace: &Trace<M>, name: &str, color: Rgb) -> (Series, Vec<Arrow>) {
     let tr = &trace.trajectory;
     let n = tr.len();
     let (xs, ys): (Vec<f64>, Vec<f64>) = (0..n).map(|k| (tr.y_at(k)[0], tr.y_at(k)[1])).unzip();
@@ -168,12 +168,8 @@ pub fn common<M: SupervisorState>(
         y_label: "x2".into(),
         series: vec![series],
         dots: vec![
-            ("start".into(), (tr.y_at(0)[0], tr.y_at(0)[1]), RGBColor(0, 0, 0)),
-            (
-                "end".into(),
-                (tr.y_at(n - 1)[0], tr.y_at(n - 1)[1]),
-                RGBColor(214, 39, 40),
-            ),
+            ("start".into(), (tr.y_at(0)[0], tr.y_at(0)[1]), BLACK),
+            ("end".into(), (tr.y_at(n - 1)[0], tr.y_at(n - 1)[1]), Rgb(214, 39, 40)),
         ],
         arrows,
         equal_aspect: true,
@@ -256,9 +252,9 @@ fn sigma_path(model: &BoxSupervisor, mode0: &BoxMode, trace: &Trace<BoxMode>) ->
             },
         ],
         dots: vec![
-            ("σ(0)".into(), (mode0.sigma[0], mode0.sigma[1]), RGBColor(0, 0, 0)),
+            ("σ(0)".into(), (mode0.sigma[0], mode0.sigma[1]), BLACK),
             ("final σ".into(), last, PALETTE[0]),
-            ("p*".into(), (model.p_true[0], model.p_true[1]), RGBColor(214, 39, 40)),
+            ("p*".into(), (model.p_true[0], model.p_true[1]), Rgb(214, 39, 40)),
         ],
         equal_aspect: true,
         ..Chart::default()

@@ -44,6 +44,7 @@ pub mod config;
 pub mod control;
 pub mod figures;
 pub mod plant;
+pub mod scenario;
 pub mod shared;
 
 use crate::engine::model::{Cause, Guard, HybridModel};

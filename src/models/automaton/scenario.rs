@@ -1,0 +1,40 @@
+//! `"model": "automaton"`: a hybrid automaton written in the scenario file
+//! (fields in [`super::spec::AutomatonFields`]).
+
+use super::spec::AutomatonFields;
+use super::Automaton;
+use crate::engine::options::SimOptions;
+use crate::engine::simulator::SetupError;
+use crate::models::registry::{self, FieldError, LoadContext, LoadedModel, ModelRun, ScenarioModel};
+use serde_json::Value;
+
+/// The registry entry.
+pub struct Entry;
+
+impl ScenarioModel for Entry {
+    fn name(&self) -> &'static str {
+        "automaton"
+    }
+
+    fn load(&self, fields: Value, _ctx: &LoadContext) -> Result<Box<dyn LoadedModel>, FieldError> {
+        let f: AutomatonFields = registry::parse_fields(fields)?;
+        Ok(Box::new(f.validate()?))
+    }
+}
+
+impl LoadedModel for Automaton {
+    fn dim(&self) -> usize {
+        self.variables.len()
+    }
+
+    fn state_names(&self) -> Vec<String> {
+        self.variables.clone()
+    }
+
+    fn run(&self, t0: f64, t_end: f64, options: &SimOptions) -> Result<ModelRun, SetupError> {
+        Ok(ModelRun {
+            trace: registry::run_erased(self, self.mode0(t0), t0, &self.init, t_end, options)?,
+            report: Default::default(),
+        })
+    }
+}

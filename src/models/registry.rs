@@ -1,0 +1,202 @@
+//! The table of built-in models, as scenario files name them.
+//!
+//! This is the one place where models meet the file format, and the only
+//! place with `dyn`: a scenario names its model in `"model"`,
+//! [`find`] looks the name up in [`MODELS`], and the entry parses the
+//! model's own fields into a [`LoadedModel`] that can run, name its states
+//! and add its own summary fields and figures. The engine underneath stays
+//! generic over [`crate::HybridModel`].
+//!
+//! Adding a model is one new file (its [`ScenarioModel`] impl next to the
+//! model) and one line in [`MODELS`].
+
+use crate::engine::model::HybridModel;
+use crate::engine::options::SimOptions;
+use crate::engine::simulator::{simulate, SetupError};
+use crate::engine::trace::Trace;
+use crate::io::figures::Chart;
+use serde::Serialize;
+use serde_json::{Map, Value};
+use std::any::Any;
+use std::fmt;
+
+/// A model field with a bad value: where it is and what was expected.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct FieldError {
+    /// The field, as a path such as `candidates.box[0][1]` or `x0[2]`.
+    pub field: String,
+    /// What is wrong and what was expected.
+    pub message: String,
+}
+
+impl FieldError {
+    /// An error at `field`.
+    pub fn new(field: impl Into<String>, message: impl Into<String>) -> Self {
+        FieldError {
+            field: field.into(),
+            message: message.into(),
+        }
+    }
+}
+
+impl fmt::Display for FieldError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "field `{}`: {}", self.field, self.message)
+    }
+}
+
+impl std::error::Error for FieldError {}
+
+/// What the common fields of a scenario tell a model while it loads.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LoadContext {
+    /// The start time `t0`.
+    pub t0: f64,
+}
+
+/// A model as scenario files name it: an entry of [`MODELS`].
+pub trait ScenarioModel: Sync {
+    /// The name written in `"model"`.
+    fn name(&self) -> &'static str;
+
+    /// Parses the model's own fields (the scenario's object without the
+    /// common fields) into a model ready to run. Errors name the field.
+    fn load(&self, fields: Value, ctx: &LoadContext) -> Result<Box<dyn LoadedModel>, FieldError>;
+}
+
+/// A model with its parameters and initial condition, ready to run.
+///
+/// The concrete type is the model's setup struct; a caller that knows it can
+/// get it back with [`crate::io::scenario::Scenario::setup`].
+pub trait LoadedModel: Any + fmt::Debug + Send + Sync {
+    /// The dimension of the continuous state.
+    fn dim(&self) -> usize;
+
+    /// The names of the state components, for the CSV header.
+    fn state_names(&self) -> Vec<String>;
+
+    /// Simulates from `t0` to `t_end`.
+    fn run(&self, t0: f64, t_end: f64, options: &SimOptions) -> Result<ModelRun, SetupError>;
+}
+
+/// A finished run: the trace, with modes as JSON, and the model's additions
+/// to the report.
+#[derive(Debug, Clone)]
+pub struct ModelRun {
+    /// The trace; each mode serialized once.
+    pub trace: Trace<Value>,
+    /// What the model adds to the report.
+    pub report: ModelReport,
+}
+
+/// A model's own part of a report.
+#[derive(Debug, Clone, Default)]
+pub struct ModelReport {
+    /// The initial mode, reported as a first event of kind `initial` (for
+    /// models whose initial mode is a decision, like the supervisor's).
+    pub initial: Option<Value>,
+    /// Fields added to the top level of the summary.
+    pub fields: Map<String, Value>,
+    /// Fields added to the summary's `final` object.
+    pub final_fields: Map<String, Value>,
+    /// Figures by file stem; when empty the report draws every state
+    /// component against `t`.
+    pub charts: Vec<(String, Chart)>,
+    /// Lines for the human summary.
+    pub human: Vec<String>,
+}
+
+/// The built-in models. One line per model.
+pub static MODELS: &[&dyn ScenarioModel] = &[
+    #[cfg(feature = "automaton")]
+    &super::automaton::scenario::Entry,
+    &super::bouncing_ball::Entry,
+    &super::linear::scenario::Entry,
+    &super::parking::scenario::Entry,
+    &super::thermostat::Entry,
+];
+
+/// The entry named `name`.
+pub fn find(name: &str) -> Option<&'static dyn ScenarioModel> {
+    MODELS.iter().copied().find(|m| m.name() == name)
+}
+
+/// The names of the built-in models, in table order.
+pub fn names() -> Vec<&'static str> {
+    MODELS.iter().map(|m| m.name()).collect()
+}
+
+/// Simulates `model` and serializes the modes of its trace, for the report.
+/// Models whose report needs the typed trace call [`simulate`] themselves
+/// and [`erase_modes`] after.
+pub fn run_erased<M: HybridModel>(
+    model: &M,
+    mode0: M::Mode,
+    t0: f64,
+    y0: &[f64],
+    t_end: f64,
+    options: &SimOptions,
+) -> Result<Trace<Value>, SetupError> {
+    Ok(erase_modes(simulate(model, mode0, t0, y0, t_end, options)?))
+}
+
+/// The trace with every mode serialized to JSON.
+pub fn erase_modes<M: Serialize>(trace: Trace<M>) -> Trace<Value> {
+    trace.map_modes(|m| serde_json::to_value(m).unwrap_or(Value::Null))
+}
+
+/// A typed summary part as a JSON object (empty if it is not one).
+pub fn to_fields<T: Serialize>(value: &T) -> Map<String, Value> {
+    match serde_json::to_value(value) {
+        Ok(Value::Object(map)) => map,
+        _ => Map::new(),
+    }
+}
+
+/// Deserializes the model's own fields; errors carry the field path (a
+/// missing or unknown field is named in serde's message itself).
+pub fn parse_fields<T: serde::de::DeserializeOwned>(fields: Value) -> Result<T, FieldError> {
+    serde_path_to_error::deserialize(fields).map_err(|e| {
+        let path = e.path().to_string();
+        let message = e.into_inner().to_string();
+        let field = if path == "." {
+            field_in_message(&message).unwrap_or_else(|| ".".into())
+        } else {
+            path
+        };
+        FieldError::new(field.replace(".[", "["), message)
+    })
+}
+
+fn field_in_message(message: &str) -> Option<String> {
+    let start = message.find('`')? + 1;
+    let len = message[start..].find('`')?;
+    Some(message[start..start + len].to_string())
+}
+
+/// `Ok` if `ok`, else "must be `expected`, found `value`" at `field`.
+pub fn check(ok: bool, field: &str, expected: &str, value: f64) -> Result<(), FieldError> {
+    if ok {
+        Ok(())
+    } else {
+        Err(FieldError::new(field, format!("must be {expected}, found {value}")))
+    }
+}
+
+/// Checks an initial state `x0` of `dim` finite components laid out as
+/// `layout`.
+pub fn check_state(x0: &[f64], dim: usize, layout: &str) -> Result<(), FieldError> {
+    if x0.len() != dim {
+        return Err(FieldError::new(
+            "x0",
+            format!("must have {dim} components {layout}, found {}", x0.len()),
+        ));
+    }
+    if let Some(i) = x0.iter().position(|v| !v.is_finite()) {
+        return Err(FieldError::new(
+            format!("x0[{i}]"),
+            format!("must be finite, found {}", x0[i]),
+        ));
+    }
+    Ok(())
+}
