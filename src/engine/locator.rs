@@ -6,16 +6,16 @@
 //!   the end included; between two samples on one side of the boundary, a
 //!   parabola through three consecutive samples flags a pair of crossings
 //!   hidden between them, and one extra evaluation at its vertex confirms it;
-//! - the earliest triggering interval of each guard is refined with the
-//!   Illinois method of the `roots` crate until the bracket is narrower than
-//!   `100·ε·(|t| + |h|)`, and the reported time is the *far* end of the
-//!   bracket, where the guard is already in its new domain — so it cannot fire
+//! - the earliest triggering interval of each guard is refined by
+//!   [`root::refine`] until the bracket is no wider than
+//!   [`root::time_tolerance`] `= 100·ε·(|t| + |h|)`, and the reported time is
+//!   the *far* end of the bracket, where the guard is already in its new domain — so it cannot fire
 //!   again right after the jump and no nudging is needed;
 //! - every guard whose refined time lies within that tolerance of the
 //!   earliest fires with it; the event time is the latest of their far ends.
 
 use crate::engine::model::{Direction, GuardKind};
-use std::cell::Cell;
+use crate::engine::root::{self, Probe};
 
 /// Which side of its boundary a guard is on.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -127,14 +127,17 @@ pub struct LocatorStats {
 }
 
 /// Result of searching one step.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, PartialEq)]
+#[non_exhaustive]
 pub enum Search {
     /// No guard triggered; the set now holds the values at the step end.
     None,
-    /// Guards triggered; they are in [`Locator::fired`].
+    /// Guards triggered.
     Event {
         /// The event time: far end of the brackets.
         t: f64,
+        /// The guards that fire together, ascending.
+        guards: Vec<usize>,
     },
 }
 
@@ -150,7 +153,6 @@ pub struct Locator {
     samples: Vec<f64>,
     scratch: Vec<f64>,
     brackets: Vec<Bracket>,
-    fired: Vec<usize>,
     stats: LocatorStats,
 }
 
@@ -165,24 +167,13 @@ impl Locator {
             samples: Vec::new(),
             scratch: Vec::new(),
             brackets: Vec::new(),
-            fired: Vec::new(),
             stats: LocatorStats::default(),
         }
-    }
-
-    /// Guards of the last event, ascending.
-    pub fn fired(&self) -> &[usize] {
-        &self.fired
     }
 
     /// Counters so far.
     pub fn stats(&self) -> LocatorStats {
         self.stats
-    }
-
-    /// The time tolerance of event location on a step `t_a → t_b`.
-    pub fn time_tolerance(t_a: f64, t_b: f64) -> f64 {
-        100.0 * f64::EPSILON * (t_b.abs() + (t_b - t_a).abs())
     }
 
     /// Searches `(t_a, t_b]`, where `set` holds the values and sides at `t_a`
@@ -193,7 +184,6 @@ impl Locator {
         G: FnMut(f64, &mut [f64]),
     {
         let ng = set.len();
-        self.fired.clear();
         if ng == 0 {
             return Ok(Search::None);
         }
@@ -295,7 +285,7 @@ impl Locator {
         // than a refined root once they start past it.
         self.brackets
             .sort_by(|a, b| a.lo.0.total_cmp(&b.lo.0).then(a.guard.cmp(&b.guard)));
-        let tol = Self::time_tolerance(t_a, t_b);
+        let tol = root::time_tolerance(t_a, t_b);
         let mut earliest = f64::INFINITY;
         // Taken out for the duration so that `refine` can borrow `self`.
         let mut brackets = std::mem::take(&mut self.brackets);
@@ -308,15 +298,19 @@ impl Locator {
             b.root = Some(t_i);
         }
         let mut t_event = earliest;
+        let mut fired = Vec::new();
         for b in &brackets {
             if let Some(t_i) = b.root.filter(|&t_i| t_i <= earliest + tol) {
-                self.fired.push(b.guard);
+                fired.push(b.guard);
                 t_event = t_event.max(t_i);
             }
         }
         self.brackets = brackets;
-        self.fired.sort_unstable();
-        Ok(Search::Event { t: t_event })
+        fired.sort_unstable();
+        Ok(Search::Event {
+            t: t_event,
+            guards: fired,
+        })
     }
 
     /// For guard `i` on the interval `[τ_{k−1}, τ_k]` where it stays on
@@ -373,88 +367,29 @@ impl Locator {
         crosses.then_some(self.taus[a] + u_v * dt)
     }
 
-    /// Refines the bracket `[lo, hi]` of guard `i`, which is on the old side
-    /// at `lo` and on `target` at `hi`; returns the far end.
+    /// Refines the bracket of `b` with [`root::refine`]; returns the far
+    /// end, where the guard is on its target side.
     fn refine<G>(&mut self, kind: GuardKind, b: &Bracket, tol: f64, eval: &mut G) -> Result<f64, NonFiniteGuard>
     where
         G: FnMut(f64, &mut [f64]),
     {
-        let Bracket {
-            guard: i,
-            lo: (lo, g_lo),
-            hi: (hi, g_hi),
-            target,
-            ..
-        } = *b;
-        // The bracket is tracked here, independently of the root finder's
-        // own state: `near` is on the old side, `far` on the target side.
-        let near = Cell::new(lo);
-        let far = Cell::new(hi);
-        let near_phi = Cell::new(-g_lo.abs().max(f64::MIN_POSITIVE));
-        let far_phi = Cell::new(g_hi.abs().max(f64::MIN_POSITIVE));
-        let bad: Cell<Option<NonFiniteGuard>> = Cell::new(None);
-        let evals = Cell::new(0u64);
+        let (i, target) = (b.guard, b.target);
         let scratch = &mut self.scratch;
-        // φ > 0 exactly on the target side, with |φ| = |g| for the secant.
-        let phi = |t: f64| -> f64 {
-            if t <= near.get() {
-                return near_phi.get();
-            }
-            if t >= far.get() {
-                return far_phi.get();
-            }
+        let probe = |t: f64| {
             eval(t, scratch);
-            evals.set(evals.get() + 1);
             let g = scratch[i];
             if !g.is_finite() {
-                bad.set(Some(NonFiniteGuard { t, guard: i, value: g }));
-                // Stop the search: report this point as converged.
-                near.set(t);
-                far.set(t);
-                return f64::MIN_POSITIVE;
+                return Err(NonFiniteGuard { t, guard: i, value: g });
             }
-            let magnitude = g.abs().max(f64::MIN_POSITIVE);
-            if side_of(kind, g, Side::Unknown) == target {
-                far.set(t);
-                far_phi.set(magnitude);
-                magnitude
-            } else {
-                near.set(t);
-                near_phi.set(-magnitude);
-                -magnitude
-            }
+            Ok(Probe {
+                on_target: side_of(kind, g, Side::Unknown) == target,
+                magnitude: g.abs(),
+            })
         };
-        // A guard exactly at zero on the near end crosses right there: try
-        // the point one tolerance past it before any secant step (a secant
-        // from a zero value stalls).
-        let mut phi = phi;
-        if g_lo == 0.0 && hi - lo > tol {
-            phi(lo + tol);
-        }
-        let mut convergency = BracketWidth {
-            near: &near,
-            far: &far,
-            tol,
-            max_iterations: self.max_iterations,
-        };
-        if far.get() - near.get() > tol {
-            let _ = roots::find_root_regula_falsi(near.get(), far.get(), &mut phi, &mut convergency);
-        }
-        // Safeguard: Illinois can stall when one end's |g| is tiny next to
-        // the other's; bisection of the tracked bracket always finishes.
-        while far.get() - near.get() > tol && bad.get().is_none() {
-            let mid = 0.5 * (near.get() + far.get());
-            if mid <= near.get() || mid >= far.get() {
-                break;
-            }
-            phi(mid);
-        }
-        self.stats.guard_evals += evals.get();
-        self.stats.root_iterations += evals.get();
-        if let Some(b) = bad.get() {
-            return Err(b);
-        }
-        Ok(far.get())
+        let r = root::refine(probe, b.lo, b.hi, tol, self.max_iterations)?;
+        self.stats.guard_evals += r.evaluations;
+        self.stats.root_iterations += r.iterations;
+        Ok(r.far)
     }
 }
 
@@ -488,24 +423,4 @@ struct Bracket {
     target: Side,
     /// The refined far end, once refined.
     root: Option<f64>,
-}
-
-/// Stops the root finder on the width of the tracked bracket alone.
-struct BracketWidth<'a> {
-    near: &'a Cell<f64>,
-    far: &'a Cell<f64>,
-    tol: f64,
-    max_iterations: usize,
-}
-
-impl roots::Convergency<f64> for BracketWidth<'_> {
-    fn is_root_found(&mut self, _y: f64) -> bool {
-        false
-    }
-    fn is_converged(&mut self, _x1: f64, _x2: f64) -> bool {
-        self.far.get() - self.near.get() <= self.tol
-    }
-    fn is_iteration_limit_reached(&mut self, iter: usize) -> bool {
-        iter >= self.max_iterations
-    }
 }

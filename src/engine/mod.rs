@@ -15,6 +15,7 @@ pub mod locator;
 pub mod model;
 pub mod norm;
 pub mod options;
+pub mod root;
 pub mod simulator;
 pub mod stepper;
 pub mod tableau;

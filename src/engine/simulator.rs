@@ -9,6 +9,7 @@
 use crate::engine::locator::{GuardSet, Locator, Search};
 use crate::engine::model::{Cause, Guard, HybridModel};
 use crate::engine::options::{OptionsError, SimOptions};
+use crate::engine::root::TIME_RESOLUTION;
 use crate::engine::stepper::Dopri5;
 use crate::engine::trace::{EventKind, EventRecord, Outcome, SampleKind, SimError, Stats, Trace, Trajectory};
 use std::time::Instant;
@@ -80,7 +81,8 @@ pub fn simulate<M: HybridModel>(
     if let Some(h) = model.max_step().filter(|h| h.is_finite() && *h > 0.0) {
         step.h_max = Some(step.h_max.map_or(h, |user| user.min(h)));
     }
-    let stepper = Dopri5::new(dim, &step, t_end - t0)?;
+    let mut stepper = Dopri5::new(dim, &step, t_end - t0)?;
+    stepper.set_point(t0, y0);
     let run = Run {
         model,
         options,
@@ -88,26 +90,25 @@ pub fn simulate<M: HybridModel>(
         locator: Locator::new(options.events.interp_points, options.events.max_root_iterations),
         guards: Vec::new(),
         set: GuardSet::default(),
-        fired: Vec::new(),
+        holding: Vec::new(),
         mode: mode0,
         t0,
-        t: t0,
         t_end,
         j: 0,
-        y: y0.to_vec(),
         y_dense: vec![0.0; dim],
         time_event: None,
         trajectory: Trajectory::new(dim),
         events: Vec::new(),
         entry_guard_evals: 0,
         grid_k: 1,
-        instant: Instant0 { t: f64::NAN, jumps: 0 },
+        instant: None,
         zeno: ZenoTracker::default(),
     };
     Ok(run.run())
 }
 
-struct Instant0 {
+/// The current jump instant and the jumps made at it.
+struct JumpInstant {
     t: f64,
     jumps: u64,
 }
@@ -128,51 +129,45 @@ struct Run<'a, M: HybridModel> {
     locator: Locator,
     guards: Vec<Guard>,
     set: GuardSet,
-    fired: Vec<usize>,
+    /// Scratch: the jump sets that hold.
+    holding: Vec<usize>,
     mode: M::Mode,
     t0: f64,
-    t: f64,
     t_end: f64,
     j: u64,
-    y: Vec<f64>,
+    /// Scratch for dense-output evaluations. The state itself has one
+    /// owner, the stepper.
     y_dense: Vec<f64>,
     time_event: Option<f64>,
     trajectory: Trajectory,
     events: Vec<EventRecord<M::Mode>>,
     entry_guard_evals: u64,
     grid_k: u64,
-    instant: Instant0,
+    instant: Option<JumpInstant>,
     zeno: ZenoTracker,
 }
 
-/// Why the loop stopped before `t_end`.
-enum Stop<M> {
-    Outcome(Outcome<M>),
-}
-
-impl<M> From<SimError> for Stop<M> {
-    fn from(e: SimError) -> Self {
-        // The time is filled in by `finish`.
-        Stop::Outcome(Outcome::Error {
-            t: f64::NAN,
-            message: e.to_string(),
-            error: e,
-        })
-    }
-}
-
 impl<'a, M: HybridModel> Run<'a, M> {
+    fn t(&self) -> f64 {
+        self.stepper.t()
+    }
+
+    /// The outcome of an error at the current point.
+    fn fail(&self, error: SimError) -> Outcome<M::Mode> {
+        Outcome::Error {
+            t: self.t(),
+            message: error.to_string(),
+            error,
+        }
+    }
+
     fn run(mut self) -> Trace<M::Mode> {
         let clock = Instant::now();
-        self.trajectory.push(self.t, self.j, SampleKind::Start, &self.y);
+        self.trajectory
+            .push(self.t(), self.j, SampleKind::Start, self.stepper.y());
         let outcome = match self.drive() {
-            Ok(()) => Outcome::Completed { t: self.t },
-            Err(Stop::Outcome(Outcome::Error { error, message, .. })) => Outcome::Error {
-                t: self.t,
-                error,
-                message,
-            },
-            Err(Stop::Outcome(o)) => o,
+            Ok(()) => Outcome::Completed { t: self.t() },
+            Err(o) => o,
         };
         let step_stats = self.stepper.stats();
         let loc_stats = self.locator.stats();
@@ -186,22 +181,22 @@ impl<'a, M: HybridModel> Run<'a, M> {
             wall_s: clock.elapsed().as_secs_f64(),
         };
         Trace {
+            t_final: self.t(),
+            y_final: self.stepper.y().to_vec(),
             trajectory: self.trajectory,
             events: self.events,
             stats,
             outcome,
-            t_final: self.t,
             j_final: self.j,
-            y_final: self.y,
             mode_final: self.mode,
         }
     }
 
-    fn drive(&mut self) -> Result<(), Stop<M::Mode>> {
+    fn drive(&mut self) -> Result<(), Outcome<M::Mode>> {
         self.enter_mode()?;
         self.settle()?;
-        self.restart()?;
-        while self.t < self.t_end {
+        self.resume()?;
+        while self.t() < self.t_end {
             let t_stop = match self.time_event {
                 Some(tau) if tau < self.t_end => tau,
                 _ => self.t_end,
@@ -209,56 +204,49 @@ impl<'a, M: HybridModel> Run<'a, M> {
             let model = self.model;
             let mode = &self.mode;
             let mut rhs = |t: f64, y: &[f64], dy: &mut [f64]| model.flow(mode, t, y, dy);
-            let step = self.stepper.step(&mut rhs, t_stop).map_err(SimError::from)?;
-            let search = if self.set.is_empty() {
-                Search::None
-            } else {
-                let dense = self.stepper.dense().expect("a step was just accepted");
-                let y_dense = &mut self.y_dense;
-                let eval = |t: f64, g: &mut [f64]| {
-                    dense.eval(t, y_dense);
-                    model.eval_guards(mode, t, y_dense, g);
-                };
-                match self.locator.search(&mut self.set, step.t_old, step.t_new, eval) {
-                    Ok(s) => s,
-                    Err(bad) => {
-                        self.t = bad.t;
-                        return Err(SimError::NonFiniteGuard {
-                            t: bad.t,
-                            guard: self.guards[bad.guard].name.to_string(),
-                            value: bad.value,
-                        }
-                        .into());
-                    }
+            let step = match self.stepper.step(&mut rhs, t_stop) {
+                Ok(step) => step,
+                Err(e) => return Err(self.fail(e.into())),
+            };
+            let search = match self.stepper.dense() {
+                Some(dense) if !self.set.is_empty() => {
+                    let y_dense = &mut self.y_dense;
+                    let eval = |t: f64, g: &mut [f64]| {
+                        dense.eval(t, y_dense);
+                        model.eval_guards(mode, t, y_dense, g);
+                    };
+                    self.locator.search(&mut self.set, step.t_old, step.t_new, eval)
                 }
+                _ => Ok(Search::None),
             };
             match search {
-                Search::None => {
-                    self.emit_samples(step.t_old, step.t_new);
-                    self.t = step.t_new;
-                    self.y.copy_from_slice(self.stepper.y());
-                    if self.options.output.steps {
-                        self.trajectory.push(self.t, self.j, SampleKind::Step, &self.y);
-                    }
-                    if self.time_event == Some(self.t) {
-                        self.fire(None)?;
-                        self.settle()?;
-                        self.restart()?;
-                    }
+                Err(bad) => {
+                    self.stepper.truncate(bad.t);
+                    let guard = self.guards[bad.guard].name.to_string();
+                    return Err(self.fail(SimError::NonFiniteGuard {
+                        t: bad.t,
+                        guard,
+                        value: bad.value,
+                    }));
                 }
-                Search::Event { t: t_event } => {
+                Ok(Search::Event { t: t_event, guards }) => {
                     self.emit_samples(step.t_old, t_event);
-                    let dense = self.stepper.dense().expect("a step was just accepted");
-                    dense.eval(t_event, &mut self.y);
-                    self.t = t_event;
-                    self.fired.clear();
-                    self.fired.extend_from_slice(self.locator.fired());
-                    let fired = std::mem::take(&mut self.fired);
-                    let r = self.fire(Some(&fired));
-                    self.fired = fired;
-                    r?;
+                    self.stepper.truncate(t_event);
+                    self.fire(Cause::Guards(&guards))?;
                     self.settle()?;
-                    self.restart()?;
+                    self.resume()?;
+                }
+                Ok(_) => {
+                    self.emit_samples(step.t_old, step.t_new);
+                    if self.options.output.steps {
+                        self.trajectory
+                            .push(step.t_new, self.j, SampleKind::Step, self.stepper.y());
+                    }
+                    if self.time_event == Some(step.t_new) {
+                        self.fire(Cause::TimeEvent)?;
+                        self.settle()?;
+                        self.resume()?;
+                    }
                 }
             }
         }
@@ -266,144 +254,132 @@ impl<'a, M: HybridModel> Run<'a, M> {
     }
 
     /// Restarts the stepper at the current point in the current mode.
-    fn restart(&mut self) -> Result<(), Stop<M::Mode>> {
+    fn resume(&mut self) -> Result<(), Outcome<M::Mode>> {
         let model = self.model;
         let mode = &self.mode;
         let mut rhs = |t: f64, y: &[f64], dy: &mut [f64]| model.flow(mode, t, y, dy);
-        self.stepper
-            .restart(&mut rhs, self.t, &self.y)
-            .map_err(SimError::from)?;
-        Ok(())
+        match self.stepper.resume(&mut rhs) {
+            Ok(()) => Ok(()),
+            Err(e) => Err(self.fail(e.into())),
+        }
     }
 
     /// Reads the guards and the time event of the current mode at the
     /// current point.
-    fn enter_mode(&mut self) -> Result<(), Stop<M::Mode>> {
+    fn enter_mode(&mut self) -> Result<(), Outcome<M::Mode>> {
+        let t = self.t();
         self.model.guards(&self.mode, &mut self.guards);
         self.set.kinds.clear();
         self.set.kinds.extend(self.guards.iter().map(|g| g.kind));
         self.set.value.clear();
         self.set.value.resize(self.guards.len(), 0.0);
         if !self.guards.is_empty() {
-            self.model.eval_guards(&self.mode, self.t, &self.y, &mut self.set.value);
+            self.model
+                .eval_guards(&self.mode, t, self.stepper.y(), &mut self.set.value);
             self.entry_guard_evals += 1;
             if let Some(i) = self.set.value.iter().position(|g| !g.is_finite()) {
-                return Err(SimError::NonFiniteGuard {
-                    t: self.t,
+                return Err(self.fail(SimError::NonFiniteGuard {
+                    t,
                     guard: self.guards[i].name.to_string(),
                     value: self.set.value[i],
-                }
-                .into());
+                }));
             }
         }
         self.set.start_segment();
-        self.time_event = self.model.time_event(&self.mode, self.t);
-        if let Some(tau) = self.time_event {
-            if !tau.is_finite() {
-                return Err(SimError::InvalidTimeEvent {
-                    t: self.t,
-                    t_event: tau,
-                }
-                .into());
-            }
+        self.time_event = self.model.time_event(&self.mode, t);
+        match self.time_event {
+            Some(t_event) if !t_event.is_finite() => Err(self.fail(SimError::InvalidTimeEvent { t, t_event })),
+            _ => Ok(()),
         }
-        Ok(())
     }
 
     /// Event iteration at the current instant.
-    fn settle(&mut self) -> Result<(), Stop<M::Mode>> {
+    fn settle(&mut self) -> Result<(), Outcome<M::Mode>> {
         loop {
-            let mut holding = std::mem::take(&mut self.fired);
+            let mut holding = std::mem::take(&mut self.holding);
             self.set.holding_jump_sets(&mut holding);
             if !holding.is_empty() {
-                let r = self.fire(Some(&holding));
-                self.fired = holding;
+                let r = self.fire(Cause::Guards(&holding));
+                self.holding = holding;
                 r?;
                 continue;
             }
-            self.fired = holding;
+            self.holding = holding;
             match self.time_event {
-                Some(tau) if tau <= self.t => self.fire(None)?,
+                Some(tau) if tau <= self.t() => self.fire(Cause::TimeEvent)?,
                 _ => return Ok(()),
             }
         }
     }
 
-    /// Applies one jump at the current point: `Some(guards)` for a state
-    /// event, `None` for the time event.
-    fn fire(&mut self, guards: Option<&[usize]>) -> Result<(), Stop<M::Mode>> {
-        let names: Vec<String> = guards
-            .unwrap_or(&[])
-            .iter()
-            .map(|&i| self.guards[i].name.to_string())
-            .collect();
+    /// Applies one jump at the current point.
+    fn fire(&mut self, cause: Cause<'_>) -> Result<(), Outcome<M::Mode>> {
+        let t = self.t();
+        let names: Vec<String> = match cause {
+            Cause::Guards(g) => g.iter().map(|&i| self.guards[i].name.to_string()).collect(),
+            Cause::TimeEvent => Vec::new(),
+        };
         // Chattering: count jumps at this instant before making another.
-        if self.instant.t == self.t || (self.t - self.instant.t).abs() <= 100.0 * f64::EPSILON * self.t.abs() {
-            if self.instant.jumps >= self.options.events.max_jumps_per_instant {
-                let message = format!(
-                    "chattering: {} jumps at t = {} in mode {:?}, and {} still enabled",
-                    self.instant.jumps,
-                    self.t,
-                    self.mode,
-                    if names.is_empty() {
-                        "the time event".to_string()
-                    } else {
-                        names.join(", ")
-                    },
-                );
-                return Err(Stop::Outcome(Outcome::Chattering {
-                    t: self.t,
-                    mode: self.mode.clone(),
-                    guards: names,
-                    jumps: self.instant.jumps,
-                    message,
-                }));
+        match &mut self.instant {
+            Some(instant) if instant.t == t || (t - instant.t).abs() <= TIME_RESOLUTION * t.abs() => {
+                if instant.jumps >= self.options.events.max_jumps_per_instant {
+                    let jumps = instant.jumps;
+                    let message = format!(
+                        "chattering: {jumps} jumps at t = {t} in mode {:?}, and {} still enabled",
+                        self.mode,
+                        if names.is_empty() {
+                            "the time event".to_string()
+                        } else {
+                            names.join(", ")
+                        },
+                    );
+                    return Err(Outcome::Chattering {
+                        t,
+                        mode: self.mode.clone(),
+                        guards: names,
+                        jumps,
+                        message,
+                    });
+                }
+                instant.jumps += 1;
             }
-            self.instant.jumps += 1;
-        } else {
-            self.instant = Instant0 { t: self.t, jumps: 1 };
-            if let Some(stop) = self.zeno_check() {
-                return Err(stop);
+            _ => {
+                self.instant = Some(JumpInstant { t, jumps: 1 });
+                if let Some(stop) = self.zeno_check() {
+                    return Err(stop);
+                }
             }
         }
         if let Some(limit) = self.options.events.max_jumps {
             if self.events.len() as u64 >= limit {
-                return Err(SimError::JumpLimit {
-                    t: self.t,
-                    jumps: limit,
-                }
-                .into());
+                return Err(self.fail(SimError::JumpLimit { t, jumps: limit }));
             }
         }
-        let cause = match guards {
-            Some(g) => Cause::Guards(g),
-            None => Cause::TimeEvent,
-        };
-        let y_minus = self.y.clone();
-        let to = self.model.jump(&self.mode, cause, self.t, &mut self.y);
-        if let Some(component) = self.y.iter().position(|v| !v.is_finite()) {
-            return Err(SimError::NonFiniteReset { t: self.t, component }.into());
+        let y_minus = self.stepper.y().to_vec();
+        let to = self.model.jump(&self.mode, cause, t, self.stepper.y_mut());
+        let y_plus = self.stepper.y().to_vec();
+        if let Some(component) = y_plus.iter().position(|v| !v.is_finite()) {
+            return Err(self.fail(SimError::NonFiniteReset { t, component }));
         }
-        if let Err(message) = self.model.after_jump(&self.mode, &to, cause, self.t, &self.y) {
-            return Err(SimError::Model { t: self.t, message }.into());
+        if let Err(message) = self.model.after_jump(&self.mode, &to, cause, t, &y_plus) {
+            return Err(self.fail(SimError::Model { t, message }));
         }
-        self.trajectory.push(self.t, self.j, SampleKind::PreJump, &y_minus);
-        self.trajectory.push(self.t, self.j + 1, SampleKind::PostJump, &self.y);
-        let label = self.model.label(&self.mode, &to, cause, self.t);
+        self.trajectory.push(t, self.j, SampleKind::PreJump, &y_minus);
+        self.trajectory.push(t, self.j + 1, SampleKind::PostJump, &y_plus);
+        let label = self.model.label(&self.mode, &to, cause, t);
         self.events.push(EventRecord {
-            t: self.t,
+            t,
             j: self.j,
-            kind: if guards.is_some() {
-                EventKind::Guard
-            } else {
-                EventKind::Time
+            kind: match cause {
+                Cause::Guards(_) => EventKind::Guard,
+                Cause::TimeEvent => EventKind::Time,
             },
             label,
             guards: names,
             from: self.mode.clone(),
             to: to.clone(),
             y_minus,
-            y_plus: self.y.clone(),
+            y_plus,
         });
         self.j += 1;
         self.mode = to;
@@ -413,8 +389,8 @@ impl<'a, M: HybridModel> Run<'a, M> {
     /// Called at each new jump instant: stops the run when the intervals
     /// between instants have shrunk monotonically by `zeno_shrink` over at
     /// least `zeno_min_intervals` intervals.
-    fn zeno_check(&mut self) -> Option<Stop<M::Mode>> {
-        let t = self.t;
+    fn zeno_check(&mut self) -> Option<Outcome<M::Mode>> {
+        let t = self.t();
         let z = &mut self.zeno;
         let last_instant = z.last_instant.replace(t)?;
         let interval = t - last_instant;
@@ -432,7 +408,7 @@ impl<'a, M: HybridModel> Run<'a, M> {
             let ratio = interval / prev;
             let t_accumulation = t + interval * ratio / (1.0 - ratio);
             let jumps = self.events.len() as u64;
-            return Some(Stop::Outcome(Outcome::Zeno {
+            return Some(Outcome::Zeno {
                 t,
                 t_accumulation,
                 jumps,
@@ -442,7 +418,7 @@ impl<'a, M: HybridModel> Run<'a, M> {
                     interval / z.run_first,
                     t_accumulation
                 ),
-            }));
+            });
         }
         None
     }
@@ -465,7 +441,7 @@ impl<'a, M: HybridModel> Run<'a, M> {
             let t_g = self.options.output.dt.and_then(|dt| {
                 let mut t_g = self.t0 + self.grid_k as f64 * dt;
                 // A grid point that rounds just past t_end is t_end.
-                if (t_g - self.t_end).abs() <= 100.0 * f64::EPSILON * self.t_end.abs() {
+                if (t_g - self.t_end).abs() <= TIME_RESOLUTION * self.t_end.abs() {
                     t_g = self.t_end;
                 }
                 (t_g <= t_upper && t_g <= self.t_end).then_some(t_g)

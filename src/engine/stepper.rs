@@ -94,6 +94,8 @@ pub struct Dopri5 {
     h: Option<f64>,
     dense: DenseOutput,
     dense_valid: bool,
+    /// Whether `k[0]` is the derivative at the current point.
+    fsal_valid: bool,
     last_step: Option<Step>,
     steps_attempted: u64,
     stats: StepStats,
@@ -126,23 +128,65 @@ impl Dopri5 {
             h: None,
             dense: DenseOutput::new(dim),
             dense_valid: false,
+            fsal_valid: false,
             last_step: None,
             steps_attempted: 0,
             stats: StepStats::default(),
         })
     }
 
-    /// (Re)starts at `(t, y)`: recomputes the derivative there (the FSAL
-    /// value is stale after a jump) and keeps the proposed step size, so that
-    /// a restart after an event does not begin with a tiny step. The first
-    /// start estimates the step size (or takes `h0`).
+    /// (Re)starts at `(t, y)`: [`Dopri5::set_point`] then [`Dopri5::resume`].
     pub fn restart<F>(&mut self, rhs: &mut F, t: f64, y: &[f64]) -> Result<(), StepError>
     where
         F: FnMut(f64, &[f64], &mut [f64]),
     {
+        self.set_point(t, y);
+        self.resume(rhs)
+    }
+
+    /// Moves to `(t, y)` without evaluating anything; the next step (or
+    /// [`Dopri5::resume`]) evaluates the derivative there.
+    pub fn set_point(&mut self, t: f64, y: &[f64]) {
         self.t = t;
         self.y.copy_from_slice(y);
-        if let Some(component) = first_non_finite(y) {
+        self.forget_step();
+    }
+
+    /// The current state, for a jump to change in place; the next step (or
+    /// [`Dopri5::resume`]) re-evaluates the derivative. (The stepper is the
+    /// one owner of the state: the simulator reads and resets it here.)
+    pub fn y_mut(&mut self) -> &mut [f64] {
+        self.forget_step();
+        &mut self.y
+    }
+
+    /// Moves the current point back to `t` inside the last accepted step,
+    /// on its dense output (at a located event); the next step (or
+    /// [`Dopri5::resume`]) re-evaluates the derivative.
+    pub fn truncate(&mut self, t: f64) {
+        if self.dense().is_some() {
+            self.dense.eval(t, &mut self.y);
+            self.t = t;
+        }
+        self.forget_step();
+    }
+
+    fn forget_step(&mut self) {
+        self.dense_valid = false;
+        self.last_step = None;
+        self.fsal_valid = false;
+    }
+
+    /// Resumes at the current point: recomputes the derivative there (the
+    /// FSAL value is stale after a jump) and keeps the proposed step size,
+    /// so that a restart after an event does not begin with a tiny step. The
+    /// first start estimates the step size (or takes `h0`).
+    pub fn resume<F>(&mut self, rhs: &mut F) -> Result<(), StepError>
+    where
+        F: FnMut(f64, &[f64], &mut [f64]),
+    {
+        let t = self.t;
+        if let Some(component) = first_non_finite(&self.y) {
             return Err(StepError::NonFiniteState { t, component });
         }
         rhs(t, &self.y, &mut self.k[0]);
@@ -174,6 +218,7 @@ impl Dopri5 {
         }
         self.dense_valid = false;
         self.last_step = None;
+        self.fsal_valid = true;
         Ok(())
     }
 
@@ -205,11 +250,14 @@ impl Dopri5 {
     /// Takes one accepted step from the current time toward `t_stop`
     /// (`t_stop > t`), never past it; when the step is clipped to `t_stop` the
     /// new time equals `t_stop` bit for bit. Rejected attempts are retried
-    /// inside. `restart` must have been called first.
+    /// inside. `restart` or `resume` must have been called first.
     pub fn step<F>(&mut self, rhs: &mut F, t_stop: f64) -> Result<Step, StepError>
     where
         F: FnMut(f64, &[f64], &mut [f64]),
     {
+        if !self.fsal_valid {
+            self.resume(rhs)?;
+        }
         let mut h_prop = self.h.unwrap_or(1e-6).min(self.h_max);
         let mut bad_component: Option<usize> = None;
         loop {
