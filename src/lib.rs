@@ -56,6 +56,8 @@
 //! }
 //! ```
 
+#![deny(missing_docs)]
+
 pub mod engine;
 pub mod io;
 pub mod models;

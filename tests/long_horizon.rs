@@ -27,12 +27,13 @@ fn switch_list<M: hybridsim::models::parking::SupervisorState>(trace: &Trace<M>)
         .collect()
 }
 
-fn summary<M>(o: &Outcome<M>) -> (&'static str, String) {
+fn summary<M: std::fmt::Debug>(o: &Outcome<M>) -> (&'static str, String) {
     let message = match o {
         Outcome::Completed { t } => format!("t = {t}"),
         Outcome::Zeno { message, .. } | Outcome::Chattering { message, .. } | Outcome::Error { message, .. } => {
             message.clone()
         }
+        other => format!("{other:?}"),
     };
     (o.status(), message)
 }

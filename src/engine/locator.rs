@@ -19,6 +19,7 @@ use crate::engine::root::{self, Probe};
 
 /// Which side of its boundary a guard is on.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[non_exhaustive]
 pub enum Side {
     /// Jump set: `g < 0`; crossing: `g < 0`.
     Low,

@@ -14,6 +14,7 @@ use std::fmt::Debug;
 /// Which changes of sign of a crossing guard are events.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "snake_case")]
+#[non_exhaustive]
 pub enum Direction {
     /// From `g < 0` to `g > 0`.
     Rising,
@@ -26,6 +27,7 @@ pub enum Direction {
 /// How a guard value `g(t, y)` triggers a jump.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "snake_case")]
+#[non_exhaustive]
 pub enum GuardKind {
     /// A jump set `{g ≥ 0}`: enabled while it holds. Checked as a level at
     /// the start, after every jump and after every time event (so a set that
@@ -68,6 +70,8 @@ impl Guard {
 
 /// What caused a jump.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
+// Deliberately exhaustive: every model's `jump` must handle every cause, so
+// a new cause is a breaking change rather than a silent default.
 pub enum Cause<'a> {
     /// Guards of the current mode, by index into its guard list, ascending.
     /// All of them changed domain at the same instant (or, for jump sets,

@@ -10,6 +10,7 @@ use thiserror::Error;
 /// A tolerance given once for all components or once per component.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(untagged)]
+#[non_exhaustive]
 pub enum Tolerance {
     /// The same value for every component.
     Scalar(f64),
@@ -286,6 +287,7 @@ fn positive_opt(field: &'static str, v: Option<f64>) -> Result<(), OptionsError>
 
 /// An option value outside its domain.
 #[derive(Debug, Clone, PartialEq, Error)]
+#[non_exhaustive]
 pub enum OptionsError {
     /// A field with a value outside its domain.
     #[error("`{field}` must be {expected}, found {value}")]

@@ -17,6 +17,7 @@ use thiserror::Error;
 
 /// A run that cannot start.
 #[derive(Debug, Clone, PartialEq, Error)]
+#[non_exhaustive]
 pub enum SetupError {
     /// An option is out of its domain.
     #[error(transparent)]

@@ -30,6 +30,7 @@ pub struct StepStats {
 /// Why the stepper cannot go on.
 #[derive(Debug, Clone, PartialEq, Error, Serialize)]
 #[serde(tag = "kind", rename_all = "snake_case")]
+#[non_exhaustive]
 pub enum StepError {
     /// The step size fell below the resolution of the time axis.
     #[error("step size {h:e} underflows the time axis at t = {t}")]

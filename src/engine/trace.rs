@@ -9,6 +9,7 @@ use std::io::{self, Write};
 /// Where a trajectory sample comes from.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "snake_case")]
+#[non_exhaustive]
 pub enum SampleKind {
     /// The initial point.
     Start,
@@ -109,6 +110,7 @@ impl Trajectory {
 /// The engine's kind of an event.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "snake_case")]
+#[non_exhaustive]
 pub enum EventKind {
     /// One or more guards changed domain (or a jump set holds).
     Guard,
@@ -143,6 +145,7 @@ pub struct EventRecord<M> {
 
 /// Counters of a run, kept by the engine around the model.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Serialize)]
+#[non_exhaustive]
 pub struct Stats {
     /// Right-hand-side (flow) evaluations.
     pub rhs_evals: u64,
@@ -163,6 +166,7 @@ pub struct Stats {
 /// Why the run ended with an error.
 #[derive(Debug, Clone, PartialEq, thiserror::Error, Serialize)]
 #[serde(tag = "kind", rename_all = "snake_case")]
+#[non_exhaustive]
 pub enum SimError {
     /// The stepper failed.
     #[error(transparent)]
@@ -215,6 +219,7 @@ pub enum SimError {
 /// How a run ended.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 #[serde(tag = "status", rename_all = "snake_case")]
+#[non_exhaustive]
 pub enum Outcome<M> {
     /// Reached `t_end`.
     Completed {

@@ -1,5 +1,5 @@
 //! Figures as data ([`Chart`]): what models and reports build. Drawing
-//! them (SVG and PNG, with `plotters`) is in [`crate::io::render`], behind
+//! them (SVG and PNG, with `plotters`) is in `io::render`, behind
 //! the `figures` feature, so that the data needs no drawing crate.
 
 /// A colour, red, green, blue.
