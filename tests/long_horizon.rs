@@ -61,8 +61,8 @@ fn run_any(file: &str, edits: Value) -> RunResult {
 fn completes_at_long_horizon(file: &str) {
     let s = parking(file, json!({}));
     let lambda = match s.setup::<ParkingSetup>() {
-        Some(p) => p.model.lambda,
-        None => s.setup::<BoxSetup>().expect("a parking scenario").model.lambda,
+        Some(p) => p.model.params.lambda,
+        None => s.setup::<BoxSetup>().expect("a parking scenario").model.params.lambda,
     };
     let (short, o_short, _) = run_any(file, json!({"t_end": 30.0}));
     let (long, o_long, _) = run_any(file, json!({"t_end": 3000.0 / lambda}));
@@ -127,7 +127,7 @@ fn grid_20_random_starts_stop_switching_by_t_30_and_decay_like_1_over_t_to_3000(
         );
         let late: Vec<_> = switch_list(&trace).into_iter().filter(|(t, _)| *t > 30.0).collect();
         assert!(late.is_empty(), "case {case}: switches after t = 30: {late:?}");
-        assert_eq!(trace.mode_final.sigma, p.model.p_true, "case {case}: final σ");
+        assert_eq!(trace.mode_final.sigma, p.model.params.p_true, "case {case}: final σ");
         // t·|x_u(t)| at the checkpoints: bounded above and below, i.e. |x_u| ~ 1/t.
         let tr = &trace.trajectory;
         let at = |t: f64| {
@@ -218,11 +218,11 @@ fn log_form_and_the_previous_scaled_form_agree_on_the_grid_to_t_30() {
     let m = &p.model;
     let old = ScaledGrid {
         candidates: m.candidates.clone(),
-        p_true: m.p_true,
-        lambda: m.lambda,
-        h: m.h,
-        delta: m.delta,
-        law: m.law,
+        p_true: m.params.p_true,
+        lambda: m.params.lambda,
+        h: m.params.h,
+        delta: m.params.delta,
+        law: m.params.law,
     };
     let y0 = old.initial_state([-1.0, 2.0, 1.0], &EstimatorInit::Zero, p.pi0);
     let mode0 = old.select(0.0, &y0, 0);
@@ -253,11 +253,11 @@ fn minimum_form_and_the_previous_coefficient_form_agree_on_the_box_to_t_12() {
     let m = &b.model;
     let old = CoefficientBox {
         bounds: m.bounds,
-        p_true: m.p_true,
-        lambda: m.lambda,
-        h: m.h,
-        delta: m.delta,
-        law: m.law,
+        p_true: m.params.p_true,
+        lambda: m.params.lambda,
+        h: m.params.h,
+        delta: m.params.delta,
+        law: m.params.law,
     };
     // The shared estimator's start as the file gives it.
     let doc: Value = serde_json::from_slice(&std::fs::read(&s.file).unwrap()).unwrap();
@@ -337,7 +337,7 @@ fn box_hysteresis_agrees_with_an_integration_that_does_not_use_the_quadratic_to_
             .unwrap()
     };
     let n = model.base();
-    let h = b.model.h.ln_1p();
+    let h = b.model.params.h.ln_1p();
     // At every switch before λt = 100: ln(π_σ(t⁻)/π_σnew(t⁻)) = ln(1 + h), in
     // the direct signals, for switches whose σ are distinct floats.
     let mut checked = 0;
@@ -365,7 +365,7 @@ fn box_hysteresis_agrees_with_an_integration_that_does_not_use_the_quadratic_to_
         let mode = trace.mode_at(&mode0, tr.j[m]);
         let y = tr.y_at(m);
         for (k, p) in model.ps.iter().enumerate().skip(model.ps.len() - 3) {
-            let o = Offset::from_vec([p[0] - b.model.p_true[0], p[1] - b.model.p_true[1]]);
+            let o = Offset::from_vec([p[0] - b.model.params.p_true[0], p[1] - b.model.params.p_true[1]]);
             let rep = b.model.ln_pi_bar(mode.representation, tr.t[m], &y[..n], &o);
             worst = worst.max((rep - y[model.pi_bar(k)].ln()).abs());
         }
@@ -411,7 +411,7 @@ fn theorem_1_to_t_3000_switching_stops_on_p_star_and_r_sigma_follows_equation_23
     assert!(matches!(trace.outcome, Outcome::Completed { .. }));
     let sw = switch_list(&trace);
     assert!(sw.last().unwrap().0 < 30.0);
-    assert_eq!(trace.mode_final.sigma, p.model.p_true);
+    assert_eq!(trace.mode_final.sigma, p.model.params.p_true);
     // (23): r(t) = r(T)/(r(T)(t − T) + 1) from T = 100 on.
     let tr = &trace.trajectory;
     let form = trace.mode_final.form;
@@ -459,7 +459,12 @@ fn identity_10_holds_in_the_log_form_to_t_3000() {
     // so ln|ê_{p*}| + (v_{p*} − λt)/2 = −t + ln|e_{p*}(0)| while it is normal.
     let s = parking("parking-exact.json", json!({"t_end": 3000.0}));
     let (p, trace) = run_parking(&s);
-    let star = p.model.candidates.iter().position(|&c| c == p.model.p_true).unwrap();
+    let star = p
+        .model
+        .candidates
+        .iter()
+        .position(|&c| c == p.model.params.p_true)
+        .unwrap();
     let e0 = norm3(&p.model.error(Form::Linear, 0.0, &p.y0, star));
     let tr = &trace.trajectory;
     let mut worst: f64 = 0.0;

@@ -45,11 +45,11 @@ impl ode_solvers::System<f64, ode_solvers::DVector<f64>> for PaperCoordinates<'_
             ey: y[i + 1] - b.y,
             ez: y[i + 2] - b.z,
         };
-        let w = candidate(m.law, m.candidates[self.mode.index], &e, b.q, self.mode.s == 1);
+        let w = candidate(m.params.law, m.candidates[self.mode.index], &e, b.q, self.mode.s == 1);
         let (sin, cos) = y[2].sin_cos();
-        dy[0] = m.p_true[0] * w[0] * cos;
-        dy[1] = m.p_true[0] * w[0] * sin;
-        dy[2] = m.p_true[1] * w[1];
+        dy[0] = m.params.p_true[0] * w[0] * cos;
+        dy[1] = m.params.p_true[0] * w[0] * sin;
+        dy[2] = m.params.p_true[1] * w[1];
         for (k, &p) in m.candidates.iter().enumerate() {
             let (f, g) = (f_p(p, w, b.q), g_p(p, w));
             let i = 3 + 3 * k;
@@ -109,7 +109,7 @@ fn paper_start(model: &GridSupervisor, y0: &[f64]) -> Vec<f64> {
     // x_p = x_i + e_p from the engine's initial state.
     let mut v = y0[..3].to_vec();
     for k in 0..model.n() {
-        let e = model.estimate(Form::Linear, model.t0, y0, k);
+        let e = model.estimate(Form::Linear, model.params.t0, y0, k);
         v.extend([e.x, e.y, e.z]);
     }
     v
@@ -128,7 +128,12 @@ fn identity_10_true_estimator_error_decays_as_e_to_minus_t() {
     );
     let (p, trace) = run_parking(&s);
     assert!(!switches(&trace).is_empty(), "σ should switch in this run");
-    let star = p.model.candidates.iter().position(|&c| c == p.model.p_true).unwrap();
+    let star = p
+        .model
+        .candidates
+        .iter()
+        .position(|&c| c == p.model.params.p_true)
+        .unwrap();
     let (samples, _) = paper_coordinates_run(&p.model, &p.mode0, &trace, paper_start(&p.model, &p.y0), t_end);
     let error = |y: &[f64]| {
         let b = brockett(y[0], y[1], y[2]);
@@ -343,10 +348,10 @@ fn dwell_timer_on_the_z_axis_sets_s_at_exactly_delta() {
     let s = parking("parking-z-axis.json", json!({}));
     let (p, trace) = run_parking(&s);
     assert_eq!(p.mode0.s, 0, "r_σ(0) = 0 on the z-axis with estimators at the plant");
-    assert_eq!(p.mode0.deadline, Some(p.model.delta));
+    assert_eq!(p.mode0.deadline, Some(p.model.params.delta));
     let first = &trace.events[0];
     assert_eq!(first.label.as_deref(), Some("dwell_end"));
-    assert_eq!(first.t, p.model.delta);
+    assert_eq!(first.t, p.model.params.delta);
     assert_eq!(first.from.sigma, first.to.sigma);
     assert_eq!((first.from.s, first.to.s), (0, 1));
 }

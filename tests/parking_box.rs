@@ -172,7 +172,7 @@ fn pi_from_the_quadratic_equals_pi_integrated_directly_in_both_representations()
         let mode = trace.mode_at(&mode0, tr.j[m]);
         let r = mode.representation;
         for (k, &p) in model.ps.iter().enumerate() {
-            let o = Offset::from_vec([p[0] - model.inner.p_true[0], p[1] - model.inner.p_true[1]]);
+            let o = Offset::from_vec([p[0] - model.inner.params.p_true[0], p[1] - model.inner.params.p_true[1]]);
             let quadratic = model.inner.ln_pi_bar(r, tr.t[m], &y[..n], &o);
             let direct = y[model.pi_bar(k)].ln();
             let w = &mut worst[usize::from(r == Representation::Minimum)];

@@ -65,7 +65,7 @@ fn box_setup(s: &Scenario, want: &str) -> Result<BoxSetup, ScenarioError> {
             ),
         ));
     };
-    let is_practical = matches!(b.model.law, Regulation::Practical { .. });
+    let is_practical = matches!(b.model.params.law, Regulation::Practical { .. });
     if (want == "practical") != is_practical {
         return Err(ScenarioError::new(
             &s.file,
@@ -83,7 +83,7 @@ pub fn run(exact: Scenario, practical: Scenario) -> Result<Fig4, ScenarioError> 
         let (run, trace) = run_box(&setup, s.t0, s.t_end, &s.options)
             .map_err(|e| ScenarioError::new(&s.file, None, ScenarioErrorKind::Setup(e)))?;
         let report = build(&s, run);
-        let r_star = match setup.model.law {
+        let r_star = match setup.model.params.law {
             Regulation::Practical { r_star } => r_star,
             Regulation::Exact => f64::NAN,
         };
@@ -115,7 +115,7 @@ fn run_summary(r: &Run) -> Value {
     let switches = switch_times(&r.trace);
     json!({
         "scenario": r.scenario.file.display().to_string(),
-        "law": law_name(r.setup.model.law),
+        "law": law_name(r.setup.model.params.law),
         "outcome": r.trace.outcome.status(),
         "switches": switches.len(),
         "last_switch_t": switches.last(),
@@ -158,7 +158,7 @@ impl Fig4 {
 
     /// The side-by-side state figure, the two paths, and the animation.
     pub fn charts(&self) -> (Vec<Chart>, Chart) {
-        let title = |r: &Run| format!("x1, x2, θ under {}", law_name(r.setup.model.law));
+        let title = |r: &Run| format!("x1, x2, θ under {}", law_name(r.setup.model.params.law));
         let panels = vec![
             states_chart(&self.exact.trace, title(&self.exact)),
             states_chart(&self.practical.trace, title(&self.practical)),
@@ -182,7 +182,7 @@ impl Fig4 {
 
     /// The animation of both manoeuvres as SVG with SMIL.
     pub fn animation(&self) -> String {
-        let r_star = match self.practical.setup.model.law {
+        let r_star = match self.practical.setup.model.params.law {
             Regulation::Practical { r_star } => Some(r_star),
             Regulation::Exact => None,
         };

@@ -21,7 +21,7 @@ impl WithFamily {
     pub fn new(b: &BoxSetup, ps: Vec<[f64; 2]>) -> (Self, Vec<f64>) {
         let mut y0 = b.y0.clone();
         for &p in &ps {
-            let e = b.model.estimate(b.model.t0, &b.y0, p);
+            let e = b.model.estimate(b.model.params.t0, &b.y0, p);
             y0.extend([e.ex, e.ey, e.ez]);
         }
         y0.extend(std::iter::repeat_n(b.pi0, ps.len()));
@@ -55,8 +55,8 @@ impl HybridModel for WithFamily {
         self.inner.flow(mode, t, &y[..n], &mut dy[..n]);
         let b = plant::view(&y[..n], self.inner.circle());
         let w = self.inner.control_at(mode, t, &y[..n], &b);
-        let (u, v) = (f_p(self.inner.p_true, w, b.q), g_p(self.inner.p_true, w));
-        let scale = (self.inner.lambda * (t - self.inner.t0)).exp();
+        let (u, v) = (f_p(self.inner.params.p_true, w, b.q), g_p(self.inner.params.p_true, w));
+        let scale = (self.inner.params.lambda * (t - self.inner.params.t0)).exp();
         for (k, &p) in self.ps.iter().enumerate() {
             let (df, dg) = (f_p(p, w, b.q) - u, g_p(p, w) - v);
             let i = self.error(k);

@@ -3,7 +3,7 @@
 
 use super::control::Regulation;
 use super::shared::{BoxMode, BoxSupervisor, SharedInit};
-use super::{EstimatorInit, GridSupervisor, SupervisorMode};
+use super::{EstimatorInit, GridSupervisor, Parameters, SupervisorMode};
 use serde::Deserialize;
 
 /// The fields of a `"model": "parking"` scenario.
@@ -176,7 +176,16 @@ impl ParkingFields {
         if self.pi0 == 0.0 {
             warnings.push("pi0 = 0: the hypothesis π_p(0) > 0 of Theorems 1 and 5 fails (expect chattering)".into());
         }
-        let (lambda, h, delta, pi0) = (self.lambda, self.h, self.delta, self.pi0);
+        let pi0 = self.pi0;
+        let params = Parameters {
+            p_true,
+            lambda: self.lambda,
+            h: self.h,
+            delta: self.delta,
+            law,
+            t0,
+            pi0,
+        };
         match self.candidates {
             Candidates::Grid([p1s, p2s]) => {
                 for (name, values) in [("candidates.grid[0]", &p1s), ("candidates.grid[1]", &p2s)] {
@@ -195,16 +204,7 @@ impl ParkingFields {
                         p_true[0], p_true[1]
                     ));
                 }
-                let model = GridSupervisor {
-                    candidates,
-                    p_true,
-                    lambda,
-                    h,
-                    delta,
-                    law,
-                    t0,
-                    pi0,
-                };
+                let model = GridSupervisor { candidates, params };
                 let y0 = model.initial_state(x_u, &init, pi0);
                 let mode0 = model.initial_mode(x_u, &init, &y0);
                 Ok(Validated::Grid(ParkingSetup {
@@ -241,7 +241,7 @@ impl ParkingFields {
                         p_true[0], p_true[1]
                     ));
                 }
-                let (model, y0) = BoxSupervisor::new(bounds, p_true, lambda, h, delta, law, t0, pi0, x_u, &init);
+                let (model, y0) = BoxSupervisor::new(bounds, params, x_u, &init);
                 let mode0 = model.mode0(&y0);
                 Ok(Validated::Box(BoxSetup {
                     model,

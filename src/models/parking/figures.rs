@@ -37,7 +37,7 @@ pub fn charts(
     trace: &Trace<SupervisorMode>,
     t0: f64,
 ) -> Vec<(String, Chart)> {
-    let mut out = common(mode0, trace, t0, &law_name(model.law), model.p_true);
+    let mut out = common(mode0, trace, t0, &law_name(model.params.law), model.params.p_true);
     out.push(("performance".into(), performance(model, mode0, trace)));
     out
 }
@@ -45,7 +45,7 @@ pub fn charts(
 /// The figures of a box run: the common three, σ's path through the box,
 /// and π at σ beside its minimum over the box.
 pub fn box_charts(model: &BoxSupervisor, mode0: &BoxMode, trace: &Trace<BoxMode>, t0: f64) -> Vec<(String, Chart)> {
-    let mut out = common(mode0, trace, t0, &law_name(model.law), model.p_true);
+    let mut out = common(mode0, trace, t0, &law_name(model.params.law), model.params.p_true);
     out.push(("sigma_path".into(), sigma_path(model, mode0, trace)));
     out.push(("performance".into(), box_performance(model, mode0, trace)));
     out
@@ -195,7 +195,7 @@ fn performance(model: &GridSupervisor, mode0: &SupervisorMode, trace: &Trace<Sup
             .iter()
             .enumerate()
             .map(|(k, p)| {
-                let star = *p == model.p_true;
+                let star = *p == model.params.p_true;
                 Series {
                     name: format!("p = ({}, {}){}", p[0], p[1], if star { " = p*" } else { "" }),
                     points: (0..tr.len())
@@ -254,7 +254,11 @@ fn sigma_path(model: &BoxSupervisor, mode0: &BoxMode, trace: &Trace<BoxMode>) ->
         dots: vec![
             ("σ(0)".into(), (mode0.sigma[0], mode0.sigma[1]), BLACK),
             ("final σ".into(), last, PALETTE[0]),
-            ("p*".into(), (model.p_true[0], model.p_true[1]), Rgb(214, 39, 40)),
+            (
+                "p*".into(),
+                (model.params.p_true[0], model.params.p_true[1]),
+                Rgb(214, 39, 40),
+            ),
         ],
         equal_aspect: true,
         ..Chart::default()
@@ -267,7 +271,7 @@ fn box_performance(model: &BoxSupervisor, mode0: &BoxMode, trace: &Trace<BoxMode
     let mut at_sigma = Vec::with_capacity(tr.len());
     let mut minimum = Vec::with_capacity(tr.len());
     let mut at_star = Vec::with_capacity(tr.len());
-    let scale = |t: f64| model.lambda * (t - model.t0);
+    let scale = |t: f64| model.params.lambda * (t - model.params.t0);
     for k in 0..tr.len() {
         let (t, y, mode) = (tr.t[k], tr.y_at(k), trace.mode_at(mode0, tr.j[k]));
         let r = mode.representation;

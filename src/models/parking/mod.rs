@@ -162,12 +162,13 @@ pub enum EstimatorInit {
     Explicit(Vec<[f64; 3]>),
 }
 
-/// The supervisor on a finite grid `P = P1 × P2`.
-#[derive(Debug, Clone, PartialEq)]
-pub struct GridSupervisor {
-    /// Candidates in grid order (`p1` major).
-    pub candidates: Vec<[f64; 2]>,
-    /// The true parameters `p*` (known to the plant, not to the supervisor).
+/// What both supervisors, over a grid and over a box, are built from: the
+/// plant's true parameters, the design constants and the start.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Parameters {
+    /// The true parameters `p*` (known to the plant, not to the supervisor;
+    /// the box also anchors its representation at `p*`, a change of
+    /// variables its decisions never use).
     pub p_true: [f64; 2],
     /// Forgetting rate `0 < λ < 2` of the performance signals.
     pub lambda: f64,
@@ -179,8 +180,17 @@ pub struct GridSupervisor {
     pub law: Regulation,
     /// The start time: `π̄_p = e^{λ(t − t0)} π_p`.
     pub t0: f64,
-    /// `π_p(t0)`: with 0 the signals stay in linear form.
+    /// `π_p(t0)`: with 0 the grid's signals stay in linear form.
     pub pi0: f64,
+}
+
+/// The supervisor on a finite grid `P = P1 × P2`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct GridSupervisor {
+    /// Candidates in grid order (`p1` major).
+    pub candidates: Vec<[f64; 2]>,
+    /// `p*`, the design constants and the start.
+    pub params: Parameters,
 }
 
 /// Index of the first state of estimator `k`.
@@ -209,7 +219,7 @@ impl GridSupervisor {
     /// The circle coordinates under practical regulation.
     #[inline]
     pub fn circle(&self) -> Option<Circle> {
-        Circle::for_law(self.law, 3 + 4 * self.n())
+        Circle::for_law(self.params.law, 3 + 4 * self.n())
     }
 
     /// `ln π̄_p` of candidate `k` in `form`.
@@ -223,7 +233,7 @@ impl GridSupervisor {
 
     /// `ln π_p(t)` of candidate `k` in `form`.
     pub fn ln_pi(&self, form: Form, t: f64, y: &[f64], k: usize) -> f64 {
-        self.ln_pi_bar(form, y, k) - self.lambda * (t - self.t0)
+        self.ln_pi_bar(form, y, k) - self.params.lambda * (t - self.params.t0)
     }
 
     /// The estimation error `e_p = x_p − x_i` of candidate `k` at `t` in `form`.
@@ -235,7 +245,7 @@ impl GridSupervisor {
             Form::Linear => stored,
             Form::Log => {
                 // sqrt(π_p) = e^{(v_p − λ(t − t0))/2}.
-                let scale = (0.5 * (y[self.perf(k)] - self.lambda * (t - self.t0))).exp();
+                let scale = (0.5 * (y[self.perf(k)] - self.params.lambda * (t - self.params.t0))).exp();
                 stored.map(|c| c * scale)
             }
         }
@@ -271,7 +281,7 @@ impl GridSupervisor {
     pub fn control_at(&self, mode: &SupervisorMode, t: f64, y: &[f64], b: &Brockett) -> [f64; 2] {
         let e = self.estimate_at(mode.form, t, y, mode.index, b);
         let rho = plant::rho(&e, b, y, self.circle());
-        candidate_rho(self.law, self.candidates[mode.index], &e, b.q, mode.s == 1, rho)
+        candidate_rho(self.params.law, self.candidates[mode.index], &e, b.q, mode.s == 1, rho)
     }
 
     /// `argmin_p π_p`, ties to the lowest index.
@@ -293,8 +303,8 @@ impl GridSupervisor {
         let min = y[self.perf(self.argmin(y))];
         let at = y[self.perf(index)];
         match form {
-            Form::Log => at - self.h.ln_1p() - min,
-            Form::Linear => at - (1.0 + self.h) * min,
+            Form::Log => at - self.params.h.ln_1p() - min,
+            Form::Linear => at - (1.0 + self.params.h) * min,
         }
     }
 
@@ -303,7 +313,7 @@ impl GridSupervisor {
     pub fn select(&self, form: Form, t: f64, y: &[f64]) -> SupervisorMode {
         let index = self.argmin(y);
         let r = self.estimate(form, t, y, index).r();
-        let (s, deadline) = logic::regulation_flag(r, t, self.delta);
+        let (s, deadline) = logic::regulation_flag(r, t, self.params.delta);
         SupervisorMode {
             sigma: self.candidates[index],
             index,
@@ -315,13 +325,13 @@ impl GridSupervisor {
 
     /// When the change to log form is due, if it is still to come.
     fn change_due(&self, mode: &SupervisorMode) -> Option<f64> {
-        (mode.form == Form::Linear && self.pi0 > 0.0).then_some(self.t0 + logic::SETTLED)
+        (mode.form == Form::Linear && self.params.pi0 > 0.0).then_some(self.params.t0 + logic::SETTLED)
     }
 
     /// The exact change from linear to log form at `t`:
     /// `v_p = ln π̄_p`, `ê_p = e_p e^{(λ(t−t0) − v_p)/2}`.
     fn to_log_form(&self, t: f64, y: &mut [f64]) {
-        let lt = self.lambda * (t - self.t0);
+        let lt = self.params.lambda * (t - self.params.t0);
         for k in 0..self.n() {
             let v = y[self.perf(k)].ln();
             y[self.perf(k)] = v;
@@ -347,7 +357,7 @@ impl GridSupervisor {
     pub fn initial_mode(&self, x_u: [f64; 3], init: &EstimatorInit, y0: &[f64]) -> SupervisorMode {
         let index = self.argmin(y0);
         let x_p = Self::start(init, &brockett(x_u[0], x_u[1], x_u[2]), index);
-        let (s, deadline) = logic::regulation_flag(x_p[0].hypot(x_p[1]), self.t0, self.delta);
+        let (s, deadline) = logic::regulation_flag(x_p[0].hypot(x_p[1]), self.params.t0, self.params.delta);
         SupervisorMode {
             sigma: self.candidates[index],
             index,
@@ -388,14 +398,8 @@ impl HybridModel for GridSupervisor {
         let circle = self.circle();
         let b = plant::view(y, circle);
         let w = self.control_at(mode, t, y, &b);
-        // Plant (1) with the true parameters.
-        dy[0] = self.p_true[0] * w[0] * b.cos;
-        dy[1] = self.p_true[0] * w[0] * b.sin;
-        dy[2] = self.p_true[1] * w[1];
-        // The Brockett velocities (4): u = f_{p*}, v = g_{p*}.
-        let u = control::f_p(self.p_true, w, b.q);
-        let v = control::g_p(self.p_true, w);
-        let lt = self.lambda * (t - self.t0);
+        let [u, v] = plant::flow(self.params.p_true, w, &b, dy);
+        let lt = self.params.lambda * (t - self.params.t0);
         // e^{λ(t−t0)}, used only in linear form.
         let growth = if mode.form == Form::Linear { lt.exp() } else { 0.0 };
         for (k, &p) in self.candidates.iter().enumerate() {
@@ -430,7 +434,7 @@ impl HybridModel for GridSupervisor {
                             })
                         }
                     };
-                    let decay = -1.0 + 0.5 * (self.lambda - square);
+                    let decay = -1.0 + 0.5 * (self.params.lambda - square);
                     for c in 0..3 {
                         dy[i + c] = decay * e[c] + forcing[c];
                     }
@@ -502,13 +506,13 @@ impl HybridModel for GridSupervisor {
     ) -> Result<(), String> {
         // With π0 > 0 a switch can never leave the hysteresis test holding.
         let holds = to.s == 1 && self.hysteresis(to.form, to.index, y) >= 0.0;
-        if self.pi0 > 0.0 && matches!(cause, Cause::Guards(_)) && holds {
+        if self.params.pi0 > 0.0 && matches!(cause, Cause::Guards(_)) && holds {
             let min = self.argmin(y);
             return Err(logic::lost_precision(
                 t,
                 self.ln_pi_bar(to.form, y, to.index),
                 self.ln_pi_bar(to.form, y, min),
-                self.h.ln_1p(),
+                self.params.h.ln_1p(),
             ));
         }
         Ok(())

@@ -15,7 +15,7 @@
 //! with no subtraction of O(r*) numbers. The plant state `(x1, x2, θ)` is
 //! integrated as before and stays the reported pose.
 
-use super::control::{brockett, Brockett, Estimate, Regulation};
+use super::control::{self, brockett, Brockett, Estimate, Regulation};
 
 /// Where the circle coordinates `[D, z]` sit in the state, if they exist.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -56,6 +56,17 @@ impl Circle {
         dy[self.index] = if r > 0.0 { (b.x * u + b.y * v) / r } else { 0.0 };
         dy[self.index + 1] = b.x * v - b.y * u;
     }
+}
+
+/// The plant (1) with the true parameters `p*` under the wheel speeds `w`,
+/// into `dy[0..3]`; returns the Brockett velocities (4) `[u, v] = [f_{p*},
+/// g_{p*}]` that drive the estimators' forcing and the circle's states.
+#[inline]
+pub fn flow(p_true: [f64; 2], w: [f64; 2], b: &Brockett, dy: &mut [f64]) -> [f64; 2] {
+    dy[0] = p_true[0] * w[0] * b.cos;
+    dy[1] = p_true[0] * w[0] * b.sin;
+    dy[2] = p_true[1] * w[1];
+    [control::f_p(p_true, w, b.q), control::g_p(p_true, w)]
 }
 
 /// The plant's Brockett coordinates at `y`, with `z` taken from the circle

@@ -83,7 +83,7 @@ impl LoadedModel for ParkingSetup {
             &self.mode0,
             &trace,
             CandidateSet::Candidates(self.model.candidates.clone()),
-            self.model.p_true,
+            self.model.params.p_true,
             &self.warnings,
         );
         report.charts = charts(&self.model, &self.mode0, &trace, t0);
@@ -120,7 +120,7 @@ pub fn run_box(
         &setup.mode0,
         &trace,
         CandidateSet::Box(setup.model.bounds),
-        setup.model.p_true,
+        setup.model.params.p_true,
         &setup.warnings,
     );
     report.charts = box_charts(&setup.model, &setup.mode0, &trace, t0);

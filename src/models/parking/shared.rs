@@ -34,9 +34,9 @@
 
 use super::boxlog::{MinimumForm, Offset};
 use super::boxmin;
-use super::control::{self, brockett, candidate_rho, Brockett, Estimate, Regulation};
+use super::control::{brockett, candidate_rho, Brockett, Estimate};
 use super::plant::{self, Circle};
-use super::{logic, SupervisorState};
+use super::{logic, Parameters, SupervisorState};
 use crate::engine::model::{Cause, Guard, HybridModel};
 use serde::Serialize;
 use std::borrow::Cow;
@@ -101,21 +101,8 @@ pub const CONDITIONED: f64 = 1e-4;
 pub struct BoxSupervisor {
     /// `[[a1, b1], [a2, b2]]`.
     pub bounds: [[f64; 2]; 2],
-    /// The true parameters `p*`, the anchor of the representation (a change
-    /// of variables; the supervisor's decisions never use it).
-    pub p_true: [f64; 2],
-    /// `0 < λ < 2`.
-    pub lambda: f64,
-    /// `h > 0`.
-    pub h: f64,
-    /// `δ > 0`.
-    pub delta: f64,
-    /// Exact or practical regulation.
-    pub law: Regulation,
-    /// The start time.
-    pub t0: f64,
-    /// `π_p(t0)`.
-    pub pi0: f64,
+    /// `p*`, the design constants and the start.
+    pub params: Parameters,
     /// `ε0 = e_{p*}(t0)`.
     pub eps0: [f64; 3],
 }
@@ -200,21 +187,10 @@ impl Regressor {
 type CoefficientForm = [f64; 6];
 
 impl BoxSupervisor {
-    /// A box supervisor starting at `t0` from the plant pose `x_u` and the
-    /// shared estimator's start, with its initial state.
-    #[allow(clippy::too_many_arguments)]
-    pub fn new(
-        bounds: [[f64; 2]; 2],
-        p_true: [f64; 2],
-        lambda: f64,
-        h: f64,
-        delta: f64,
-        law: Regulation,
-        t0: f64,
-        pi0: f64,
-        x_u: [f64; 3],
-        init: &SharedInit,
-    ) -> (Self, Vec<f64>) {
+    /// A box supervisor starting at `params.t0` from the plant pose `x_u`
+    /// and the shared estimator's start, with its initial state.
+    pub fn new(bounds: [[f64; 2]; 2], params: Parameters, x_u: [f64; 3], init: &SharedInit) -> (Self, Vec<f64>) {
+        let p_true = params.p_true;
         let b = brockett(x_u[0], x_u[1], x_u[2]);
         let hat = match init {
             SharedInit::Plant => [b.x, 0.0, 0.0, b.y, 0.0, b.z, 0.0, 0.0],
@@ -227,17 +203,7 @@ impl BoxSupervisor {
             (hat[3] - b.y) + hat[4] * p_true[1],
             (hat[5] - b.z) + hat[6] * p_true[0] + hat[7] * p_true[1],
         ];
-        let model = BoxSupervisor {
-            bounds,
-            p_true,
-            lambda,
-            h,
-            delta,
-            law,
-            t0,
-            pi0,
-            eps0,
-        };
+        let model = BoxSupervisor { bounds, params, eps0 };
         let mut y = vec![0.0; model.dim()];
         y[..3].copy_from_slice(&x_u);
         y[J..J + 5].copy_from_slice(&[hat[1], hat[2], hat[4], hat[6], hat[7]]);
@@ -250,21 +216,21 @@ impl BoxSupervisor {
     /// The circle coordinates under practical regulation.
     #[inline]
     pub fn circle(&self) -> Option<Circle> {
-        Circle::for_law(self.law, S + 8)
+        Circle::for_law(self.params.law, S + 8)
     }
 
     /// `ε = e_{p*}(t) = e^{−(t−t0)} ε0`.
     #[inline]
     pub fn eps(&self, t: f64) -> [f64; 3] {
-        let decay = (-(t - self.t0)).exp();
+        let decay = (-(t - self.params.t0)).exp();
         self.eps0.map(|c| c * decay)
     }
 
     /// `Ā(t) = π0 + |ε0|² (1 − e^{−(2−λ)(t−t0)})/(2 − λ)`.
     fn a_bar(&self, t: f64) -> f64 {
-        let k = 2.0 - self.lambda;
+        let k = 2.0 - self.params.lambda;
         let e2: f64 = self.eps0.iter().map(|c| c * c).sum();
-        self.pi0 + e2 * (-(-k * (t - self.t0)).exp_m1()) / k
+        self.params.pi0 + e2 * (-(-k * (t - self.params.t0)).exp_m1()) / k
     }
 
     fn coefficient_form(&self, t: f64, y: &[f64]) -> CoefficientForm {
@@ -282,7 +248,7 @@ impl BoxSupervisor {
     /// O(1)–O(10) under exact regulation where `ℓ` and `s` themselves grow
     /// like `∓λt`: an error `rtol·|y|` would otherwise grow with the horizon.
     pub fn minimum_form(&self, t: f64, y: &[f64]) -> MinimumForm {
-        let lt = self.lambda * (t - self.t0);
+        let lt = self.params.lambda * (t - self.params.t0);
         MinimumForm {
             mu: y[S],
             delta: Offset {
@@ -302,7 +268,7 @@ impl BoxSupervisor {
     /// The box minimizer (offset, floats) and `min_P π̄`, in coefficient form.
     fn coefficient_argmin(&self, t: f64, y: &[f64]) -> (Offset, [f64; 2], f64) {
         let c = Self::boxmin_coefficients(&self.coefficient_form(t, y));
-        let shifted = [0, 1].map(|i| self.bounds[i].map(|v| v - self.p_true[i]));
+        let shifted = [0, 1].map(|i| self.bounds[i].map(|v| v - self.params.p_true[i]));
         let (d, min) = boxmin::minimize(&c, shifted);
         // A coordinate clamped to a bound is that bound exactly.
         let sigma = [0, 1].map(|i| {
@@ -311,7 +277,7 @@ impl BoxSupervisor {
             } else if d[i] == shifted[i][1] {
                 self.bounds[i][1]
             } else {
-                self.p_true[i] + d[i]
+                self.params.p_true[i] + d[i]
             }
         });
         (Offset::from_vec(d), sigma, min)
@@ -327,7 +293,7 @@ impl BoxSupervisor {
 
     /// `ln π_p(t)` at the point `p* + o`.
     pub fn ln_pi(&self, r: Representation, t: f64, y: &[f64], o: &Offset) -> f64 {
-        self.ln_pi_bar(r, t, y, o) - self.lambda * (t - self.t0)
+        self.ln_pi_bar(r, t, y, o) - self.params.lambda * (t - self.params.t0)
     }
 
     /// `argmin_{p ∈ P} π_p` as its offset from `p*` and as floats, and
@@ -338,7 +304,7 @@ impl BoxSupervisor {
                 let (offset, sigma, min) = self.coefficient_argmin(t, y);
                 (offset, sigma, min.ln())
             }
-            Representation::Minimum => self.minimum_form(t, y).minimize(self.p_true, self.bounds),
+            Representation::Minimum => self.minimum_form(t, y).minimize(self.params.p_true, self.bounds),
         }
     }
 
@@ -348,11 +314,11 @@ impl BoxSupervisor {
     pub fn hysteresis(&self, mode: &BoxMode, t: f64, y: &[f64]) -> f64 {
         match mode.representation {
             Representation::Coefficients => {
-                self.coefficient_pi_bar(t, y, &mode.offset) - (1.0 + self.h) * self.coefficient_argmin(t, y).2
+                self.coefficient_pi_bar(t, y, &mode.offset) - (1.0 + self.params.h) * self.coefficient_argmin(t, y).2
             }
             Representation::Minimum => {
                 let f = self.minimum_form(t, y);
-                f.ln_pi_bar(&mode.offset) - self.h.ln_1p() - f.minimize(self.p_true, self.bounds).2
+                f.ln_pi_bar(&mode.offset) - self.params.h.ln_1p() - f.minimize(self.params.p_true, self.bounds).2
             }
         }
     }
@@ -364,7 +330,7 @@ impl BoxSupervisor {
         let (h11, h12, h22) = (y[S + 2], y[S + 3], y[S + 4]);
         let tr = h11 + h22;
         let conditioned = h11 * h22 - h12 * h12 - CONDITIONED * tr * tr - f64::MIN_POSITIVE;
-        (t - self.t0 - logic::SETTLED).min(conditioned)
+        (t - self.params.t0 - logic::SETTLED).min(conditioned)
     }
 
     /// The estimate `x_p = x_i + e_p` at `p* + o`.
@@ -384,7 +350,7 @@ impl BoxSupervisor {
 
     /// The estimate at the point `p` (floats).
     pub fn estimate(&self, t: f64, y: &[f64], p: [f64; 2]) -> Estimate {
-        let o = Offset::from_vec([p[0] - self.p_true[0], p[1] - self.p_true[1]]);
+        let o = Offset::from_vec([p[0] - self.params.p_true[0], p[1] - self.params.p_true[1]]);
         self.estimate_offset(t, y, &o, &plant::view(y, self.circle()))
     }
 
@@ -392,7 +358,7 @@ impl BoxSupervisor {
     pub fn control_at(&self, mode: &BoxMode, t: f64, y: &[f64], b: &Brockett) -> [f64; 2] {
         let e = self.estimate_offset(t, y, &mode.offset, b);
         let rho = plant::rho(&e, b, y, self.circle());
-        candidate_rho(self.law, mode.sigma, &e, b.q, mode.s == 1, rho)
+        candidate_rho(self.params.law, mode.sigma, &e, b.q, mode.s == 1, rho)
     }
 
     /// The mode selected at a switching instant `t` (rule 2), in
@@ -400,7 +366,7 @@ impl BoxSupervisor {
     pub fn select(&self, r: Representation, t: f64, y: &[f64]) -> BoxMode {
         let (offset, sigma, _) = self.argmin(r, t, y);
         let e = self.estimate_offset(t, y, &offset, &plant::view(y, self.circle()));
-        let (s, deadline) = logic::regulation_flag(e.r(), t, self.delta);
+        let (s, deadline) = logic::regulation_flag(e.r(), t, self.params.delta);
         BoxMode {
             sigma,
             offset,
@@ -413,7 +379,7 @@ impl BoxSupervisor {
     /// The initial mode at `t0` (`σ := argmin π(t0)`: the corner `(a1, a2)`
     /// by the tie rule, since `π` is constant there).
     pub fn mode0(&self, y0: &[f64]) -> BoxMode {
-        self.select(Representation::Coefficients, self.t0, y0)
+        self.select(Representation::Coefficients, self.params.t0, y0)
     }
 
     /// The exact change from coefficient to minimum form at `t`.
@@ -428,7 +394,7 @@ impl BoxSupervisor {
         let m = a + 0.5 * (b1 * delta[0] + b2 * delta[1]);
         let d = Offset::from_vec(delta);
         let tr = h11 + h22;
-        let lt = self.lambda * (t - self.t0);
+        let lt = self.params.lambda * (t - self.params.t0);
         y[S..S + 8].copy_from_slice(&[
             m.ln(),
             d.l + lt,
@@ -445,8 +411,8 @@ impl BoxSupervisor {
     /// (with `π0 = 0` the coefficient form is kept: `ln m̄` would be `−∞`).
     fn guard_indices(&self, mode: &BoxMode) -> (Option<usize>, Option<usize>) {
         let hysteresis = (mode.s == 1).then_some(0);
-        let conditioning =
-            (mode.representation == Representation::Coefficients && self.pi0 > 0.0).then_some(usize::from(mode.s == 1));
+        let conditioning = (mode.representation == Representation::Coefficients && self.params.pi0 > 0.0)
+            .then_some(usize::from(mode.s == 1));
         (hysteresis, conditioning)
     }
 }
@@ -462,11 +428,7 @@ impl HybridModel for BoxSupervisor {
         let circle = self.circle();
         let b = plant::view(y, circle);
         let w = self.control_at(mode, t, y, &b);
-        dy[0] = self.p_true[0] * w[0] * b.cos;
-        dy[1] = self.p_true[0] * w[0] * b.sin;
-        dy[2] = self.p_true[1] * w[1];
-        let u = control::f_p(self.p_true, w, b.q);
-        let v = control::g_p(self.p_true, w);
+        let [u, v] = plant::flow(self.params.p_true, w, &b, dy);
         let (x, yy, q) = (b.x, b.y, b.q);
         // (30) for x̂2, x̂3, ŷ2, ẑ2, ẑ3.
         dy[J] = -y[J] + w[0];
@@ -475,12 +437,12 @@ impl HybridModel for BoxSupervisor {
         dy[J + 3] = -y[J + 3] - yy * w[0];
         dy[J + 4] = -y[J + 4] + x * w[1] + yy * w[1] * q;
         let jac = Regressor::of(y);
-        let tau = t - self.t0;
-        let lt = self.lambda * tau;
+        let tau = t - self.params.t0;
+        let lt = self.params.lambda * tau;
         match mode.representation {
             Representation::Coefficients => {
                 let jt = jac.transpose_apply(self.eps0);
-                let fb = 2.0 * ((self.lambda - 1.0) * tau).exp();
+                let fb = 2.0 * ((self.params.lambda - 1.0) * tau).exp();
                 let [k11, k12, k22] = jac.gram();
                 let fh = lt.exp();
                 dy[S..S + 8].copy_from_slice(&[fb * jt[0], fb * jt[1], fh * k11, fh * k12, fh * k22, 0.0, 0.0, 0.0]);
@@ -532,10 +494,10 @@ impl HybridModel for BoxSupervisor {
                 let ds = c * (k11 + k22) / (n11 + n22);
                 dy[S..S + 8].copy_from_slice(&[
                     dmu,
-                    dl + self.lambda,
+                    dl + self.params.lambda,
                     g[0] - dl * u[0],
                     g[1] - dl * u[1],
-                    ds - self.lambda,
+                    ds - self.params.lambda,
                     c * k11 - ds * n11,
                     c * k12 - ds * n12,
                     c * k22 - ds * n22,
@@ -602,12 +564,12 @@ impl HybridModel for BoxSupervisor {
     fn after_jump(&self, from: &BoxMode, to: &BoxMode, cause: Cause<'_>, t: f64, y: &[f64]) -> Result<(), String> {
         let (hysteresis, _) = self.guard_indices(from);
         let switched = matches!(cause, Cause::Guards(f) if hysteresis.is_some_and(|i| f.contains(&i)));
-        if self.pi0 > 0.0 && switched && to.s == 1 && self.hysteresis(to, t, y) >= 0.0 {
+        if self.params.pi0 > 0.0 && switched && to.s == 1 && self.hysteresis(to, t, y) >= 0.0 {
             return Err(logic::lost_precision(
                 t,
                 self.ln_pi_bar(to.representation, t, y, &to.offset),
                 self.argmin(to.representation, t, y).2,
-                self.h.ln_1p(),
+                self.params.h.ln_1p(),
             ));
         }
         Ok(())
