@@ -262,7 +262,11 @@ fn shipped_two_tank_is_zeno_at_the_closed_form_time() {
 fn shipped_lotka_volterra_nominal_orbit_passes_the_circle_tangentially() {
     let s = shipped("automaton-lotka-volterra.json");
     let a = s.setup::<Automaton>().unwrap();
-    let trace = simulate(a, a.mode0(0.0), 0.0, &a.init, s.t_end, &s.options).unwrap();
+    // Samples every 1e-4 so that the sampled closest approach is within
+    // ~1e-9 of the trajectory's.
+    let mut options = s.options.clone();
+    options.output.dt = Some(1e-4);
+    let trace = simulate(a, a.mode0(0.0), 0.0, &a.init, s.t_end, &options).unwrap();
     assert!(matches!(trace.outcome, Outcome::Completed { .. }));
     assert!(
         trace.events.is_empty(),
@@ -273,7 +277,48 @@ fn shipped_lotka_volterra_nominal_orbit_passes_the_circle_tangentially() {
     let closest = (0..tr.len())
         .map(|k| (tr.y_at(k)[0] - 1.0).hypot(tr.y_at(k)[1] - 1.0))
         .fold(f64::INFINITY, f64::min);
-    assert!(closest > 0.15 && closest < 0.1503, "closest approach {closest}");
+    // The orbit's closest approach to (1, 1) from its first integral
+    // V = x − ln x + 3 (y − ln y), independently of the integration: along
+    // each ray from the minimum (1, 1) of the convex V, the distance r(φ)
+    // where V reaches V(1.3, 1); the orbit's closest approach is min r(φ).
+    let v = |x: f64, y: f64| x - x.ln() + 3.0 * (y - y.ln());
+    let v0 = v(1.3, 1.0);
+    let r_of = |phi: f64| {
+        let (mut lo, mut hi) = (0.0_f64, 0.5_f64);
+        for _ in 0..100 {
+            let mid = 0.5 * (lo + hi);
+            if v(1.0 + mid * phi.cos(), 1.0 + mid * phi.sin()) < v0 {
+                lo = mid;
+            } else {
+                hi = mid;
+            }
+        }
+        0.5 * (lo + hi)
+    };
+    // A fine scan, then golden-section refinement around its best angle.
+    let n = 3600;
+    let scan = |k: usize| r_of(k as f64 * std::f64::consts::TAU / n as f64);
+    let best = (0..n).min_by(|&i, &j| scan(i).total_cmp(&scan(j))).unwrap();
+    let step = std::f64::consts::TAU / n as f64;
+    let (mut a_phi, mut b_phi) = ((best as f64 - 1.0) * step, (best as f64 + 1.0) * step);
+    let golden = 0.5 * (5.0_f64.sqrt() - 1.0);
+    for _ in 0..100 {
+        let c = b_phi - golden * (b_phi - a_phi);
+        let d = a_phi + golden * (b_phi - a_phi);
+        if r_of(c) < r_of(d) {
+            b_phi = d;
+        } else {
+            a_phi = c;
+        }
+    }
+    let exact = r_of(0.5 * (a_phi + b_phi));
+    // The true orbit stays outside the circle (no event is right) ...
+    assert!(exact > 0.15, "closest approach of the true orbit {exact}");
+    // ... and the computed one comes as close as it does.
+    assert!(
+        (closest - exact).abs() < 1e-6,
+        "closest approach {closest}, from the first integral {exact}"
+    );
     assert_eq!(trace.y_final[2], 0.0);
 }
 
@@ -310,8 +355,35 @@ fn shipped_spacecraft_closes_in_then_aborts_at_120() {
 
 #[test]
 fn shipped_json_ball_and_thermostat_reach_their_documented_outcomes() {
+    // The ball (h0 = 10, e = 0.8): the intervals between impacts n and n + 1
+    // are 2 e^n v0/g, geometric with ratio e. The Zeno test (defaults:
+    // shrink 1e-6 over at least 5 intervals) stops at the first impact n
+    // whose interval from impact n − 1 is within 1e-6 of the first one,
+    // e^{n−2} ≤ 1e-6, before recording it: n − 1 impacts are in the log.
+    let defaults = hybridsim::EventOptions::default();
+    let e: f64 = 0.8;
+    let n_detect = (defaults.zeno_shrink.ln() / e.ln()).ceil() as usize + 2;
+    assert!(n_detect - 2 >= defaults.zeno_min_intervals);
     let (ball, status) = event_times(&shipped("automaton-bouncing-ball.json"));
-    assert_eq!((status.as_str(), ball.len()), ("zeno", 63));
+    assert_eq!((status.as_str(), ball.len()), ("zeno", n_detect - 1));
+    let g = 9.81;
+    let v0 = (2.0 * g * 10.0_f64).sqrt();
+    let t1 = v0 / g;
+    for (k, &t) in ball.iter().enumerate() {
+        // t_k = t1 + Σ_{i=1}^{k} 2 e^i v0/g, in closed form.
+        let t_k = t1 + 2.0 * v0 / g * e * (1.0 - e.powi(k as i32)) / (1.0 - e);
+        assert!((t - t_k).abs() < 1e-6, "impact {k} at {t}, closed form {t_k}");
+    }
+    // The thermostat (rate 0.5, 10/30, thresholds 18/22, from T = 20 on):
+    // heating to 22 takes ln(10/8)/0.5, then each leg (cooling 22 → 18
+    // toward 10, heating 18 → 22 toward 30) takes ln(12/8)/0.5.
     let (room, status) = event_times(&shipped("automaton-thermostat.json"));
-    assert_eq!((status.as_str(), room.len()), ("completed", 25));
+    let first = (10.0_f64 / 8.0).ln() / 0.5;
+    let leg = (12.0_f64 / 8.0).ln() / 0.5;
+    let switches = ((20.0 - first) / leg).floor() as usize + 1;
+    assert_eq!((status.as_str(), room.len()), ("completed", switches));
+    for (k, &t) in room.iter().enumerate() {
+        let t_k = first + k as f64 * leg;
+        assert!((t - t_k).abs() < 1e-6, "switch {k} at {t}, closed form {t_k}");
+    }
 }

@@ -45,7 +45,15 @@ fn bouncing_ball_scenario_reports_zeno_with_exit_code_3() {
     let doc = json_of(&out);
     assert_eq!(doc["outcome"]["status"], "zeno");
     let t_acc = doc["outcome"]["t_accumulation"].as_f64().unwrap();
-    assert!((t_acc - 12.850588106340457).abs() < 1e-3, "t_accumulation {t_acc}");
+    // The impacts accumulate at t1·(1 + e)/(1 − e), t1 = sqrt(2 h0/g) the
+    // first impact (the file: h0 = 10, g = 9.81, e = 0.8); the estimate from
+    // the last intervals' ratio is exact for geometric intervals.
+    let (h0, g, e) = (10.0_f64, 9.81, 0.8);
+    let t_closed = (2.0 * h0 / g).sqrt() * (1.0 + e) / (1.0 - e);
+    assert!(
+        (t_acc - t_closed).abs() < 1e-3,
+        "t_accumulation {t_acc}, closed form {t_closed}"
+    );
     assert!(doc["outcome"]["message"].as_str().unwrap().contains("Zeno"));
 }
 

@@ -81,17 +81,36 @@ fn harmonic_oscillator_is_accurate_at_rtol_1e_12() {
 }
 
 #[test]
-fn global_error_converges_with_order_five() {
-    // Absolute errors at two tolerances: err ∝ tol^(5/6)-ish for error per
-    // step control; require at least a factor 100 for a factor 1000 in tol.
+fn global_error_has_observed_order_five() {
+    // Constant steps h = T/N (h0 = h_max = h; a tolerance of 1 accepts every
+    // step), so that the global error is C·h^5 and its log-log slope against
+    // h is the order of the propagated solution.
     let ode = HarmonicOscillator { omega: 2.0 };
-    let abs_err = |tol: f64| {
-        let (y, _) = integrate(&ode, &[1.0, 0.0], 10.0, &control(tol, tol));
-        let ex = ode.exact(&[1.0, 0.0], 10.0);
-        ((y[0] - ex[0]).powi(2) + (y[1] - ex[1]).powi(2)).sqrt()
-    };
-    let (coarse, fine) = (abs_err(1e-6), abs_err(1e-9));
-    assert!(coarse / fine > 100.0, "error {coarse:e} at 1e-6, {fine:e} at 1e-9");
+    let t_end = 10.0;
+    let ex = ode.exact(&[1.0, 0.0], t_end);
+    let points: Vec<(f64, f64)> = [80u32, 160, 320, 640]
+        .iter()
+        .map(|&n| {
+            let h = t_end / n as f64;
+            let c = StepControl {
+                h0: Some(h),
+                h_max: Some(h),
+                ..control(1.0, 1.0)
+            };
+            let (y, steps) = integrate(&ode, &[1.0, 0.0], t_end, &c);
+            assert!(steps.abs_diff(n as u64) <= 1, "{steps} steps for N = {n}");
+            let err = (y[0] - ex[0]).hypot(y[1] - ex[1]);
+            (h.ln(), err.ln())
+        })
+        .collect();
+    // Least-squares slope of ln(err) against ln(h).
+    let m = points.len() as f64;
+    let (sx, sy) = points.iter().fold((0.0, 0.0), |(a, b), p| (a + p.0, b + p.1));
+    let (mx, my) = (sx / m, sy / m);
+    let num: f64 = points.iter().map(|p| (p.0 - mx) * (p.1 - my)).sum();
+    let den: f64 = points.iter().map(|p| (p.0 - mx).powi(2)).sum();
+    let slope = num / den;
+    assert!((slope - 5.0).abs() < 0.3, "observed order {slope}, points {points:?}");
 }
 
 /// Integrates with `ode_solvers::Dopri5` on nalgebra vectors.
