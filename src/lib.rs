@@ -67,6 +67,11 @@ pub mod models;
 #[doc = include_str!("../README.md")]
 pub struct ReadmeDoctests;
 
+/// The guide to adding a model, compiled and run as a doctest.
+#[cfg(doctest)]
+#[doc = include_str!("../docs/adding-a-model.md")]
+pub struct AddingAModelDoctests;
+
 pub use engine::model::{Cause, Direction, Guard, GuardKind, HybridModel};
 pub use engine::options::{EventOptions, OutputOptions, SimOptions, StepControl, Tolerance};
 pub use engine::simulator::{simulate, SetupError};
