@@ -112,8 +112,8 @@ pub struct Scenario {
 }
 
 impl Scenario {
-    /// The model's setup as its concrete type (for example
-    /// [`crate::models::parking::config::BoxSetup`]), if it is one.
+    /// The loaded model as its concrete type (the type its registry entry
+    /// loads), if it is `T`.
     pub fn setup<T: Any>(&self) -> Option<&T> {
         let any: &dyn Any = &*self.model;
         any.downcast_ref::<T>()
