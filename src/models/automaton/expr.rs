@@ -69,6 +69,8 @@ impl fmt::Display for ExprError {
     }
 }
 
+impl std::error::Error for ExprError {}
+
 /// A compiled expression.
 #[derive(Clone)]
 pub struct Expr {
