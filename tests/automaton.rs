@@ -160,19 +160,26 @@ fn reserved_names_are_rejected() {
 fn edge_without_a_trigger_is_an_error() {
     let mut d = base();
     d["edges"][0].as_object_mut().unwrap().remove("guard");
-    assert!(error_of(d).starts_with("edges[0].guard: each edge needs exactly one of"));
+    assert!(error_of(d).starts_with("edges[0].guard: each edge needs a `guard`, an `after` or an `every`"));
 }
 
 #[test]
-fn time_event_must_be_a_positive_constant() {
+fn time_event_must_be_a_constant_after_zero_or_more_every_more_than_zero() {
     let mut d = base();
     d["edges"][0] = json!({"from": "fly", "to": "fly", "after": "h"});
+    let e = error_of(d);
     assert!(
-        error_of(d).contains("unknown variable or parameter `h`"),
-        "state is not allowed in `after`"
+        e.contains("`after` takes parameters only, and `h` is a variable"),
+        "state is not allowed in `after`: {e}"
     );
     let mut d = base();
     d["edges"][0] = json!({"from": "fly", "to": "fly", "every": "-g"});
+    assert!(error_of(d).starts_with("edges[0].every: must evaluate to a finite number > 0"));
+    let mut d = base();
+    d["edges"][0] = json!({"from": "fly", "to": "fly", "after": "-g"});
+    assert!(error_of(d).starts_with("edges[0].after: must evaluate to a finite number ≥ 0"));
+    let mut d = base();
+    d["edges"][0] = json!({"from": "fly", "to": "fly", "every": "0"});
     assert!(error_of(d).starts_with("edges[0].every: must evaluate to a finite number > 0"));
 }
 

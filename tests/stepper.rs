@@ -248,8 +248,15 @@ fn non_finite_derivative_is_an_error_naming_the_component() {
     };
     match err {
         hybridsim::engine::stepper::StepError::NonFiniteDerivative { t, component } => {
+            // At once: at the stage of the first trial step that reached
+            // past 0.5, without shrinking the step toward it first.
             assert_eq!(component, 1);
-            assert!((t - 0.5).abs() < 1e-12, "stopped at t = {t}");
+            let (t_last, h) = (s.t(), s.h().unwrap());
+            assert!(
+                t_last <= 0.5 && t > 0.5 && t <= t_last + h,
+                "stopped at t = {t} from {t_last} with h = {h}"
+            );
+            assert_eq!(s.stats().steps_rejected, 0, "no step was shrunk to find it");
         }
         other => panic!("expected a non-finite derivative, got {other}"),
     }

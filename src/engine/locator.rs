@@ -29,9 +29,11 @@ pub enum Side {
     Unknown,
 }
 
-/// The side of `g` for a guard of kind `kind` whose last side was `last`.
+/// The side of `g` for a guard of kind `kind` whose last side was `last`. A
+/// crossing guard within `atol` of zero (`|g| ≤ atol`) counts as zero and
+/// keeps its last side; a jump set is the closed set `g ≥ 0`, exactly.
 #[inline]
-pub fn side_of(kind: GuardKind, g: f64, last: Side) -> Side {
+pub fn side_of(kind: GuardKind, g: f64, last: Side, atol: f64) -> Side {
     match kind {
         GuardKind::JumpSet => {
             if g >= 0.0 {
@@ -41,9 +43,9 @@ pub fn side_of(kind: GuardKind, g: f64, last: Side) -> Side {
             }
         }
         GuardKind::Crossing(_) => {
-            if g > 0.0 {
+            if g > atol {
                 Side::High
-            } else if g < 0.0 {
+            } else if g < -atol {
                 Side::Low
             } else {
                 last
@@ -70,6 +72,8 @@ pub fn triggers(kind: GuardKind, from: Side, to: Side) -> bool {
 pub struct GuardSet {
     /// Kinds, in the model's order.
     pub kinds: Vec<GuardKind>,
+    /// Each guard's zero band: crossing values with `|g| ≤ atol` count as 0.
+    pub atol: Vec<f64>,
     /// Values at the current time.
     pub value: Vec<f64>,
     /// Sides at the current time.
@@ -88,12 +92,46 @@ impl GuardSet {
     }
 
     /// Starts a flow segment: `value` has been filled; sides are set from it
-    /// (a crossing guard exactly at zero gets `Unknown`).
+    /// (a crossing guard within its band of zero gets `Unknown` until
+    /// [`GuardSet::orient`] looks where it goes).
     pub fn start_segment(&mut self) {
         self.side.clear();
-        for (k, &g) in self.kinds.iter().zip(&self.value) {
-            self.side.push(side_of(*k, g, Side::Unknown));
+        for i in 0..self.kinds.len() {
+            self.side
+                .push(side_of(self.kinds[i], self.value[i], Side::Unknown, self.atol[i]));
         }
+    }
+
+    /// Decides the side of crossing guards that start a segment on their
+    /// surface, from where they go next (SUNDIALS' `cvRcheck1` looks a small
+    /// step ahead the same way). `slope[i]` is `dg_i/dt` at the segment's
+    /// start and `resolution` the event-time resolution there. A guard with
+    /// `|g| ≤ atol + 2·|dg/dt|·resolution` is on the surface — it is zero to
+    /// within what event location can tell, as a guard that just fired is —
+    /// and its side is that of its slope (`Unknown` for a zero slope, so that
+    /// the first value off the surface sets it without an event). Other
+    /// guards keep the side of their value.
+    pub fn orient(&mut self, slope: &[f64], resolution: f64) {
+        for i in 0..self.kinds.len() {
+            if let GuardKind::Crossing(_) = self.kinds[i] {
+                let (g, d) = (self.value[i], slope[i]);
+                if g.abs() <= self.atol[i] + 2.0 * d.abs() * resolution {
+                    self.side[i] = if d > 0.0 {
+                        Side::High
+                    } else if d < 0.0 {
+                        Side::Low
+                    } else {
+                        Side::Unknown
+                    };
+                }
+            }
+        }
+    }
+
+    /// Whether any guard is a crossing (only crossings need
+    /// [`GuardSet::orient`]).
+    pub fn any_crossing(&self) -> bool {
+        self.kinds.iter().any(|k| matches!(k, GuardKind::Crossing(_)))
     }
 
     /// Indices of the jump sets that hold now.
@@ -215,15 +253,15 @@ impl Locator {
         // Earliest triggering bracket of each guard.
         self.brackets.clear();
         for i in 0..ng {
-            let kind = set.kinds[i];
+            let (kind, atol) = (set.kinds[i], set.atol[i]);
             let mut side = set.side[i];
-            if side != Side::Unknown && stays_clear(&self.samples, ng, m, i, side) {
+            if side != Side::Unknown && stays_clear(&self.samples, ng, m, i, side, atol) {
                 continue;
             }
             let mut found = None;
             for k in 1..=m {
                 let g_k = self.samples[k * ng + i];
-                let side_k = side_of(kind, g_k, side);
+                let side_k = side_of(kind, g_k, side, atol);
                 let g_prev = self.samples[(k - 1) * ng + i];
                 if triggers(kind, side, side_k) {
                     found = Some(Bracket {
@@ -236,36 +274,9 @@ impl Locator {
                     break;
                 }
                 if side_k == side && side != Side::Unknown {
-                    if let Some(t_v) = self.hidden_excursion(i, ng, k, kind, side) {
-                        eval(t_v, &mut self.scratch);
-                        self.stats.guard_evals += 1;
-                        let g_v = self.scratch[i];
-                        if !g_v.is_finite() {
-                            return Err(NonFiniteGuard {
-                                t: t_v,
-                                guard: i,
-                                value: g_v,
-                            });
-                        }
-                        let side_v = side_of(kind, g_v, side);
-                        if triggers(kind, side, side_v) {
-                            found = Some(Bracket {
-                                guard: i,
-                                lo: (self.taus[k - 1], g_prev),
-                                hi: (t_v, g_v),
-                                target: side_v,
-                                root: None,
-                            });
-                            break;
-                        }
-                        if side_v != side && triggers(kind, side_v, side_k) {
-                            found = Some(Bracket {
-                                guard: i,
-                                lo: (t_v, g_v),
-                                hi: (self.taus[k], g_k),
-                                target: side_k,
-                                root: None,
-                            });
+                    if let Some(t_v) = self.hidden_excursion(i, ng, k, kind, side, atol) {
+                        found = self.search_bump(i, kind, side, atol, k, t_v, &mut eval)?;
+                        if found.is_some() {
                             break;
                         }
                     }
@@ -294,7 +305,7 @@ impl Locator {
             if b.lo.0 > earliest + tol {
                 break;
             }
-            let t_i = self.refine(set.kinds[b.guard], b, tol, &mut eval)?;
+            let t_i = self.refine(set.kinds[b.guard], set.atol[b.guard], b, tol, &mut eval)?;
             earliest = earliest.min(t_i);
             b.root = Some(t_i);
         }
@@ -316,12 +327,13 @@ impl Locator {
 
     /// For guard `i` on the interval `[τ_{k−1}, τ_k]` where it stays on
     /// `side`: the vertex of the parabola through three consecutive samples,
-    /// if it lies inside the interval and on the other side of the boundary.
-    /// The samples are evenly spaced, so in units `u = (t − τ_a)/Δτ` the
-    /// parabola is `p(u) = y0 + d1·u + (d2/2)·u(u − 1)` with first and second
-    /// differences `d1`, `d2`; the curvature test comes before any division.
+    /// if it lies inside the interval, bends toward the boundary and comes
+    /// within [`NEAR`] of the samples' variation of it (or across it). The
+    /// samples are evenly spaced, so in units `u = (t − τ_a)/Δτ` the parabola
+    /// is `p(u) = y0 + d1·u + (d2/2)·u(u − 1)` with first and second
+    /// differences `d1`, `d2`; the cheap tests come before any division.
     #[inline]
-    fn hidden_excursion(&self, i: usize, ng: usize, k: usize, kind: GuardKind, side: Side) -> Option<f64> {
+    fn hidden_excursion(&self, i: usize, ng: usize, k: usize, kind: GuardKind, side: Side, atol: f64) -> Option<f64> {
         let m = self.taus.len() - 1;
         let a = if k >= 2 {
             k - 2
@@ -337,9 +349,16 @@ impl Locator {
         );
         let d1 = y1 - y0;
         let d2 = y2 - 2.0 * y1 + y0;
-        // On u ∈ [0, 2], |p(u) − y1| ≤ (|y2 − y0| + |d2|)/2: a guard farther
-        // from zero than that cannot reach it (the common case, no division).
-        if 2.0 * y1.abs() > (y2 - y0).abs() + d2.abs() {
+        // On u ∈ [0, 2], |p(u) − y1| ≤ (|y2 − y0| + |d2|)/2 =: spread/2. A
+        // guard farther from its boundary than (1/2 + NEAR)·spread can
+        // neither reach it nor come near (the common case, no division).
+        let spread = (y2 - y0).abs() + d2.abs();
+        let boundary = match (kind, side) {
+            (GuardKind::Crossing(_), Side::Low) => atol,
+            (GuardKind::Crossing(_), Side::High) => -atol,
+            _ => 0.0,
+        };
+        if (y1 - boundary).abs() > (0.5 + NEAR) * spread {
             return None;
         }
         // Only a parabola bending toward the boundary can cross it.
@@ -358,23 +377,139 @@ impl Locator {
             return None;
         }
         let p = y0 + d1 * u_v + 0.5 * d2 * u_v * (u_v - 1.0);
-        let crosses = match (kind, side) {
-            (GuardKind::JumpSet, Side::Low) => p >= 0.0,
-            (GuardKind::Crossing(_), Side::Low) => p > 0.0,
-            (GuardKind::Crossing(_), Side::High) => p < 0.0,
-            _ => false,
+        // How far the vertex stays short of the boundary (≤ 0: across it).
+        let short = match side {
+            Side::Low => boundary - p,
+            _ => p - boundary,
         };
         let dt = self.taus[a + 1] - self.taus[a];
-        crosses.then_some(self.taus[a] + u_v * dt)
+        (short <= NEAR * spread).then_some(self.taus[a] + u_v * dt)
+    }
+
+    /// Looks for a pair of crossings of guard `i` inside `[τ_{k−1}, τ_k]`,
+    /// where its samples stay on `side` but a local extremum comes near the
+    /// boundary, starting at the sample parabola's vertex `t_v`: successive
+    /// parabolic interpolation on the extremum (each step one guard
+    /// evaluation) until a value crosses — the bracket of the first
+    /// crossing is returned — or the extremum is located to [`BUMP_WIDTH`]
+    /// of the interval on the old side (no crossing), at most
+    /// [`BUMP_EVALUATIONS`] evaluations.
+    #[allow(clippy::too_many_arguments)]
+    fn search_bump<G>(
+        &mut self,
+        i: usize,
+        kind: GuardKind,
+        side: Side,
+        atol: f64,
+        k: usize,
+        t_v: f64,
+        eval: &mut G,
+    ) -> Result<Option<Bracket>, NonFiniteGuard>
+    where
+        G: FnMut(f64, &mut [f64]),
+    {
+        let ng = self.scratch.len(); // one slot per guard, sized by `search`
+        let start = (self.taus[k - 1], self.samples[(k - 1) * ng + i]);
+        let end = (self.taus[k], self.samples[k * ng + i]);
+        // Toward the boundary is "up" for Low, "down" for High.
+        let up = if side == Side::Low { 1.0 } else { -1.0 };
+        let (mut a, mut b) = (start, end);
+        let mut v: Option<(f64, f64)> = None;
+        let mut t = t_v;
+        let width = BUMP_WIDTH * (end.0 - start.0);
+        for _ in 0..BUMP_EVALUATIONS {
+            eval(t, &mut self.scratch);
+            self.stats.guard_evals += 1;
+            let g = self.scratch[i];
+            if !g.is_finite() {
+                return Err(NonFiniteGuard { t, guard: i, value: g });
+            }
+            let side_t = side_of(kind, g, side, atol);
+            if triggers(kind, side, side_t) {
+                // The first crossing lies between the last point before t
+                // on the old side and t.
+                let lo = [Some(a), v]
+                    .into_iter()
+                    .flatten()
+                    .filter(|p| p.0 < t)
+                    .fold(start, |x, p| if p.0 > x.0 { p } else { x });
+                return Ok(Some(Bracket {
+                    guard: i,
+                    lo,
+                    hi: (t, g),
+                    target: side_t,
+                    root: None,
+                }));
+            }
+            // Keep the extremum bracketed: (a, v, b) with v the point nearest
+            // the boundary.
+            match v {
+                None => v = Some((t, g)),
+                Some(vv) => {
+                    if up * g > up * vv.1 {
+                        if t < vv.0 {
+                            b = vv;
+                        } else {
+                            a = vv;
+                        }
+                        v = Some((t, g));
+                    } else if t < vv.0 {
+                        a = (t, g);
+                    } else {
+                        b = (t, g);
+                    }
+                }
+            }
+            let vv = v.unwrap_or((t, g));
+            // The extremum must lie between a and b for the parabola to
+            // point at it.
+            if !(up * vv.1 >= up * a.1 && up * vv.1 >= up * b.1) || b.0 - a.0 <= width {
+                return Ok(None);
+            }
+            let (x1, f1, x2, f2, x3, f3) = (a.0, a.1, vv.0, vv.1, b.0, b.1);
+            let num = (x2 - x1).powi(2) * (f2 - f3) - (x2 - x3).powi(2) * (f2 - f1);
+            let den = (x2 - x1) * (f2 - f3) - (x2 - x3) * (f2 - f1);
+            if den == 0.0 {
+                return Ok(None);
+            }
+            let u = x2 - 0.5 * num / den;
+            if !(u > a.0 && u < b.0) || (u - x2).abs() <= width {
+                return Ok(None);
+            }
+            t = u;
+        }
+        Ok(None)
     }
 
     /// Refines the bracket of `b` with [`root::refine`]; returns the far
     /// end, where the guard is on its target side.
-    fn refine<G>(&mut self, kind: GuardKind, b: &Bracket, tol: f64, eval: &mut G) -> Result<f64, NonFiniteGuard>
+    fn refine<G>(
+        &mut self,
+        kind: GuardKind,
+        atol: f64,
+        b: &Bracket,
+        tol: f64,
+        eval: &mut G,
+    ) -> Result<f64, NonFiniteGuard>
     where
         G: FnMut(f64, &mut [f64]),
     {
         let (i, target) = (b.guard, b.target);
+        // A crossing is located at the zero of g itself when the bracket's
+        // near end lies on the old side of zero (the usual case: the band
+        // then only decides *whether* the guard crossed, and biases no event
+        // time); at the band's edge only when g lingered inside the band
+        // past the near end.
+        let zero_old = match target {
+            Side::High => b.lo.1 <= 0.0,
+            Side::Low => b.lo.1 >= 0.0,
+            Side::Unknown => true,
+        };
+        let (band, edge) = match (kind, zero_old, target) {
+            (GuardKind::Crossing(_), false, Side::High) => (atol, atol),
+            (GuardKind::Crossing(_), false, _) => (atol, -atol),
+            _ => (0.0, 0.0),
+        };
         let scratch = &mut self.scratch;
         let probe = |t: f64| {
             eval(t, scratch);
@@ -383,36 +518,51 @@ impl Locator {
                 return Err(NonFiniteGuard { t, guard: i, value: g });
             }
             Ok(Probe {
-                on_target: side_of(kind, g, Side::Unknown) == target,
-                magnitude: g.abs(),
+                on_target: side_of(kind, g, Side::Unknown, band) == target,
+                magnitude: (g - edge).abs(),
             })
         };
-        let r = root::refine(probe, b.lo, b.hi, tol, self.max_iterations)?;
+        let (lo, hi) = ((b.lo.0, b.lo.1 - edge), (b.hi.0, b.hi.1 - edge));
+        let r = root::refine(probe, lo, hi, tol, self.max_iterations)?;
         self.stats.guard_evals += r.evaluations;
         self.stats.root_iterations += r.iterations;
         Ok(r.far)
     }
 }
 
-/// Whether guard `i`'s samples all lie on `side` farther from zero than any
-/// parabola through three of them can reach: then no interval of the step can
-/// hold an event or a hidden excursion. (Each parabola stays within
-/// `(|y2 − y0| + |d2|)/2 ≤ 1.5·range` of its middle sample.)
+/// Whether guard `i`'s samples all lie on `side` farther from its boundary
+/// than any parabola through three of them can come near it: then no
+/// interval of the step can hold an event or a hidden excursion. (Each
+/// parabola stays within `(|y2 − y0| + |d2|)/2 ≤ 1.5·range` of its middle
+/// sample.)
 #[inline]
-fn stays_clear(samples: &[f64], ng: usize, m: usize, i: usize, side: Side) -> bool {
+fn stays_clear(samples: &[f64], ng: usize, m: usize, i: usize, side: Side, atol: f64) -> bool {
     let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
     for k in 0..=m {
         let g = samples[k * ng + i];
         lo = lo.min(g);
         hi = hi.max(g);
     }
-    let reach = 1.5 * (hi - lo);
+    // Within (1/2 + NEAR)·spread of the middle sample, with spread ≤ 3·range.
+    let reach = (1.5 + 3.0 * NEAR) * (hi - lo);
     match side {
-        Side::Low => hi < -reach,
-        Side::High => lo > reach,
+        Side::Low => hi + reach < -atol,
+        Side::High => lo - reach > atol,
         Side::Unknown => false,
     }
 }
+
+/// A local extremum of a guard between samples is searched for when the
+/// sample parabola's vertex comes within this fraction of the samples'
+/// variation (`|y2 − y0| + |d2|`) of the boundary.
+pub const NEAR: f64 = 0.25;
+
+/// The bump search stops once the extremum is bracketed to this fraction of
+/// the sample interval.
+const BUMP_WIDTH: f64 = 1e-6;
+
+/// At most this many guard evaluations per bump search.
+const BUMP_EVALUATIONS: usize = 12;
 
 /// A guard's earliest interval of change: `(t, g)` at both ends, the old
 /// side at `lo`, `target` at `hi`.

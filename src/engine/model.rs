@@ -35,19 +35,27 @@ pub enum GuardKind {
     /// flow, located as the first time `g` enters it.
     JumpSet,
     /// An edge-triggered crossing of `g = 0`. The domain test looks at the
-    /// side of the boundary `g` is on (`g < 0` or `g > 0`); an exact zero
-    /// keeps the side last seen, so a guard that starts at zero (at `t0` or
-    /// after a jump) or touches zero without crossing fires nothing.
+    /// side of the boundary `g` is on (`g < −atol` or `g > atol`, with the
+    /// guard's zero band `atol`); a value within the band keeps the side
+    /// last seen, so a guard that touches zero without crossing fires
+    /// nothing. At the start of each flow segment (at `t0` and after every
+    /// jump) a guard on its surface — within the band, or as close to zero
+    /// as event location can resolve, as a guard that just fired is — takes
+    /// the side it moves to, so it cannot fire again on its own rounding
+    /// residue.
     Crossing(Direction),
 }
 
 /// One guard of a mode.
-#[derive(Debug, Clone, PartialEq, Eq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Guard {
     /// A name for event logs and error messages.
     pub name: Cow<'static, str>,
     /// How it triggers.
     pub kind: GuardKind,
+    /// The zero band of a crossing: values with `|g| ≤ atol` count as zero.
+    /// `None`: the run's `events.guard_atol`.
+    pub atol: Option<f64>,
 }
 
 impl Guard {
@@ -56,6 +64,7 @@ impl Guard {
         Guard {
             name: name.into(),
             kind: GuardKind::JumpSet,
+            atol: None,
         }
     }
 
@@ -64,7 +73,15 @@ impl Guard {
         Guard {
             name: name.into(),
             kind: GuardKind::Crossing(direction),
+            atol: None,
         }
+    }
+
+    /// The same guard with its own zero band `atol ≥ 0` (for a guard in
+    /// units other than the state's).
+    pub fn with_atol(mut self, atol: f64) -> Self {
+        self.atol = Some(atol);
+        self
     }
 }
 
@@ -95,15 +112,18 @@ pub trait HybridModel {
     /// many times per step: it should not allocate.
     fn flow(&self, mode: &Self::Mode, t: f64, y: &[f64], dy: &mut [f64]);
 
-    /// Replaces the contents of `guards` with the guards of `mode`. Called
-    /// once each time a mode is entered. Default: no guards.
+    /// Pushes the guards of `mode` onto `guards`, which the engine has
+    /// cleared. Called once each time a mode is entered. Default: no guards.
     fn guards(&self, mode: &Self::Mode, guards: &mut Vec<Guard>) {
-        let _ = mode;
-        guards.clear();
+        let _ = (mode, guards);
     }
 
     /// Writes the value of each guard of `mode` at `(t, y)` into `g`, in the
-    /// order of [`HybridModel::guards`]. Default: nothing (no guards).
+    /// order of [`HybridModel::guards`]; every slot must be written. A model
+    /// with guards must implement it: the default writes nothing, and the
+    /// engine stops the run with
+    /// [`crate::engine::trace::SimError::GuardNotWritten`] at the first mode
+    /// whose guard values it leaves unwritten.
     fn eval_guards(&self, mode: &Self::Mode, t: f64, y: &[f64], g: &mut [f64]) {
         let _ = (mode, t, y, g);
     }
@@ -148,6 +168,22 @@ pub trait HybridModel {
     ) -> Result<(), String> {
         let _ = (from, to, cause, t, y);
         Ok(())
+    }
+
+    /// Whether the jump `from → to` at `t` ends the run: `Some(name)` stops
+    /// it right after the jump with [`crate::engine::trace::Outcome::Stopped`]
+    /// naming `name` (SciPy's `terminal=True`, DifferentialEquations.jl's
+    /// `terminate!`). Default: never.
+    fn terminal(&self, from: &Self::Mode, to: &Self::Mode, cause: Cause<'_>, t: f64) -> Option<Cow<'static, str>> {
+        let _ = (from, to, cause, t);
+        None
+    }
+
+    /// The name of state component `i`, for error messages. Default: none
+    /// (messages say "component i").
+    fn component_name(&self, i: usize) -> Option<Cow<'_, str>> {
+        let _ = i;
+        None
     }
 
     /// An optional model-level label for the jump `from → to` at `t` (such

@@ -141,6 +141,13 @@ pub struct EventOptions {
     pub zeno_min_intervals: usize,
     /// Iteration limit of the root refinement of one guard (default 200).
     pub max_root_iterations: usize,
+    /// The zero band of crossing guards: values with `|g| ≤ guard_atol`
+    /// count as zero and keep their side (default: the solver's largest
+    /// `atol`). The integrator controls a component near zero to about its
+    /// `atol`, so a guard that reads a state at rest sees dense-output noise
+    /// of that order; the band keeps it from firing. A guard in other units
+    /// sets its own band (`Guard::with_atol`, `guard_atol` on a JSON edge).
+    pub guard_atol: Option<f64>,
 }
 
 impl Default for EventOptions {
@@ -152,6 +159,7 @@ impl Default for EventOptions {
             zeno_shrink: 1e-6,
             zeno_min_intervals: 5,
             max_root_iterations: 200,
+            guard_atol: None,
         }
     }
 }
@@ -186,6 +194,15 @@ impl EventOptions {
                 expected: "at least 2",
                 value: self.zeno_min_intervals as f64,
             });
+        }
+        if let Some(a) = self.guard_atol {
+            if !(a.is_finite() && a >= 0.0) {
+                return Err(OptionsError::Invalid {
+                    field: "guard_atol",
+                    expected: "a finite number ≥ 0",
+                    value: a,
+                });
+            }
         }
         if self.max_root_iterations < 10 {
             return Err(OptionsError::Invalid {

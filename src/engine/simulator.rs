@@ -9,8 +9,9 @@
 use crate::engine::locator::{GuardSet, Locator, Search};
 use crate::engine::model::{Cause, Guard, HybridModel};
 use crate::engine::options::{OptionsError, SimOptions};
-use crate::engine::root::TIME_RESOLUTION;
+use crate::engine::root::{time_tolerance, TIME_RESOLUTION};
 use crate::engine::stepper::Dopri5;
+use crate::engine::stepper::StepError;
 use crate::engine::trace::{EventKind, EventRecord, Outcome, SampleKind, SimError, Stats, Trace, Trajectory};
 use std::time::Instant;
 use thiserror::Error;
@@ -97,6 +98,11 @@ pub fn simulate<M: HybridModel>(
         t_end,
         j: 0,
         y_dense: vec![0.0; dim],
+        g_ahead: Vec::new(),
+        guard_atol: options
+            .events
+            .guard_atol
+            .unwrap_or_else(|| step.atol.expand(dim).into_iter().fold(0.0, f64::max)),
         time_event: None,
         trajectory: Trajectory::new(dim),
         events: Vec::new(),
@@ -108,11 +114,18 @@ pub fn simulate<M: HybridModel>(
     Ok(run.run())
 }
 
-/// The current jump instant and the jumps made at it.
+/// The current jump instant and the jumps made at it. `last` is the time of
+/// the latest of them: jumps within the event-time resolution of the
+/// previous one belong to the same instant, so a cascade of jumps that
+/// creeps forward by rounding is still one instant.
 struct JumpInstant {
-    t: f64,
+    last: f64,
     jumps: u64,
 }
+
+/// The mark of a guard slot that `eval_guards` has not written: a quiet NaN
+/// with a payload no arithmetic produces.
+const UNWRITTEN: f64 = f64::from_bits(0x7ff8_dead_beef_0001);
 
 /// Intervals between successive jump instants, for the Zeno test.
 #[derive(Default)]
@@ -139,6 +152,10 @@ struct Run<'a, M: HybridModel> {
     /// Scratch for dense-output evaluations. The state itself has one
     /// owner, the stepper.
     y_dense: Vec<f64>,
+    /// Scratch: guard values a small step ahead, for orienting crossings.
+    g_ahead: Vec<f64>,
+    /// The zero band of crossing guards that set none of their own.
+    guard_atol: f64,
     time_event: Option<f64>,
     trajectory: Trajectory,
     events: Vec<EventRecord<M::Mode>>,
@@ -151,6 +168,27 @@ struct Run<'a, M: HybridModel> {
 impl<'a, M: HybridModel> Run<'a, M> {
     fn t(&self) -> f64 {
         self.stepper.t()
+    }
+
+    /// A step failure as the simulation error, with the component's name
+    /// and the mode.
+    fn step_failure(&self, e: StepError) -> SimError {
+        let (t, what, component) = match e {
+            StepError::NonFiniteState { t, component } => (t, "state", component),
+            StepError::NonFiniteDerivative { t, component } => (t, "derivative", component),
+            other => return SimError::Step(other),
+        };
+        let variable = self
+            .model
+            .component_name(component)
+            .map_or_else(|| format!("component {component}"), |n| n.into_owned());
+        SimError::NonFinite {
+            t,
+            what,
+            component,
+            variable,
+            mode: format!("{:?}", self.mode),
+        }
     }
 
     /// The outcome of an error at the current point.
@@ -207,7 +245,7 @@ impl<'a, M: HybridModel> Run<'a, M> {
             let mut rhs = |t: f64, y: &[f64], dy: &mut [f64]| model.flow(mode, t, y, dy);
             let step = match self.stepper.step(&mut rhs, t_stop) {
                 Ok(step) => step,
-                Err(e) => return Err(self.fail(e.into())),
+                Err(e) => return Err(self.fail(self.step_failure(e))),
             };
             let search = match self.stepper.dense() {
                 Some(dense) if !self.set.is_empty() => {
@@ -228,6 +266,7 @@ impl<'a, M: HybridModel> Run<'a, M> {
                         t: bad.t,
                         guard,
                         value: bad.value,
+                        mode: format!("{:?}", self.mode),
                     }));
                 }
                 Ok(Search::Event { t: t_event, guards }) => {
@@ -254,35 +293,77 @@ impl<'a, M: HybridModel> Run<'a, M> {
         Ok(())
     }
 
-    /// Restarts the stepper at the current point in the current mode.
+    /// Restarts the stepper at the current point in the current mode, and
+    /// orients the crossing guards that start on their surface.
     fn resume(&mut self) -> Result<(), Outcome<M::Mode>> {
         let model = self.model;
         let mode = &self.mode;
         let mut rhs = |t: f64, y: &[f64], dy: &mut [f64]| model.flow(mode, t, y, dy);
-        match self.stepper.resume(&mut rhs) {
-            Ok(()) => Ok(()),
-            Err(e) => Err(self.fail(e.into())),
+        if let Err(e) = self.stepper.resume(&mut rhs) {
+            return Err(self.fail(self.step_failure(e)));
         }
+        if self.set.any_crossing() {
+            self.orient();
+        }
+        Ok(())
+    }
+
+    /// [`GuardSet::orient`] with the slopes `dg/dt` at the current point, by
+    /// a forward difference along the flow over `δ = √ε·max(|t|, h)`: one
+    /// guard evaluation per segment start.
+    fn orient(&mut self) {
+        let t = self.t();
+        let h = self.stepper.h().unwrap_or(0.0).abs();
+        let delta = f64::EPSILON.sqrt() * t.abs().max(h).max(f64::MIN_POSITIVE);
+        let y = self.stepper.y();
+        let dy = self.stepper.dy();
+        for i in 0..y.len() {
+            self.y_dense[i] = y[i] + delta * dy[i];
+        }
+        self.g_ahead.resize(self.set.len(), 0.0);
+        self.model
+            .eval_guards(&self.mode, t + delta, &self.y_dense, &mut self.g_ahead);
+        self.entry_guard_evals += 1;
+        for (ahead, &now) in self.g_ahead.iter_mut().zip(&self.set.value) {
+            *ahead = (*ahead - now) / delta;
+        }
+        let resolution = time_tolerance(t, t + h);
+        self.set.orient(&self.g_ahead, resolution);
     }
 
     /// Reads the guards and the time event of the current mode at the
     /// current point.
     fn enter_mode(&mut self) -> Result<(), Outcome<M::Mode>> {
         let t = self.t();
+        self.guards.clear();
         self.model.guards(&self.mode, &mut self.guards);
         self.set.kinds.clear();
         self.set.kinds.extend(self.guards.iter().map(|g| g.kind));
+        self.set.atol.clear();
+        let default_atol = self.guard_atol;
+        self.set
+            .atol
+            .extend(self.guards.iter().map(|g| g.atol.unwrap_or(default_atol)));
         self.set.value.clear();
-        self.set.value.resize(self.guards.len(), 0.0);
+        // A NaN with its own payload marks the slots eval_guards must write.
+        self.set.value.resize(self.guards.len(), UNWRITTEN);
         if !self.guards.is_empty() {
             self.model
                 .eval_guards(&self.mode, t, self.stepper.y(), &mut self.set.value);
             self.entry_guard_evals += 1;
+            if let Some(i) = self.set.value.iter().position(|g| g.to_bits() == UNWRITTEN.to_bits()) {
+                return Err(self.fail(SimError::GuardNotWritten {
+                    t,
+                    guard: self.guards[i].name.to_string(),
+                    mode: format!("{:?}", self.mode),
+                }));
+            }
             if let Some(i) = self.set.value.iter().position(|g| !g.is_finite()) {
                 return Err(self.fail(SimError::NonFiniteGuard {
                     t,
                     guard: self.guards[i].name.to_string(),
                     value: self.set.value[i],
+                    mode: format!("{:?}", self.mode),
                 }));
             }
         }
@@ -321,8 +402,10 @@ impl<'a, M: HybridModel> Run<'a, M> {
             Cause::TimeEvent => Vec::new(),
         };
         // Chattering: count jumps at this instant before making another.
+        let h = self.stepper.h().unwrap_or(0.0).abs();
         match &mut self.instant {
-            Some(instant) if instant.t == t || (t - instant.t).abs() <= TIME_RESOLUTION * t.abs() => {
+            Some(instant) if (t - instant.last).abs() <= TIME_RESOLUTION * (t.abs() + h) => {
+                instant.last = t;
                 if instant.jumps >= self.options.events.max_jumps_per_instant {
                     let jumps = instant.jumps;
                     let message = format!(
@@ -345,7 +428,7 @@ impl<'a, M: HybridModel> Run<'a, M> {
                 instant.jumps += 1;
             }
             _ => {
-                self.instant = Some(JumpInstant { t, jumps: 1 });
+                self.instant = Some(JumpInstant { last: t, jumps: 1 });
                 if let Some(stop) = self.zeno_check() {
                     return Err(stop);
                 }
@@ -383,7 +466,15 @@ impl<'a, M: HybridModel> Run<'a, M> {
             y_plus,
         });
         self.j += 1;
+        let terminal = self.model.terminal(&self.mode, &to, cause, t);
         self.mode = to;
+        if let Some(by) = terminal {
+            return Err(Outcome::Stopped {
+                t,
+                message: format!("stopped by the terminal jump `{by}` at t = {t}"),
+                by: by.into_owned(),
+            });
+        }
         self.enter_mode()
     }
 

@@ -260,15 +260,11 @@ impl Dopri5 {
             self.resume(rhs)?;
         }
         let mut h_prop = self.h.unwrap_or(1e-6).min(self.h_max);
-        let mut bad_component: Option<usize> = None;
         loop {
             let t = self.t;
             let h_min = 16.0 * f64::EPSILON * t.abs().max(t_stop.abs());
             if h_prop < h_min || h_prop == 0.0 {
-                return Err(match bad_component {
-                    Some(component) => StepError::NonFiniteDerivative { t, component },
-                    None => StepError::StepSizeTooSmall { t, h: h_prop },
-                });
+                return Err(StepError::StepSizeTooSmall { t, h: h_prop });
             }
             if self.steps_attempted >= self.max_steps {
                 return Err(StepError::StepLimit {
@@ -282,6 +278,15 @@ impl Dopri5 {
             let h = if clipped { t_stop - t } else { h_prop };
             let t_new = if clipped { t_stop } else { t + h };
             let err = self.attempt(rhs, t, h, t_new);
+            if !err.is_finite() {
+                // A non-finite stage is a property of the model there (a
+                // square root of a negative number, a logarithm past its
+                // domain), not of the step size: stop at once and say where,
+                // rather than shrink the step until a limit hides the cause.
+                if let Some(e) = self.non_finite_stage(t, h, t_new) {
+                    return Err(e);
+                }
+            }
             let mut h_new = h;
             if err.is_finite() && self.controller.accept(err, h, &mut h_new) {
                 if let Some(component) = first_non_finite(&self.y_stage) {
@@ -305,15 +310,24 @@ impl Dopri5 {
             }
             self.stats.steps_rejected += 1;
             if !err.is_finite() {
-                bad_component = self.k[1..].iter().find_map(|k| first_non_finite(k));
-                // The controller saw no usable error: shrink hard.
+                // Finite stages with an overflowing error norm: shrink hard.
                 h_new = 0.1 * h;
-            } else {
-                bad_component = None;
             }
             h_prop = h_new;
             self.h = Some(h_new);
         }
+    }
+
+    /// The first non-finite stage derivative (at its stage time) or new
+    /// state of the trial step `t → t_new` just attempted.
+    fn non_finite_stage(&self, t: f64, h: f64, t_new: f64) -> Option<StepError> {
+        for s in 1..STAGES {
+            if let Some(component) = first_non_finite(&self.k[s]) {
+                let t_s = if s == STAGES - 1 { t_new } else { t + C[s] * h };
+                return Some(StepError::NonFiniteDerivative { t: t_s, component });
+            }
+        }
+        first_non_finite(&self.y_stage).map(|component| StepError::NonFiniteState { t: t_new, component })
     }
 
     /// Computes stages 2..7 for a step of size `h` and returns the error

@@ -171,8 +171,23 @@ pub enum SimError {
     /// The stepper failed.
     #[error(transparent)]
     Step(#[from] StepError),
+    /// A state component or its derivative became non-finite: at once, in
+    /// any stage of a trial step, without shrinking the step first.
+    #[error("non-finite {what} of `{variable}` at t = {t} in mode {mode}")]
+    NonFinite {
+        /// Time (of the stage where it appeared).
+        t: f64,
+        /// `state` or `derivative`.
+        what: &'static str,
+        /// Index of the component.
+        component: usize,
+        /// Its name (the model's, else `component i`).
+        variable: String,
+        /// The mode, as the model prints it.
+        mode: String,
+    },
     /// A guard returned a non-finite value.
-    #[error("guard `{guard}` is not finite ({value}) at t = {t}")]
+    #[error("guard `{guard}` is not finite ({value}) at t = {t} in mode {mode}")]
     NonFiniteGuard {
         /// Time.
         t: f64,
@@ -180,6 +195,18 @@ pub enum SimError {
         guard: String,
         /// The value.
         value: f64,
+        /// The mode, as the model prints it.
+        mode: String,
+    },
+    /// The model lists a guard that its `eval_guards` does not write.
+    #[error("guard `{guard}` of mode {mode} was not written by eval_guards at t = {t}: a model with guards must implement eval_guards and write every guard")]
+    GuardNotWritten {
+        /// Time.
+        t: f64,
+        /// Guard name.
+        guard: String,
+        /// The mode, as the model prints it.
+        mode: String,
     },
     /// A jump produced a non-finite state.
     #[error("the jump at t = {t} produced a non-finite state component {component}")]
@@ -250,6 +277,15 @@ pub enum Outcome<M> {
         /// Human-readable summary.
         message: String,
     },
+    /// A terminal jump ended the run (exit code 0, like `completed`).
+    Stopped {
+        /// Time of the terminal jump.
+        t: f64,
+        /// What ended it (for an automaton, the edge's name).
+        by: String,
+        /// Human-readable summary.
+        message: String,
+    },
     /// The run failed.
     Error {
         /// Time reached.
@@ -262,12 +298,14 @@ pub enum Outcome<M> {
 }
 
 impl<M> Outcome<M> {
-    /// Short status word: `completed`, `zeno`, `chattering` or `error`.
+    /// Short status word: `completed`, `stopped`, `zeno`, `chattering` or
+    /// `error`.
     pub fn status(&self) -> &'static str {
         match self {
             Outcome::Completed { .. } => "completed",
             Outcome::Zeno { .. } => "zeno",
             Outcome::Chattering { .. } => "chattering",
+            Outcome::Stopped { .. } => "stopped",
             Outcome::Error { .. } => "error",
         }
     }
@@ -339,6 +377,7 @@ impl<M> Trace<M> {
                 jumps,
                 message,
             },
+            Outcome::Stopped { t, by, message } => Outcome::Stopped { t, by, message },
             Outcome::Error { t, error, message } => Outcome::Error { t, error, message },
         };
         Trace {

@@ -135,14 +135,14 @@ impl EventEntry {
     }
 }
 
-/// The process exit code for an outcome: 0 completed, 3 Zeno or
-/// chattering, 4 a simulation error. (1 and 2, output and input errors, are
+/// The process exit code for an outcome: 0 completed or stopped by a
+/// terminal jump, 3 Zeno or chattering, 4 a simulation error. (1 and 2, output and input errors, are
 /// the command's own.)
 pub fn exit_code<M>(outcome: &Outcome<M>) -> u8 {
     match outcome {
-        Outcome::Completed { .. } => 0,
+        Outcome::Completed { .. } | Outcome::Stopped { .. } => 0,
         Outcome::Zeno { .. } | Outcome::Chattering { .. } => 3,
-        Outcome::Error { .. } => 4,
+        _ => 4,
     }
 }
 
@@ -242,9 +242,10 @@ fn human(scenario: &Scenario, trace: &Trace<Value>, names: &[String]) -> String 
     let _ = writeln!(s, "{} ({})", scenario.model_name, scenario.file.display());
     let _ = match &trace.outcome {
         Outcome::Completed { t } => writeln!(s, "  outcome: completed at t = {t}"),
-        Outcome::Zeno { message, .. } | Outcome::Chattering { message, .. } | Outcome::Error { message, .. } => {
-            writeln!(s, "  outcome: {}: {message}", trace.outcome.status())
-        }
+        Outcome::Zeno { message, .. }
+        | Outcome::Chattering { message, .. }
+        | Outcome::Stopped { message, .. }
+        | Outcome::Error { message, .. } => writeln!(s, "  outcome: {}: {message}", trace.outcome.status()),
     };
     let n = trace.events.len();
     let _ = writeln!(s, "  events: {n}");

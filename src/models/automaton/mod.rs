@@ -11,6 +11,7 @@ pub mod scenario;
 pub mod spec;
 
 use crate::engine::model::{Cause, Guard, GuardKind, HybridModel};
+use crate::engine::root::TIME_RESOLUTION;
 use expr::Expr;
 use serde::{Serialize, Serializer};
 use std::borrow::Cow;
@@ -37,12 +38,15 @@ pub struct Edge {
     pub to: usize,
     /// The guard expression and its kind, for a state event.
     pub guard: Option<(Expr, GuardKind)>,
-    /// The timing, for a time event.
+    /// The timing, for a time event; with a guard, the delay after which
+    /// the guard is a condition that may fire (a guarded timer).
     pub timing: Option<Timing>,
     /// Reset assignments `(variable, expression)`, evaluated on `y(t⁻)`.
     pub reset: Vec<(usize, Expr)>,
     /// Higher fires first among edges enabled at one instant.
     pub priority: i64,
+    /// Taking it ends the run.
+    pub terminal: bool,
 }
 
 /// A compiled mode.
@@ -111,6 +115,10 @@ impl Automaton {
     }
 
     fn instant(&self, mode: &AutomatonMode, edge: usize) -> f64 {
+        if self.edges[edge].guard.is_some() {
+            // A guarded timer fires through its guard, not as a time event.
+            return f64::INFINITY;
+        }
         match self.edges[edge].timing {
             Some(Timing::After(d)) => mode.entered + d,
             Some(Timing::Every(p)) => mode.entered + (mode.ticks + 1) as f64 * p,
@@ -118,21 +126,34 @@ impl Automaton {
         }
     }
 
-    /// The edge to take among `candidates`: highest priority, then first.
+    /// The edge to take among `candidates`: highest priority, then the one
+    /// listed first in the document.
     fn pick(&self, candidates: impl Iterator<Item = usize>) -> Option<usize> {
         candidates.fold(None, |best: Option<usize>, e| match best {
-            Some(b) if self.edges[b].priority >= self.edges[e].priority => Some(b),
+            Some(b)
+                if (self.edges[b].priority, std::cmp::Reverse(b)) >= (self.edges[e].priority, std::cmp::Reverse(e)) =>
+            {
+                Some(b)
+            }
             _ => Some(e),
         })
     }
 
-    /// The edge that a jump with `cause` at `t` takes from `mode`.
+    /// The edge that a jump with `cause` at `t` takes from `mode`: among
+    /// every edge enabled at this instant — the guards that fired and the
+    /// time edges that are due, whatever the engine's cause — the one of
+    /// highest priority, ties to the one listed first.
     fn chosen(&self, mode: &AutomatonMode, cause: Cause<'_>, t: f64) -> Option<usize> {
         let m = &self.modes[mode.index];
-        match cause {
-            Cause::Guards(fired) => self.pick(fired.iter().map(|&i| m.guarded[i])),
-            Cause::TimeEvent => self.pick(m.timed.iter().copied().filter(|&e| self.instant(mode, e) <= t)),
-        }
+        let fired: &[usize] = match cause {
+            Cause::Guards(fired) => fired,
+            Cause::TimeEvent => &[],
+        };
+        // Time events are hit bit for bit; a state event at the same instant
+        // is located to the event-time resolution, so "due" allows for it.
+        let due_by = t + TIME_RESOLUTION * t.abs();
+        let timed = m.timed.iter().copied().filter(|&e| self.instant(mode, e) <= due_by);
+        self.pick(fired.iter().map(|&i| m.guarded[i]).chain(timed))
     }
 
     fn take(&self, mode: &AutomatonMode, edge: usize, t: f64, y: &mut [f64]) -> AutomatonMode {
@@ -167,13 +188,18 @@ impl HybridModel for Automaton {
     }
 
     fn guards(&self, mode: &AutomatonMode, guards: &mut Vec<Guard>) {
-        guards.clone_from(&self.modes[mode.index].guards);
+        guards.extend_from_slice(&self.modes[mode.index].guards);
     }
 
     fn eval_guards(&self, mode: &AutomatonMode, t: f64, y: &[f64], g: &mut [f64]) {
         for (gi, &e) in g.iter_mut().zip(&self.modes[mode.index].guarded) {
-            if let Some((ex, _)) = &self.edges[e].guard {
-                *gi = ex.eval(t, y);
+            let edge = &self.edges[e];
+            if let Some((ex, _)) = &edge.guard {
+                *gi = match edge.timing {
+                    // A guarded timer: the jump set {g ≥ 0 and t ≥ deadline}.
+                    Some(Timing::After(d)) => ex.eval(t, y).min(t - (mode.entered + d)),
+                    _ => ex.eval(t, y),
+                };
             }
         }
     }
@@ -189,6 +215,22 @@ impl HybridModel for Automaton {
             // Unreachable by the engine's contract; staying put is harmless.
             None => mode.clone(),
         }
+    }
+
+    fn terminal(
+        &self,
+        from: &AutomatonMode,
+        _to: &AutomatonMode,
+        cause: Cause<'_>,
+        t: f64,
+    ) -> Option<Cow<'static, str>> {
+        let edge = self.chosen(from, cause, t)?;
+        let e = &self.edges[edge];
+        e.terminal.then(|| Cow::Owned(e.name.clone()))
+    }
+
+    fn component_name(&self, i: usize) -> Option<Cow<'_, str>> {
+        self.variables.get(i).map(|n| Cow::Borrowed(n.as_str()))
     }
 
     fn label(&self, from: &AutomatonMode, _to: &AutomatonMode, cause: Cause<'_>, t: f64) -> Option<Cow<'static, str>> {

@@ -9,6 +9,12 @@ use serde::Deserialize;
 use std::collections::{BTreeMap, HashMap};
 use std::sync::Arc;
 
+/// The identifiers in an expression's text (for messages about names).
+fn names_in(text: &str) -> impl Iterator<Item = &str> {
+    text.split(|c: char| !(c.is_alphanumeric() || c == '_'))
+        .filter(|w| w.chars().next().is_some_and(|c| c.is_alphabetic() || c == '_'))
+}
+
 /// The fields of a `"model": "automaton"` scenario.
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -90,6 +96,12 @@ pub struct EdgeSpec {
     /// Higher fires first when several edges are enabled at once (default 0).
     #[serde(default)]
     pub priority: i64,
+    /// Ends the run right after this edge is taken (outcome `stopped`).
+    #[serde(default)]
+    pub terminal: bool,
+    /// The guard's own zero band (default: `events.guard_atol`).
+    #[serde(default)]
+    pub guard_atol: Option<f64>,
 }
 
 pub use crate::models::registry::FieldError;
@@ -240,18 +252,46 @@ impl AutomatonFields {
                 .name
                 .clone()
                 .unwrap_or_else(|| format!("{}->{}", spec.from, spec.to));
-            let triggers = [spec.guard.is_some(), spec.after.is_some(), spec.every.is_some()];
-            if triggers.iter().filter(|&&b| b).count() != 1 {
-                return Err(FieldError::new(
-                    field("guard"),
-                    "each edge needs exactly one of `guard`, `after` and `every`",
-                ));
+            // One trigger: a guard, a timer (`after` or `every`), or a
+            // guarded timer (`after` and a jump-set `guard`: Stateflow's
+            // `after(d) && cond`).
+            match (spec.guard.is_some(), spec.after.is_some(), spec.every.is_some()) {
+                (_, true, true) => {
+                    return Err(FieldError::new(field("every"), "give `after` or `every`, not both"));
+                }
+                (true, false, true) => {
+                    return Err(FieldError::new(
+                        field("every"),
+                        "`every` cannot be combined with a `guard` (`after` can)",
+                    ));
+                }
+                (false, false, false) => {
+                    return Err(FieldError::new(
+                        field("guard"),
+                        "each edge needs a `guard`, an `after` or an `every` (or a `guard` with an `after`)",
+                    ));
+                }
+                _ => {}
             }
             if spec.kind.is_some() && spec.guard.is_none() {
                 return Err(FieldError::new(
                     field("kind"),
                     "`kind` applies only to an edge with a `guard`",
                 ));
+            }
+            if spec.guard_atol.is_some() && spec.guard.is_none() {
+                return Err(FieldError::new(
+                    field("guard_atol"),
+                    "`guard_atol` applies only to an edge with a `guard`",
+                ));
+            }
+            if let Some(a) = spec.guard_atol {
+                if !(a.is_finite() && a >= 0.0) {
+                    return Err(FieldError::new(
+                        field("guard_atol"),
+                        format!("must be a finite number ≥ 0, found {a}"),
+                    ));
+                }
             }
             let guard = match &spec.guard {
                 Some(text) => {
@@ -261,25 +301,39 @@ impl AutomatonFields {
                         KindName::Falling => GuardKind::Crossing(Direction::Falling),
                         KindName::Either => GuardKind::Crossing(Direction::Either),
                     };
+                    if spec.after.is_some() && kind != GuardKind::JumpSet {
+                        return Err(FieldError::new(
+                            field("kind"),
+                            "a guard combined with `after` is a condition: its kind must be `jump_set`",
+                        ));
+                    }
                     Some((compile(text, &scope, field("guard"))?, kind))
                 }
                 None => None,
             };
-            let constant = |text: &str, f: &str| -> Result<f64, FieldError> {
+            let constant = |text: &str, f: &str, allow_zero: bool| -> Result<f64, FieldError> {
+                if let Some(var) = names_in(text).find(|n| variables.contains_key(n)) {
+                    return Err(FieldError::new(
+                        field(f),
+                        format!("`{f}` takes parameters only, and `{var}` is a variable: the instant must be known on entry into the mode"),
+                    ));
+                }
                 let ex = compile(text, &constants, field(f))?;
                 let v = ex.eval(0.0, &[]);
-                if v.is_finite() && v > 0.0 {
+                let ok = v.is_finite() && (v > 0.0 || (allow_zero && v == 0.0));
+                if ok {
                     Ok(v)
                 } else {
+                    let bound = if allow_zero { "≥ 0" } else { "> 0" };
                     Err(FieldError::new(
                         field(f),
-                        format!("must evaluate to a finite number > 0, found {v} from `{text}`"),
+                        format!("must evaluate to a finite number {bound}, found {v} from `{text}`"),
                     ))
                 }
             };
             let timing = match (&spec.after, &spec.every) {
-                (Some(a), _) => Some(Timing::After(constant(a, "after")?)),
-                (_, Some(e)) => Some(Timing::Every(constant(e, "every")?)),
+                (Some(a), _) => Some(Timing::After(constant(a, "after", true)?)),
+                (_, Some(e)) => Some(Timing::Every(constant(e, "every", false)?)),
                 _ => None,
             };
             let mut reset = Vec::with_capacity(spec.reset.len());
@@ -297,6 +351,7 @@ impl AutomatonFields {
                 modes[from].guards.push(Guard {
                     name: name.clone().into(),
                     kind: *kind,
+                    atol: spec.guard_atol,
                 });
             } else {
                 modes[from].timed.push(k);
@@ -309,6 +364,7 @@ impl AutomatonFields {
                 timing,
                 reset,
                 priority: spec.priority,
+                terminal: spec.terminal,
             });
         }
         let initial = *mode_index.get(self.initial_mode.as_str()).ok_or_else(|| {
