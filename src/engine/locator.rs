@@ -112,9 +112,9 @@ impl GuardSet {
     /// the first value off the surface sets it without an event). Other
     /// guards keep the side of their value.
     pub fn orient(&mut self, slope: &[f64], resolution: f64) {
-        for i in 0..self.kinds.len() {
+        for (i, &d) in slope.iter().enumerate().take(self.kinds.len()) {
             if let GuardKind::Crossing(_) = self.kinds[i] {
-                let (g, d) = (self.value[i], slope[i]);
+                let g = self.value[i];
                 if g.abs() <= self.atol[i] + 2.0 * d.abs() * resolution {
                     self.side[i] = if d > 0.0 {
                         Side::High

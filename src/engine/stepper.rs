@@ -321,8 +321,8 @@ impl Dopri5 {
     /// The first non-finite stage derivative (at its stage time) or new
     /// state of the trial step `t → t_new` just attempted.
     fn non_finite_stage(&self, t: f64, h: f64, t_new: f64) -> Option<StepError> {
-        for s in 1..STAGES {
-            if let Some(component) = first_non_finite(&self.k[s]) {
+        for (s, k) in self.k.iter().enumerate().skip(1) {
+            if let Some(component) = first_non_finite(k) {
                 let t_s = if s == STAGES - 1 { t_new } else { t + C[s] * h };
                 return Some(StepError::NonFiniteDerivative { t: t_s, component });
             }
