@@ -94,11 +94,26 @@ fn fig4(
     ExitCode::from(worst as u8)
 }
 
+/// With `--json`, a file that cannot run still gives one JSON document on
+/// stdout: `{"outcome": {"status": "invalid", "errors": [...]}}`.
+fn print_invalid(errors: Vec<serde_json::Value>) {
+    let doc = serde_json::json!({"outcome": {"status": "invalid", "errors": errors}});
+    println!("{}", serde_json::to_string_pretty(&doc).unwrap_or_default());
+}
+
 fn run(path: &std::path::Path, out: Option<&std::path::Path>, json: bool) -> ExitCode {
     let scenario = match scenario::load(path) {
         Ok(s) => s,
         Err(e) => {
             eprintln!("error: {e}");
+            if json {
+                let file = e.file.display().to_string();
+                print_invalid(
+                    e.errors()
+                        .map(|(field, kind)| serde_json::json!({"file": file, "field": field, "message": kind.to_string()}))
+                        .collect(),
+                );
+            }
             return ExitCode::from(2);
         }
     };
@@ -106,6 +121,12 @@ fn run(path: &std::path::Path, out: Option<&std::path::Path>, json: bool) -> Exi
         Ok(r) => r,
         Err(e) => {
             eprintln!("error: {}: {e}", path.display());
+            if json {
+                let file = path.display().to_string();
+                print_invalid(vec![
+                    serde_json::json!({"file": file, "field": null, "message": e.to_string()}),
+                ]);
+            }
             return ExitCode::from(2);
         }
     };

@@ -110,7 +110,7 @@ fn edge_to_an_unknown_mode_is_named() {
     let mut d = base();
     d["edges"][0]["to"] = json!("ground");
     let e = error_of(d);
-    assert!(e.starts_with("edges[0].to: edge to an unknown mode `ground`"), "{e}");
+    assert!(e.starts_with("edges[0].to: unknown mode `ground`"), "{e}");
 }
 
 #[test]

@@ -142,11 +142,14 @@ pub struct EventOptions {
     /// Iteration limit of the root refinement of one guard (default 200).
     pub max_root_iterations: usize,
     /// The zero band of crossing guards: values with `|g| ≤ guard_atol`
-    /// count as zero and keep their side (default: the solver's largest
-    /// `atol`). The integrator controls a component near zero to about its
-    /// `atol`, so a guard that reads a state at rest sees dense-output noise
-    /// of that order; the band keeps it from firing. A guard in other units
-    /// sets its own band (`Guard::with_atol`, `guard_atol` on a JSON edge).
+    /// count as zero and keep their side (default: 100 × the solver's
+    /// largest `atol`, see
+    /// [`crate::engine::simulator::GUARD_ATOL_FACTOR`]). A guard that reads
+    /// a state at rest sees dense-output noise of the order of that
+    /// component's `atol`, and up to tens of times more across a kink of the
+    /// flow; the band keeps it from firing. Events are still located at the
+    /// zero of `g`. A guard in other units sets its own band
+    /// (`Guard::with_atol`, `guard_atol` on a JSON edge).
     pub guard_atol: Option<f64>,
 }
 

@@ -102,7 +102,7 @@ pub fn simulate<M: HybridModel>(
         guard_atol: options
             .events
             .guard_atol
-            .unwrap_or_else(|| step.atol.expand(dim).into_iter().fold(0.0, f64::max)),
+            .unwrap_or_else(|| GUARD_ATOL_FACTOR * step.atol.expand(dim).into_iter().fold(0.0, f64::max)),
         time_event: None,
         trajectory: Trajectory::new(dim),
         events: Vec::new(),
@@ -122,6 +122,15 @@ struct JumpInstant {
     last: f64,
     jumps: u64,
 }
+
+/// The default zero band of crossing guards, in units of the solver's
+/// largest `atol`. The dense output meets the tolerance at step ends, but
+/// inside a step across a kink of the flow (a `max`, an `abs`, a switched
+/// input) it overshoots by more: 50·atol measured on a state at rest under
+/// `x' = max(0, t − 1)·(t − 3)`. A band of 100·atol keeps a guard reading
+/// such a state quiet; it biases no event time, since events are located at
+/// the zero of `g` itself.
+pub const GUARD_ATOL_FACTOR: f64 = 100.0;
 
 /// The mark of a guard slot that `eval_guards` has not written: a quiet NaN
 /// with a payload no arithmetic produces.

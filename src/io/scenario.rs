@@ -9,7 +9,7 @@
 
 use crate::engine::options::{EventOptions, OptionsError, OutputOptions, SimOptions, StepControl};
 use crate::engine::simulator::SetupError;
-use crate::models::registry::{self, FieldError, LoadContext, LoadedModel, ModelRun};
+use crate::models::registry::{self, FieldError, FieldErrors, LoadContext, LoadedModel, ModelRun};
 use serde::de::DeserializeOwned;
 use serde_json::{Map, Value};
 use std::any::Any;
@@ -26,6 +26,9 @@ pub struct ScenarioError {
     pub field: Option<String>,
     /// What is wrong.
     pub kind: ScenarioErrorKind,
+    /// The file's other errors, each with its field, in file order (at most
+    /// [`registry::MAX_ERRORS`] in all).
+    pub more: Vec<(Option<String>, ScenarioErrorKind)>,
 }
 
 /// What is wrong with a scenario.
@@ -48,22 +51,22 @@ pub enum ScenarioErrorKind {
         expected: String,
     },
     /// `"model"` names no built-in model.
-    #[error("unknown model `{found}`; expected one of {expected}")]
+    #[error("unknown model `{found}`{hint}; expected one of {}", registry::names().join(", "))]
     UnknownModel {
         /// The name given.
         found: String,
-        /// The names known, comma-separated.
-        expected: String,
+        /// A "did you mean" suggestion, or empty.
+        hint: String,
     },
     /// A field has the wrong type or a value out of its domain.
     #[error("{0}")]
     Invalid(String),
     /// A solver, event or output option is out of its domain.
     #[error(transparent)]
-    Options(#[from] OptionsError),
+    Options(Box<OptionsError>),
     /// The model cannot start from the state given.
     #[error(transparent)]
-    Setup(#[from] SetupError),
+    Setup(Box<SetupError>),
 }
 
 impl ScenarioError {
@@ -73,20 +76,42 @@ impl ScenarioError {
             file: file.to_path_buf(),
             field,
             kind,
+            more: Vec::new(),
         }
     }
 
-    fn at(file: &Path, e: FieldError) -> Self {
-        Self::new(file, Some(e.field), ScenarioErrorKind::Invalid(e.message))
+    /// The errors `all` (at least one) of `file` as one error.
+    fn all(file: &Path, mut all: Vec<(Option<String>, ScenarioErrorKind)>) -> Self {
+        all.truncate(registry::MAX_ERRORS);
+        let mut rest = all.split_off(1);
+        let (field, kind) = all.pop().unwrap_or((None, ScenarioErrorKind::NotAnObject));
+        rest.shrink_to_fit();
+        ScenarioError {
+            file: file.to_path_buf(),
+            field,
+            kind,
+            more: rest,
+        }
+    }
+
+    /// Every error: `(field, kind)`, the first one first.
+    pub fn errors(&self) -> impl Iterator<Item = (Option<&str>, &ScenarioErrorKind)> {
+        std::iter::once((self.field.as_deref(), &self.kind)).chain(self.more.iter().map(|(f, k)| (f.as_deref(), k)))
     }
 }
 
 impl fmt::Display for ScenarioError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        match &self.field {
-            Some(field) => write!(f, "{}: field `{}`: {}", self.file.display(), field, self.kind),
-            None => write!(f, "{}: {}", self.file.display(), self.kind),
+        for (k, (field, kind)) in self.errors().enumerate() {
+            if k > 0 {
+                writeln!(f)?;
+            }
+            match field {
+                Some(field) => write!(f, "{}: field `{}`: {}", self.file.display(), field, kind)?,
+                None => write!(f, "{}: {}", self.file.display(), kind)?,
+            }
         }
+        Ok(())
     }
 }
 
@@ -148,81 +173,119 @@ pub fn parse(file: &Path, bytes: &[u8]) -> Result<Scenario, ScenarioError> {
         return Err(err(None, ScenarioErrorKind::NotAnObject));
     };
     let known = || registry::names().join(", ");
-    let name: String = located(file, take(&mut map, "model"))?.ok_or_else(|| {
-        err(
-            Some("model".into()),
-            ScenarioErrorKind::Missing {
-                expected: format!("one of {}", known()),
-            },
-        )
-    })?;
-    let description: Option<String> = located(file, take(&mut map, "description"))?;
-    let t0: f64 = located(file, take(&mut map, "t0"))?.unwrap_or(0.0);
-    let t_end: f64 = located(file, take(&mut map, "t_end"))?.ok_or_else(|| {
-        err(
-            Some("t_end".into()),
-            ScenarioErrorKind::Missing {
-                expected: "a number".into(),
-            },
-        )
-    })?;
-    let step: StepControl = located(file, take(&mut map, "solver"))?.unwrap_or_default();
-    let events: EventOptions = located(file, take(&mut map, "events"))?.unwrap_or_default();
-    let output: OutputOptions = located(file, take(&mut map, "output"))?.unwrap_or_default();
+    // Every error is collected, so that one run of the loader names them all.
+    let mut errors: Vec<(Option<String>, ScenarioErrorKind)> = Vec::new();
+    let field_error =
+        |e: FieldError, errors: &mut Vec<_>| errors.push((Some(e.field), ScenarioErrorKind::Invalid(e.message)));
+    macro_rules! keep {
+        ($r:expr) => {
+            match $r {
+                Ok(v) => v,
+                Err(e) => {
+                    field_error(e, &mut errors);
+                    None
+                }
+            }
+        };
+    }
+    let name: Option<String> = keep!(take(&mut map, "model"));
+    let description: Option<String> = keep!(take(&mut map, "description"));
+    let t0: f64 = keep!(take(&mut map, "t0")).unwrap_or(0.0);
+    let t_end: Option<f64> = keep!(take(&mut map, "t_end"));
+    let step: StepControl = keep!(take(&mut map, "solver")).unwrap_or_default();
+    let events: EventOptions = keep!(take(&mut map, "events")).unwrap_or_default();
+    let output: OutputOptions = keep!(take(&mut map, "output")).unwrap_or_default();
     if !t0.is_finite() {
-        return Err(ScenarioError::at(
-            file,
+        field_error(
             FieldError::new("t0", format!("must be a finite number, found {t0}")),
-        ));
+            &mut errors,
+        );
     }
-    if !(t_end.is_finite() && t_end > t0) {
-        return Err(ScenarioError::at(
-            file,
-            FieldError::new(
-                "t_end",
-                format!("must be a finite number greater than t0 = {t0}, found {t_end}"),
-            ),
-        ));
-    }
-    let options = SimOptions { step, events, output };
-    let entry = registry::find(&name).ok_or_else(|| {
-        err(
-            Some("model".into()),
-            ScenarioErrorKind::UnknownModel {
-                found: name.clone(),
-                expected: known(),
-            },
-        )
-    })?;
-    let model = entry
-        .load(Value::Object(map), &LoadContext { t0 })
-        .map_err(|e| ScenarioError::at(file, e))?;
-    let dim = model.dim();
-    let section = |name: &str, r: Result<(), OptionsError>| {
-        r.map_err(|e| {
-            let field = match &e {
-                OptionsError::Invalid { field, .. } | OptionsError::ToleranceLength { field, .. } => *field,
-            };
-            err(Some(format!("{name}.{field}")), ScenarioErrorKind::Options(e))
-        })
+    let t_end = match t_end {
+        None => {
+            errors.push((
+                Some("t_end".into()),
+                ScenarioErrorKind::Missing {
+                    expected: "a number".into(),
+                },
+            ));
+            t0 + 1.0
+        }
+        Some(t_end) if !(t_end.is_finite() && t_end > t0) => {
+            field_error(
+                FieldError::new(
+                    "t_end",
+                    format!("must be a finite number greater than t0 = {t0}, found {t_end}"),
+                ),
+                &mut errors,
+            );
+            t0 + 1.0
+        }
+        Some(t_end) => t_end,
     };
-    section("solver", options.step.validate(dim))?;
-    section("events", options.events.validate())?;
-    section("output", options.output.validate())?;
-    section("output", options.output.validate_span(t_end - t0))?;
-    Ok(Scenario {
-        file: file.to_path_buf(),
-        description,
-        t0,
-        t_end,
-        options,
-        model_name: entry.name(),
-        model: Arc::from(model),
-    })
-}
-
-fn located<T>(file: &Path, r: Result<T, FieldError>) -> Result<T, ScenarioError> {
-    r.map_err(|e| ScenarioError::at(file, e))
+    let options = SimOptions { step, events, output };
+    let entry = match &name {
+        None => {
+            errors.push((
+                Some("model".into()),
+                ScenarioErrorKind::Missing {
+                    expected: format!("one of {}", known()),
+                },
+            ));
+            None
+        }
+        Some(name) => {
+            let entry = registry::find(name);
+            if entry.is_none() {
+                errors.push((
+                    Some("model".into()),
+                    ScenarioErrorKind::UnknownModel {
+                        found: name.clone(),
+                        hint: registry::did_you_mean(name, registry::names()),
+                    },
+                ));
+            }
+            entry
+        }
+    };
+    let model = entry.and_then(|entry| match entry.load(Value::Object(map), &LoadContext { t0 }) {
+        Ok(model) => Some((entry, model)),
+        Err(FieldErrors(all)) => {
+            for e in all {
+                field_error(e, &mut errors);
+            }
+            None
+        }
+    });
+    if let Some((_, model)) = &model {
+        let dim = model.dim();
+        let sections = [
+            ("solver", options.step.validate(dim)),
+            ("events", options.events.validate()),
+            ("output", options.output.validate()),
+            ("output", options.output.validate_span(t_end - t0)),
+        ];
+        for (name, r) in sections {
+            if let Err(e) = r {
+                let field = match &e {
+                    OptionsError::Invalid { field, .. } | OptionsError::ToleranceLength { field, .. } => *field,
+                };
+                errors.push((Some(format!("{name}.{field}")), ScenarioErrorKind::Options(Box::new(e))));
+            }
+        }
+    }
+    match model {
+        Some((entry, model)) if errors.is_empty() => Ok(Scenario {
+            file: file.to_path_buf(),
+            description,
+            t0,
+            t_end,
+            options,
+            model_name: entry.name(),
+            model: Arc::from(model),
+        }),
+        _ => Err(ScenarioError::all(file, errors)),
+    }
 }
 
 /// Removes `key` from `map` and deserializes it; errors carry the field path.

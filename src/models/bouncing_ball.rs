@@ -4,7 +4,7 @@
 use crate::engine::model::{Cause, Guard, HybridModel};
 use crate::engine::options::SimOptions;
 use crate::engine::simulator::SetupError;
-use crate::models::registry::{self, FieldError, LoadContext, LoadedModel, ModelRun};
+use crate::models::registry::{self, FieldErrors, LoadContext, LoadedModel, ModelRun};
 use serde::Serialize;
 use serde_json::Value;
 
@@ -108,7 +108,7 @@ impl registry::ScenarioModel for Entry {
         "bouncing-ball"
     }
 
-    fn load(&self, fields: Value, _ctx: &LoadContext) -> Result<Box<dyn LoadedModel>, FieldError> {
+    fn load(&self, fields: Value, _ctx: &LoadContext) -> Result<Box<dyn LoadedModel>, FieldErrors> {
         let f: Fields = registry::parse_fields(fields)?;
         registry::check_state(&f.x0, 2, "[height, velocity]")?;
         let g = f.gravity;

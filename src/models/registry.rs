@@ -47,6 +47,52 @@ impl fmt::Display for FieldError {
 
 impl std::error::Error for FieldError {}
 
+/// At most this many errors of one scenario file are reported.
+pub const MAX_ERRORS: usize = 20;
+
+/// Every error found in a model's fields (at least one), in file order.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct FieldErrors(pub Vec<FieldError>);
+
+impl FieldErrors {
+    /// The first error.
+    pub fn first(&self) -> &FieldError {
+        &self.0[0]
+    }
+}
+
+impl From<FieldError> for FieldErrors {
+    fn from(e: FieldError) -> Self {
+        FieldErrors(vec![e])
+    }
+}
+
+impl fmt::Display for FieldErrors {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        for (k, e) in self.0.iter().enumerate() {
+            if k > 0 {
+                writeln!(f)?;
+            }
+            write!(f, "{e}")?;
+        }
+        Ok(())
+    }
+}
+
+impl std::error::Error for FieldErrors {}
+
+/// `"; did you mean `x`?"` for the known name closest to `word`, if one is
+/// close (Jaro–Winkler similarity ≥ 0.8, the measure clap uses for its own
+/// suggestions), else empty.
+pub fn did_you_mean<'a>(word: &str, known: impl IntoIterator<Item = &'a str>) -> String {
+    known
+        .into_iter()
+        .map(|k| (strsim::jaro_winkler(word, k), k))
+        .filter(|(score, _)| *score >= 0.8)
+        .max_by(|a, b| a.0.total_cmp(&b.0))
+        .map_or_else(String::new, |(_, k)| format!("; did you mean `{k}`?"))
+}
+
 /// What the common fields of a scenario tell a model while it loads.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct LoadContext {
@@ -61,7 +107,7 @@ pub trait ScenarioModel: Sync {
 
     /// Parses the model's own fields (the scenario's object without the
     /// common fields) into a model ready to run. Errors name the field.
-    fn load(&self, fields: Value, ctx: &LoadContext) -> Result<Box<dyn LoadedModel>, FieldError>;
+    fn load(&self, fields: Value, ctx: &LoadContext) -> Result<Box<dyn LoadedModel>, FieldErrors>;
 }
 
 /// A model with its parameters and initial condition, ready to run.

@@ -4,7 +4,7 @@
 use crate::engine::model::{Cause, Guard, HybridModel};
 use crate::engine::options::SimOptions;
 use crate::engine::simulator::SetupError;
-use crate::models::registry::{self, FieldError, LoadContext, LoadedModel, ModelRun};
+use crate::models::registry::{self, FieldError, FieldErrors, LoadContext, LoadedModel, ModelRun};
 use serde::{Deserialize, Serialize};
 use serde_json::Value;
 
@@ -133,7 +133,7 @@ impl registry::ScenarioModel for Entry {
         "thermostat"
     }
 
-    fn load(&self, fields: Value, _ctx: &LoadContext) -> Result<Box<dyn LoadedModel>, FieldError> {
+    fn load(&self, fields: Value, _ctx: &LoadContext) -> Result<Box<dyn LoadedModel>, FieldErrors> {
         let f: Fields = registry::parse_fields(fields)?;
         registry::check_state(&f.x0, 1, "[temperature]")?;
         registry::check(
@@ -153,7 +153,8 @@ impl registry::ScenarioModel for Entry {
                     "the temperatures must satisfy ambient < low < high < heater, found {} < {} < {} < {}",
                     f.ambient, f.low, f.high, f.heater
                 ),
-            ));
+            )
+            .into());
         }
         let model = Thermostat {
             rate: f.rate,

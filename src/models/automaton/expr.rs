@@ -48,6 +48,12 @@ pub enum Slot {
 pub trait Names {
     /// The slot of `name`, if it is a variable or parameter (or `t`).
     fn resolve(&self, name: &str) -> Option<Slot>;
+
+    /// A "did you mean" hint for the unknown `name` (default: none).
+    fn suggest(&self, name: &str) -> String {
+        let _ = name;
+        String::new()
+    }
 }
 
 /// An expression that cannot be used, with the character position (from 0)
@@ -154,7 +160,8 @@ fn lex_check(text: &str, names: &dyn Names) -> Result<(), ExprError> {
                     return err(format!("unknown function `{word}`"), start);
                 }
             } else if !CONSTANTS.contains(&word.as_str()) && names.resolve(&word).is_none() {
-                return err(format!("unknown variable or parameter `{word}`"), start);
+                let hint = names.suggest(&word);
+                return err(format!("unknown variable or parameter `{word}`{hint}"), start);
             }
         } else {
             return err(format!("unexpected character `{c}`"), i);
@@ -189,7 +196,7 @@ impl Expr {
         let mut slots = Vec::with_capacity(vars.len());
         for v in vars {
             let slot = names.resolve(v).ok_or_else(|| ExprError {
-                message: format!("unknown variable or parameter `{v}`"),
+                message: format!("unknown variable or parameter `{v}`{}", names.suggest(v)),
                 position: text.find(v.as_str()),
             })?;
             slots.push(slot);

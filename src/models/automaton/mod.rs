@@ -81,7 +81,7 @@ pub struct Automaton {
 
 /// The automaton's discrete state: the mode, when it was entered, and how
 /// many periods of an `every` self-loop have elapsed since.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Clone, PartialEq)]
 pub struct AutomatonMode {
     /// Index of the mode.
     pub index: usize,
@@ -91,6 +91,17 @@ pub struct AutomatonMode {
     pub entered: f64,
     /// Periods elapsed for `every` self-loops.
     pub ticks: u64,
+}
+
+/// `"name"` (entered at t, k periods): what error messages show.
+impl std::fmt::Debug for AutomatonMode {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "\"{}\" (entered at t = {}", self.name, self.entered)?;
+        if self.ticks > 0 {
+            write!(f, ", {} periods", self.ticks)?;
+        }
+        write!(f, ")")
+    }
 }
 
 impl Serialize for AutomatonMode {

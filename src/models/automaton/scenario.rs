@@ -5,7 +5,7 @@ use super::spec::AutomatonFields;
 use super::Automaton;
 use crate::engine::options::SimOptions;
 use crate::engine::simulator::SetupError;
-use crate::models::registry::{self, FieldError, LoadContext, LoadedModel, ModelRun, ScenarioModel};
+use crate::models::registry::{self, FieldErrors, LoadContext, LoadedModel, ModelRun, ScenarioModel};
 use serde_json::Value;
 
 /// The registry entry.
@@ -16,7 +16,7 @@ impl ScenarioModel for Entry {
         "automaton"
     }
 
-    fn load(&self, fields: Value, _ctx: &LoadContext) -> Result<Box<dyn LoadedModel>, FieldError> {
+    fn load(&self, fields: Value, _ctx: &LoadContext) -> Result<Box<dyn LoadedModel>, FieldErrors> {
         let f: AutomatonFields = registry::parse_fields(fields)?;
         Ok(Box::new(f.validate()?))
     }

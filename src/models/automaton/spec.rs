@@ -104,7 +104,7 @@ pub struct EdgeSpec {
     pub guard_atol: Option<f64>,
 }
 
-pub use crate::models::registry::FieldError;
+pub use crate::models::registry::{did_you_mean, FieldError, FieldErrors, MAX_ERRORS};
 
 struct Scope<'a> {
     variables: &'a HashMap<&'a str, usize>,
@@ -124,6 +124,15 @@ impl Names for Scope<'_> {
             self.variables.get(name).map(|&i| Slot::State(i))
         } else {
             None
+        }
+    }
+
+    fn suggest(&self, name: &str) -> String {
+        let parameters = self.parameters.keys().map(String::as_str);
+        if self.allow_state {
+            did_you_mean(name, parameters.chain(self.variables.keys().copied()))
+        } else {
+            did_you_mean(name, parameters)
         }
     }
 }
@@ -150,36 +159,50 @@ fn check_name(name: &str, field: String, what: &str) -> Result<(), FieldError> {
 
 impl AutomatonFields {
     /// Validates and compiles the automaton.
-    pub fn validate(self) -> Result<Automaton, FieldError> {
+    /// Every error is reported, up to [`MAX_ERRORS`], each at its field.
+    pub fn validate(self) -> Result<Automaton, FieldErrors> {
+        let mut errors: Vec<FieldError> = Vec::new();
+        // Records an error and yields None, so that validation goes on.
+        macro_rules! keep {
+            ($r:expr) => {
+                match $r {
+                    Ok(v) => Some(v),
+                    Err(e) => {
+                        errors.push(e);
+                        None
+                    }
+                }
+            };
+        }
         if self.variables.is_empty() {
-            return Err(FieldError::new("variables", "must hold at least one variable"));
+            errors.push(FieldError::new("variables", "must hold at least one variable"));
         }
         let mut variables: HashMap<&str, usize> = HashMap::new();
         for (i, v) in self.variables.iter().enumerate() {
-            check_name(&v.name, format!("variables[{i}].name"), "variable")?;
+            keep!(check_name(&v.name, format!("variables[{i}].name"), "variable"));
             if variables.insert(v.name.as_str(), i).is_some() {
-                return Err(FieldError::new(
+                errors.push(FieldError::new(
                     format!("variables[{i}].name"),
                     format!("duplicate variable `{}`", v.name),
                 ));
             }
             if !v.init.is_finite() {
-                return Err(FieldError::new(
+                errors.push(FieldError::new(
                     format!("variables[{i}].init"),
                     format!("must be finite, found {}", v.init),
                 ));
             }
         }
         for (name, value) in &self.parameters {
-            check_name(name, format!("parameters.{name}"), "parameter")?;
+            keep!(check_name(name, format!("parameters.{name}"), "parameter"));
             if variables.contains_key(name.as_str()) {
-                return Err(FieldError::new(
+                errors.push(FieldError::new(
                     format!("parameters.{name}"),
                     format!("`{name}` is both a variable and a parameter"),
                 ));
             }
             if !value.is_finite() {
-                return Err(FieldError::new(
+                errors.push(FieldError::new(
                     format!("parameters.{name}"),
                     format!("must be finite, found {value}"),
                 ));
@@ -196,37 +219,41 @@ impl AutomatonFields {
             allow_state: false,
         };
         if self.modes.is_empty() {
-            return Err(FieldError::new("modes", "must hold at least one mode"));
+            errors.push(FieldError::new("modes", "must hold at least one mode"));
         }
         let mut mode_index: HashMap<&str, usize> = HashMap::new();
         let mut modes = Vec::with_capacity(self.modes.len());
         for (m, spec) in self.modes.iter().enumerate() {
             if spec.name.is_empty() {
-                return Err(FieldError::new(format!("modes[{m}].name"), "must not be empty"));
+                errors.push(FieldError::new(format!("modes[{m}].name"), "must not be empty"));
             }
             if mode_index.insert(spec.name.as_str(), m).is_some() {
-                return Err(FieldError::new(
+                errors.push(FieldError::new(
                     format!("modes[{m}].name"),
                     format!("duplicate mode `{}`", spec.name),
                 ));
             }
             for var in spec.flow.keys() {
                 if !variables.contains_key(var.as_str()) {
-                    return Err(FieldError::new(
+                    let hint = did_you_mean(var, variables.keys().copied());
+                    errors.push(FieldError::new(
                         format!("modes[{m}].flow.{var}"),
-                        format!("unknown variable `{var}` in mode `{}`", spec.name),
+                        format!("unknown variable `{var}` in mode `{}`{hint}", spec.name),
                     ));
                 }
             }
             let mut flow = Vec::with_capacity(self.variables.len());
             for v in &self.variables {
                 let Some(text) = spec.flow.get(&v.name) else {
-                    return Err(FieldError::new(
+                    errors.push(FieldError::new(
                         format!("modes[{m}].flow"),
                         format!("mode `{}` has no flow for variable `{}`", spec.name, v.name),
                     ));
+                    continue;
                 };
-                flow.push(compile(text, &scope, format!("modes[{m}].flow.{}", v.name))?);
+                if let Some(ex) = keep!(compile(text, &scope, format!("modes[{m}].flow.{}", v.name))) {
+                    flow.push(ex);
+                }
             }
             modes.push(Mode {
                 name: Arc::from(spec.name.as_str()),
@@ -239,15 +266,18 @@ impl AutomatonFields {
         let mut edges = Vec::with_capacity(self.edges.len());
         for (k, spec) in self.edges.iter().enumerate() {
             let field = |f: &str| format!("edges[{k}].{f}");
-            let from = *mode_index.get(spec.from.as_str()).ok_or_else(|| {
-                FieldError::new(
-                    field("from"),
-                    format!("edge to or from an unknown mode `{}`", spec.from),
-                )
-            })?;
-            let to = *mode_index
-                .get(spec.to.as_str())
-                .ok_or_else(|| FieldError::new(field("to"), format!("edge to an unknown mode `{}`", spec.to)))?;
+            let unknown_mode = |f: &str, name: &str| {
+                let hint = did_you_mean(name, mode_index.keys().copied());
+                FieldError::new(field(f), format!("unknown mode `{name}`{hint}"))
+            };
+            let from = mode_index.get(spec.from.as_str()).copied();
+            let to = mode_index.get(spec.to.as_str()).copied();
+            if from.is_none() {
+                errors.push(unknown_mode("from", &spec.from));
+            }
+            if to.is_none() {
+                errors.push(unknown_mode("to", &spec.to));
+            }
             let name = spec
                 .name
                 .clone()
@@ -257,40 +287,52 @@ impl AutomatonFields {
             // `after(d) && cond`).
             match (spec.guard.is_some(), spec.after.is_some(), spec.every.is_some()) {
                 (_, true, true) => {
-                    return Err(FieldError::new(field("every"), "give `after` or `every`, not both"));
+                    errors.push(FieldError::new(field("every"), "give `after` or `every`, not both"));
+                    continue;
                 }
                 (true, false, true) => {
-                    return Err(FieldError::new(
+                    errors.push(FieldError::new(
                         field("every"),
                         "`every` cannot be combined with a `guard` (`after` can)",
                     ));
+                    continue;
                 }
                 (false, false, false) => {
-                    return Err(FieldError::new(
+                    errors.push(FieldError::new(
                         field("guard"),
                         "each edge needs a `guard`, an `after` or an `every` (or a `guard` with an `after`)",
                     ));
+                    continue;
                 }
                 _ => {}
             }
             if spec.kind.is_some() && spec.guard.is_none() {
-                return Err(FieldError::new(
-                    field("kind"),
-                    "`kind` applies only to an edge with a `guard`",
-                ));
+                {
+                    errors.push(FieldError::new(
+                        field("kind"),
+                        "`kind` applies only to an edge with a `guard`",
+                    ));
+                    continue;
+                }
             }
             if spec.guard_atol.is_some() && spec.guard.is_none() {
-                return Err(FieldError::new(
-                    field("guard_atol"),
-                    "`guard_atol` applies only to an edge with a `guard`",
-                ));
+                {
+                    errors.push(FieldError::new(
+                        field("guard_atol"),
+                        "`guard_atol` applies only to an edge with a `guard`",
+                    ));
+                    continue;
+                }
             }
             if let Some(a) = spec.guard_atol {
                 if !(a.is_finite() && a >= 0.0) {
-                    return Err(FieldError::new(
-                        field("guard_atol"),
-                        format!("must be a finite number ≥ 0, found {a}"),
-                    ));
+                    {
+                        errors.push(FieldError::new(
+                            field("guard_atol"),
+                            format!("must be a finite number ≥ 0, found {a}"),
+                        ));
+                        continue;
+                    }
                 }
             }
             let guard = match &spec.guard {
@@ -302,12 +344,18 @@ impl AutomatonFields {
                         KindName::Either => GuardKind::Crossing(Direction::Either),
                     };
                     if spec.after.is_some() && kind != GuardKind::JumpSet {
-                        return Err(FieldError::new(
-                            field("kind"),
-                            "a guard combined with `after` is a condition: its kind must be `jump_set`",
-                        ));
+                        {
+                            errors.push(FieldError::new(
+                                field("kind"),
+                                "a guard combined with `after` is a condition: its kind must be `jump_set`",
+                            ));
+                            continue;
+                        }
                     }
-                    Some((compile(text, &scope, field("guard"))?, kind))
+                    match keep!(compile(text, &scope, field("guard"))) {
+                        Some(ex) => Some((ex, kind)),
+                        None => continue,
+                    }
                 }
                 None => None,
             };
@@ -332,20 +380,32 @@ impl AutomatonFields {
                 }
             };
             let timing = match (&spec.after, &spec.every) {
-                (Some(a), _) => Some(Timing::After(constant(a, "after", true)?)),
-                (_, Some(e)) => Some(Timing::Every(constant(e, "every", false)?)),
+                (Some(a), _) => match keep!(constant(a, "after", true)) {
+                    Some(v) => Some(Timing::After(v)),
+                    None => continue,
+                },
+                (_, Some(e)) => match keep!(constant(e, "every", false)) {
+                    Some(v) => Some(Timing::Every(v)),
+                    None => continue,
+                },
                 _ => None,
             };
             let mut reset = Vec::with_capacity(spec.reset.len());
             for (var, text) in &spec.reset {
                 let Some(&i) = variables.get(var.as_str()) else {
-                    return Err(FieldError::new(
-                        format!("edges[{k}].reset.{var}"),
-                        format!("reset of an unknown variable `{var}`"),
-                    ));
+                    {
+                        errors.push(FieldError::new(
+                            format!("edges[{k}].reset.{var}"),
+                            format!("reset of an unknown variable `{var}`"),
+                        ));
+                        continue;
+                    }
                 };
-                reset.push((i, compile(text, &scope, format!("edges[{k}].reset.{var}"))?));
+                if let Some(ex) = keep!(compile(text, &scope, format!("edges[{k}].reset.{var}"))) {
+                    reset.push((i, ex));
+                }
             }
+            let (Some(from), Some(to)) = (from, to) else { continue };
             if let Some((_, kind)) = &guard {
                 modes[from].guarded.push(k);
                 modes[from].guards.push(Guard {
@@ -367,12 +427,19 @@ impl AutomatonFields {
                 terminal: spec.terminal,
             });
         }
-        let initial = *mode_index.get(self.initial_mode.as_str()).ok_or_else(|| {
-            FieldError::new(
-                "initial_mode".to_string(),
-                format!("unknown mode `{}`", self.initial_mode),
-            )
-        })?;
+        let initial = mode_index.get(self.initial_mode.as_str()).copied();
+        if initial.is_none() {
+            let hint = did_you_mean(&self.initial_mode, mode_index.keys().copied());
+            errors.push(FieldError::new(
+                "initial_mode",
+                format!("unknown mode `{}`{hint}", self.initial_mode),
+            ));
+        }
+        if !errors.is_empty() {
+            errors.truncate(MAX_ERRORS);
+            return Err(FieldErrors(errors));
+        }
+        let initial = initial.unwrap_or(0);
         Ok(Automaton {
             variables: self.variables.iter().map(|v| v.name.clone()).collect(),
             init: self.variables.iter().map(|v| v.init).collect(),

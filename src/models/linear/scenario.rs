@@ -5,7 +5,7 @@
 use super::{LinearFields, LinearMode, LinearSupervisor};
 use crate::engine::options::SimOptions;
 use crate::engine::simulator::{simulate, SetupError};
-use crate::models::registry::{self, FieldError, LoadContext, LoadedModel, ModelReport, ModelRun, ScenarioModel};
+use crate::models::registry::{self, FieldErrors, LoadContext, LoadedModel, ModelReport, ModelRun, ScenarioModel};
 use serde::Serialize;
 use serde_json::Value;
 
@@ -28,7 +28,7 @@ impl ScenarioModel for Entry {
         "linear-supervisor"
     }
 
-    fn load(&self, fields: Value, _ctx: &LoadContext) -> Result<Box<dyn LoadedModel>, FieldError> {
+    fn load(&self, fields: Value, _ctx: &LoadContext) -> Result<Box<dyn LoadedModel>, FieldErrors> {
         let f: LinearFields = registry::parse_fields(fields)?;
         let (model, y0, mode0) = f.validate()?;
         Ok(Box::new(LinearSetup { model, y0, mode0 }))

@@ -11,7 +11,7 @@ use super::SupervisorState;
 use crate::engine::options::SimOptions;
 use crate::engine::simulator::{simulate, SetupError};
 use crate::engine::trace::Trace;
-use crate::models::registry::{self, FieldError, LoadContext, LoadedModel, ModelReport, ModelRun, ScenarioModel};
+use crate::models::registry::{self, FieldErrors, LoadContext, LoadedModel, ModelReport, ModelRun, ScenarioModel};
 use serde::Serialize;
 use serde_json::Value;
 
@@ -23,7 +23,7 @@ impl ScenarioModel for Entry {
         "parking"
     }
 
-    fn load(&self, fields: Value, ctx: &LoadContext) -> Result<Box<dyn LoadedModel>, FieldError> {
+    fn load(&self, fields: Value, ctx: &LoadContext) -> Result<Box<dyn LoadedModel>, FieldErrors> {
         let f: ParkingFields = registry::parse_fields(fields)?;
         Ok(match f.validate(ctx.t0)? {
             Validated::Grid(g) => Box::new(g),
