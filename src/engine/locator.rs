@@ -54,6 +54,15 @@ pub fn side_of(kind: GuardKind, g: f64, last: Side, atol: f64) -> Side {
     }
 }
 
+/// The side opposite `s` (`Unknown` stays).
+fn other_side(s: Side) -> Side {
+    match s {
+        Side::High => Side::Low,
+        Side::Low => Side::High,
+        Side::Unknown => Side::Unknown,
+    }
+}
+
 /// Whether the move `from → to` is an event for a guard of kind `kind`.
 #[inline]
 pub fn triggers(kind: GuardKind, from: Side, to: Side) -> bool {
@@ -123,6 +132,13 @@ impl GuardSet {
                     } else {
                         Side::Unknown
                     };
+                    // Leaving the surface from a value just past the band on
+                    // the other side (an event located at the band's edge)
+                    // must not read as a crossing back: widen this guard's
+                    // band to its value until the next mode entry.
+                    if (d > 0.0 && g < -self.atol[i]) || (d < 0.0 && g > self.atol[i]) {
+                        self.atol[i] = 2.0 * g.abs();
+                    }
                 }
             }
         }
@@ -259,19 +275,30 @@ impl Locator {
                 continue;
             }
             let mut found = None;
+            // The last sample on the old side of zero itself: a crossing that
+            // leaves the band at sample k crossed zero after it, so the
+            // bracket starts there and the event is located at the zero.
+            let mut last_old = 0;
             for k in 1..=m {
                 let g_k = self.samples[k * ng + i];
                 let side_k = side_of(kind, g_k, side, atol);
-                let g_prev = self.samples[(k - 1) * ng + i];
                 if triggers(kind, side, side_k) {
+                    let j = if matches!(kind, GuardKind::Crossing(_)) {
+                        last_old
+                    } else {
+                        k - 1
+                    };
                     found = Some(Bracket {
                         guard: i,
-                        lo: (self.taus[k - 1], g_prev),
+                        lo: (self.taus[j], self.samples[j * ng + i]),
                         hi: (self.taus[k], g_k),
                         target: side_k,
                         root: None,
                     });
                     break;
+                }
+                if side_of(kind, g_k, Side::Unknown, 0.0) == side {
+                    last_old = k;
                 }
                 if side_k == side && side != Side::Unknown {
                     if let Some(t_v) = self.hidden_excursion(i, ng, k, kind, side, atol) {
@@ -427,11 +454,11 @@ impl Locator {
             let side_t = side_of(kind, g, side, atol);
             if triggers(kind, side, side_t) {
                 // The first crossing lies between the last point before t
-                // on the old side and t.
-                let lo = [Some(a), v]
+                // on the old side of zero itself and t.
+                let lo = [Some(start), Some(a), v]
                     .into_iter()
                     .flatten()
-                    .filter(|p| p.0 < t)
+                    .filter(|p| p.0 < t && side_of(kind, p.1, Side::Unknown, 0.0) == side)
                     .fold(start, |x, p| if p.0 > x.0 { p } else { x });
                 return Ok(Some(Bracket {
                     guard: i,
@@ -500,11 +527,38 @@ impl Locator {
         // then only decides *whether* the guard crossed, and biases no event
         // time); at the band's edge only when g lingered inside the band
         // past the near end.
-        let zero_old = match target {
-            Side::High => b.lo.1 <= 0.0,
-            Side::Low => b.lo.1 >= 0.0,
+        let old_of_zero = |g: f64| match target {
+            Side::High => g <= 0.0,
+            Side::Low => g >= 0.0,
             Side::Unknown => true,
         };
+        let mut lo = b.lo;
+        if matches!(kind, GuardKind::Crossing(_)) && !old_of_zero(lo.1) {
+            // The near end sits just past zero inside the band — typically a
+            // guard that started the step on its surface and left it and came
+            // back between two samples (a ball that bounces and lands within
+            // one sample interval). The excursion starts at the near end, so
+            // halving toward it finds a point inside (at most 52 halvings,
+            // and only in this rare case).
+            let width = b.hi.0 - lo.0;
+            for halvings in 1..=52 {
+                let t = lo.0 + width * 0.5f64.powi(halvings);
+                if t <= lo.0 {
+                    break;
+                }
+                eval(t, &mut self.scratch);
+                self.stats.guard_evals += 1;
+                let g = self.scratch[i];
+                if !g.is_finite() {
+                    return Err(NonFiniteGuard { t, guard: i, value: g });
+                }
+                if side_of(kind, g, Side::Unknown, 0.0) == other_side(target) {
+                    lo = (t, g);
+                    break;
+                }
+            }
+        }
+        let zero_old = old_of_zero(lo.1);
         let (band, edge) = match (kind, zero_old, target) {
             (GuardKind::Crossing(_), false, Side::High) => (atol, atol),
             (GuardKind::Crossing(_), false, _) => (atol, -atol),
@@ -522,7 +576,7 @@ impl Locator {
                 magnitude: (g - edge).abs(),
             })
         };
-        let (lo, hi) = ((b.lo.0, b.lo.1 - edge), (b.hi.0, b.hi.1 - edge));
+        let (lo, hi) = ((lo.0, lo.1 - edge), (b.hi.0, b.hi.1 - edge));
         let r = root::refine(probe, lo, hi, tol, self.max_iterations)?;
         self.stats.guard_evals += r.evaluations;
         self.stats.root_iterations += r.iterations;
