@@ -44,7 +44,6 @@ impl HybridModel for Car {
     }
 
     fn guards(&self, mode: &Drive, guards: &mut Vec<Guard>) {
-        guards.clear();
         if mode.gear == 1 {
             guards.push(Guard::crossing("shift_up", Direction::Rising));
         } else {

@@ -34,7 +34,6 @@
 //!         dy[1] = -9.81;  // velocity' = −g
 //!     }
 //!     fn guards(&self, _m: &u8, guards: &mut Vec<Guard>) {
-//!         guards.clear();
 //!         guards.push(Guard::jump_set("floor")); // fires while g ≥ 0
 //!     }
 //!     fn eval_guards(&self, _m: &u8, _t: f64, y: &[f64], g: &mut [f64]) {

@@ -8,7 +8,8 @@ use std::process::ExitCode;
 
 /// Simulate hybrid systems with exact event location.
 ///
-/// Exit codes: 0 completed, 1 output could not be written, 2 bad input,
+/// Exit codes: 0 completed or stopped by a terminal jump, 1 output could not
+/// be written, 2 bad input,
 /// 3 Zeno behaviour or chattering, 4 the simulation failed.
 #[derive(Parser)]
 #[command(name = "hybridsim", version, about, long_about = None)]

@@ -484,3 +484,51 @@ fn box_run_reports_sigma_in_the_box() {
 fn json_of_str(s: &str) -> Value {
     serde_json::from_str(s).unwrap()
 }
+
+/// Writes `doc` into a fresh temporary file and runs `hybridsim run` on it.
+fn run_doc(doc: &Value, extra: &[&str]) -> Output {
+    let path = scratch("doc").join("scenario.json");
+    std::fs::write(&path, serde_json::to_vec(doc).unwrap()).unwrap();
+    let mut args = vec!["run", path.to_str().unwrap()];
+    args.extend_from_slice(extra);
+    run(&args)
+}
+
+#[test]
+fn terminal_edge_ends_the_run_with_exit_code_0_and_status_stopped() {
+    let doc = serde_json::json!({
+        "model": "automaton", "variables": [{"name": "x", "init": 0.0}],
+        "modes": [{"name": "a", "flow": {"x": "1"}}],
+        "edges": [{"name": "done", "from": "a", "to": "a", "guard": "x - 1.5", "terminal": true}],
+        "initial_mode": "a", "t_end": 5.0
+    });
+    let out = run_doc(&doc, &["--json"]);
+    assert_eq!(out.status.code(), Some(0), "{}", String::from_utf8_lossy(&out.stderr));
+    let doc = json_of(&out);
+    assert_eq!(doc["outcome"]["status"], "stopped");
+    assert_eq!(doc["outcome"]["by"], "done");
+    // x = t reaches 1.5 at t = 1.5.
+    assert!((doc["outcome"]["t"].as_f64().unwrap() - 1.5).abs() < 1e-9);
+}
+
+#[test]
+fn a_bad_file_with_json_prints_one_invalid_document_listing_every_error() {
+    let doc = serde_json::json!({
+        "model": "automaton", "variables": [{"name": "temp", "init": 20.0}],
+        "modes": [{"name": "a", "flow": {"temp": "tmp + 1"}}],
+        "edges": [{"from": "a", "to": "b", "guard": "temp - 1"}],
+        "initial_mode": "a", "t_end": 5.0
+    });
+    let out = run_doc(&doc, &["--json"]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(!out.stderr.is_empty(), "the message still goes to stderr");
+    let doc = json_of(&out);
+    assert_eq!(doc["outcome"]["status"], "invalid");
+    let fields: Vec<&str> = doc["outcome"]["errors"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|e| e["field"].as_str().unwrap())
+        .collect();
+    assert_eq!(fields, ["modes[0].flow.temp", "edges[0].to"]);
+}
