@@ -459,3 +459,16 @@ fn the_engine_clears_the_guard_list_itself() {
         assert!((e.t - 0.1 * (k + 1) as f64).abs() < 1e-9);
     }
 }
+
+#[test]
+fn every_error_of_a_parking_file_is_reported() {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("models/parking-exact.json");
+    let mut doc: Value = serde_json::from_slice(&std::fs::read(&path).unwrap()).unwrap();
+    doc["lambda"] = json!(3.0);
+    doc["h"] = json!(-1.0);
+    doc["x0"] = json!([1.0, 2.0]);
+    doc["t_end"] = json!(-5.0);
+    let e = parse(&path, &serde_json::to_vec(&doc).unwrap()).unwrap_err();
+    let fields: Vec<&str> = e.errors().map(|(f, _)| f.unwrap_or_default()).collect();
+    assert_eq!(fields, ["t_end", "lambda", "h", "x0"]);
+}

@@ -105,7 +105,7 @@ pub struct ParkingSetup {
     pub warnings: Vec<String>,
 }
 
-pub use crate::models::registry::FieldError;
+pub use crate::models::registry::{FieldError, FieldErrors};
 
 fn bad(field: &str, message: String) -> FieldError {
     FieldError::new(field, message)
@@ -120,55 +120,96 @@ fn finite_positive(field: &str, v: f64) -> Result<(), FieldError> {
 }
 
 impl ParkingFields {
-    /// Validates the fields into a supervisor starting at `t0`.
-    pub fn validate(self, t0: f64) -> Result<Validated, FieldError> {
+    /// Validates the fields into a supervisor starting at `t0`. The checks
+    /// of independent fields are all made, and all their errors reported.
+    pub fn validate(self, t0: f64) -> Result<Validated, FieldErrors> {
+        let mut errors: Vec<FieldError> = Vec::new();
+        let mut keep = |r: Result<(), FieldError>| {
+            if let Err(e) = r {
+                errors.push(e);
+            }
+        };
         if !(self.lambda > 0.0 && self.lambda < 2.0) {
-            return Err(bad(
+            keep(Err(bad(
                 "lambda",
                 format!("must satisfy 0 < lambda < 2, found {}", self.lambda),
-            ));
+            )));
         }
-        finite_positive("h", self.h)?;
-        finite_positive("delta", self.delta)?;
+        keep(finite_positive("h", self.h));
+        keep(finite_positive("delta", self.delta));
         if !(self.pi0.is_finite() && self.pi0 >= 0.0) {
-            return Err(bad("pi0", format!("must be a finite number ≥ 0, found {}", self.pi0)));
+            keep(Err(bad(
+                "pi0",
+                format!("must be a finite number ≥ 0, found {}", self.pi0),
+            )));
         }
         let law = match (self.regulation, self.r_star) {
             (RegulationName::Exact, None) => Regulation::Exact,
             (RegulationName::Exact, Some(_)) => {
-                return Err(bad("r_star", "applies only to \"regulation\": \"practical\"".into()))
+                keep(Err(bad(
+                    "r_star",
+                    "applies only to \"regulation\": \"practical\"".into(),
+                )));
+                Regulation::Exact
             }
             (RegulationName::Practical, Some(r)) => {
-                finite_positive("r_star", r)?;
+                keep(finite_positive("r_star", r));
                 Regulation::Practical { r_star: r }
             }
             (RegulationName::Practical, None) => {
-                return Err(bad(
+                keep(Err(bad(
                     "r_star",
                     "missing; practical regulation needs the radius r* > 0".into(),
-                ))
+                )));
+                Regulation::Exact
             }
         };
         if self.p_true.len() != 2 {
-            return Err(bad(
+            keep(Err(bad(
                 "p_true",
                 format!("must be [p1*, p2*], found {} values", self.p_true.len()),
-            ));
+            )));
         }
         for (i, &v) in self.p_true.iter().enumerate() {
-            finite_positive(&format!("p_true[{i}]"), v)?;
+            keep(finite_positive(&format!("p_true[{i}]"), v));
         }
         if self.x0.len() != 3 {
-            return Err(bad(
+            keep(Err(bad(
                 "x0",
                 format!("must be [x1, x2, theta], found {} values", self.x0.len()),
-            ));
+            )));
         }
         if let Some(i) = self.x0.iter().position(|v| !v.is_finite()) {
-            return Err(bad(
+            keep(Err(bad(
                 &format!("x0[{i}]"),
                 format!("must be finite, found {}", self.x0[i]),
-            ));
+            )));
+        }
+        match &self.candidates {
+            Candidates::Grid([p1s, p2s]) => {
+                for (name, values) in [("candidates.grid[0]", p1s), ("candidates.grid[1]", p2s)] {
+                    if values.is_empty() {
+                        keep(Err(bad(name, "must hold at least one value".into())));
+                    }
+                    for (i, &v) in values.iter().enumerate() {
+                        keep(finite_positive(&format!("{name}[{i}]"), v));
+                    }
+                }
+            }
+            Candidates::Box(bounds) => {
+                for (i, [lo, hi]) in bounds.iter().enumerate() {
+                    keep(finite_positive(&format!("candidates.box[{i}][0]"), *lo));
+                    if !(hi.is_finite() && hi > lo) {
+                        keep(Err(bad(
+                            &format!("candidates.box[{i}][1]"),
+                            format!("must be a finite number greater than {lo}, found {hi}"),
+                        )));
+                    }
+                }
+            }
+        }
+        if !errors.is_empty() {
+            return Err(FieldErrors(errors));
         }
         let p_true = [self.p_true[0], self.p_true[1]];
         let x_u = [self.x0[0], self.x0[1], self.x0[2]];
@@ -188,14 +229,6 @@ impl ParkingFields {
         };
         match self.candidates {
             Candidates::Grid([p1s, p2s]) => {
-                for (name, values) in [("candidates.grid[0]", &p1s), ("candidates.grid[1]", &p2s)] {
-                    if values.is_empty() {
-                        return Err(bad(name, "must hold at least one value".into()));
-                    }
-                    for (i, &v) in values.iter().enumerate() {
-                        finite_positive(&format!("{name}[{i}]"), v)?;
-                    }
-                }
                 let candidates = GridSupervisor::grid(&p1s, &p2s);
                 let init = grid_init(self.estimator_init, candidates.len())?;
                 if !candidates.contains(&p_true) {
@@ -216,24 +249,15 @@ impl ParkingFields {
                 }))
             }
             Candidates::Box(bounds) => {
-                for (i, [lo, hi]) in bounds.iter().enumerate() {
-                    finite_positive(&format!("candidates.box[{i}][0]"), *lo)?;
-                    if !(hi.is_finite() && hi > lo) {
-                        return Err(bad(
-                            &format!("candidates.box[{i}][1]"),
-                            format!("must be a finite number greater than {lo}, found {hi}"),
-                        ));
-                    }
-                }
                 let init = match self.estimator_init {
                     EstimatorInitField::Named(s) if s == "plant" => SharedInit::Plant,
                     EstimatorInitField::Named(s) if s == "zero" => SharedInit::Zero,
                     EstimatorInitField::Shared(v) if v.iter().all(|c| c.is_finite()) => SharedInit::Explicit(v),
-                    _ => return Err(bad(
+                    _ => return Err(FieldErrors::from(bad(
                         "estimator_init",
                         "expected \"plant\", \"zero\" or the 8 finite shared states [x̂1, x̂2, x̂3, ŷ1, ŷ2, ẑ1, ẑ2, ẑ3]"
                             .into(),
-                    )),
+                    ))),
                 };
                 if !(0..2).all(|i| p_true[i] >= bounds[i][0] && p_true[i] <= bounds[i][1]) {
                     warnings.push(format!(
