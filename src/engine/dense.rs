@@ -35,8 +35,11 @@ impl DenseOutput {
         self.t0 = t0;
         self.t1 = t1;
         self.h = h;
+        let n = y0.len();
         let [r1, r2, r3, r4, r5] = &mut self.r;
-        for i in 0..y0.len() {
+        let (r1, r2, r3, r4, r5) = (&mut r1[..n], &mut r2[..n], &mut r3[..n], &mut r4[..n], &mut r5[..n]);
+        let (y0, y1, k) = (&y0[..n], &y1[..n], k.map(|kj| &kj[..n]));
+        for i in 0..n {
             let dy = y1[i] - y0[i];
             let bspl = h * k[0][i] - dy;
             r1[i] = y0[i];
@@ -68,9 +71,13 @@ impl DenseOutput {
         }
         let theta = (t - self.t0) / self.h;
         let theta1 = 1.0 - theta;
+        let n = out.len();
+        // Slices of one length let the loop run without bounds checks (and
+        // vectorize): the locator evaluates the whole state at every sample.
         let [r1, r2, r3, r4, r5] = &self.r;
-        for (i, o) in out.iter_mut().enumerate() {
-            *o = r1[i] + theta * (r2[i] + theta1 * (r3[i] + theta * (r4[i] + theta1 * r5[i])));
+        let (r1, r2, r3, r4, r5) = (&r1[..n], &r2[..n], &r3[..n], &r4[..n], &r5[..n]);
+        for i in 0..n {
+            out[i] = r1[i] + theta * (r2[i] + theta1 * (r3[i] + theta * (r4[i] + theta1 * r5[i])));
         }
     }
 

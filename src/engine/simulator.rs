@@ -256,8 +256,10 @@ impl<'a, M: HybridModel> Run<'a, M> {
                 Ok(step) => step,
                 Err(e) => return Err(self.fail(self.step_failure(e))),
             };
-            let search = match self.stepper.dense() {
-                Some(dense) if !self.set.is_empty() => {
+            // The dense output is built only when guards read it.
+            let dense = if self.set.is_empty() { None } else { self.stepper.dense() };
+            let search = match dense {
+                Some(dense) => {
                     let y_dense = &mut self.y_dense;
                     let eval = |t: f64, g: &mut [f64]| {
                         dense.eval(t, y_dense);
