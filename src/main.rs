@@ -51,6 +51,31 @@ enum Command {
     },
 }
 
+/// Writes a line to stderr; a failure to write there is ignored (there is
+/// nowhere left to report it), never a panic.
+macro_rules! say_err {
+    ($($arg:tt)*) => {{
+        use std::io::Write as _;
+        let _ = writeln!(std::io::stderr().lock(), $($arg)*);
+    }};
+}
+
+/// Writes `text` to stdout and flushes. A closed pipe (`… | head -c1`) ends
+/// the run quietly with 141 (128 + SIGPIPE, as a shell reports it); any
+/// other failure (a full disk, `> /dev/full`) with a message and 1.
+fn print_out(text: &str) -> Result<(), ExitCode> {
+    use std::io::Write as _;
+    let mut out = std::io::stdout().lock();
+    match out.write_all(text.as_bytes()).and_then(|()| out.flush()) {
+        Ok(()) => Ok(()),
+        Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => Err(ExitCode::from(141)),
+        Err(e) => {
+            say_err!("error: cannot write to standard output: {e}");
+            Err(ExitCode::from(1))
+        }
+    }
+}
+
 fn main() -> ExitCode {
     let cli = Cli::parse();
     match cli.command {
@@ -77,19 +102,21 @@ fn fig4(
     let fig = match loaded {
         Ok(f) => f,
         Err(e) => {
-            eprintln!("error: {e}");
+            say_err!("error: {e}");
             return ExitCode::from(2);
         }
     };
     if let Err(e) = fig.write(out) {
-        eprintln!("error: cannot write the results into {}: {e}", out.display());
+        say_err!("error: cannot write the results into {}: {e}", out.display());
         return ExitCode::from(1);
     }
-    if json {
-        println!("{}", serde_json::to_string_pretty(&fig.summary()).unwrap_or_default());
+    let text = if json {
+        serde_json::to_string_pretty(&fig.summary()).unwrap_or_default() + "\n"
     } else {
-        print!("{}", fig.human());
-        println!("  written to {}", out.display());
+        format!("{}  written to {}\n", fig.human(), out.display())
+    };
+    if let Err(code) = print_out(&text) {
+        return code;
     }
     let worst = fig.exact.report.exit_code().max(fig.practical.report.exit_code());
     ExitCode::from(worst as u8)
@@ -99,14 +126,15 @@ fn fig4(
 /// stdout: `{"outcome": {"status": "invalid", "errors": [...]}}`.
 fn print_invalid(errors: Vec<serde_json::Value>) {
     let doc = serde_json::json!({"outcome": {"status": "invalid", "errors": errors}});
-    println!("{}", serde_json::to_string_pretty(&doc).unwrap_or_default());
+    // The exit code is 2 whatever happens to stdout.
+    let _ = print_out(&(serde_json::to_string_pretty(&doc).unwrap_or_default() + "\n"));
 }
 
 fn run(path: &std::path::Path, out: Option<&std::path::Path>, json: bool) -> ExitCode {
     let scenario = match scenario::load(path) {
         Ok(s) => s,
         Err(e) => {
-            eprintln!("error: {e}");
+            say_err!("error: {e}");
             if json {
                 let file = e.file.display().to_string();
                 print_invalid(
@@ -121,7 +149,7 @@ fn run(path: &std::path::Path, out: Option<&std::path::Path>, json: bool) -> Exi
     let report = match run_scenario(&scenario) {
         Ok(r) => r,
         Err(e) => {
-            eprintln!("error: {}: {e}", path.display());
+            say_err!("error: {}: {e}", path.display());
             if json {
                 let file = path.display().to_string();
                 print_invalid(vec![
@@ -133,20 +161,23 @@ fn run(path: &std::path::Path, out: Option<&std::path::Path>, json: bool) -> Exi
     };
     if let Some(dir) = out {
         if let Err(e) = write_dir(dir, &report) {
-            eprintln!("error: cannot write the results into {}: {e}", dir.display());
+            say_err!("error: cannot write the results into {}: {e}", dir.display());
             return ExitCode::from(1);
         }
     }
-    if json {
+    let text = if json {
         match serde_json::to_string_pretty(&report.summary) {
-            Ok(s) => println!("{s}"),
+            Ok(s) => s + "\n",
             Err(e) => {
-                eprintln!("error: cannot serialize the summary: {e}");
+                say_err!("error: cannot serialize the summary: {e}");
                 return ExitCode::from(1);
             }
         }
     } else {
-        print!("{}", report.human);
+        report.human.clone()
+    };
+    if let Err(code) = print_out(&text) {
+        return code;
     }
     ExitCode::from(report.exit_code() as u8)
 }

@@ -532,3 +532,40 @@ fn a_bad_file_with_json_prints_one_invalid_document_listing_every_error() {
         .collect();
     assert_eq!(fields, ["modes[0].flow.temp", "edges[0].to"]);
 }
+
+#[test]
+fn a_closed_stdout_pipe_is_not_a_panic() {
+    // The reader goes away before the summary is written (`… | head -c1`):
+    // the run ends quietly (0 if the text fit in the pipe first, 141 for the
+    // broken pipe), never with a panic (exit 101).
+    let mut child = bin()
+        .args(["run", repo("models/parking-exact.json").to_str().unwrap(), "--json"])
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    drop(child.stdout.take());
+    let out = child.wait_with_output().unwrap();
+    let code = out.status.code();
+    assert!(
+        matches!(code, Some(0) | Some(141)),
+        "exit {code:?}: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(!String::from_utf8_lossy(&out.stderr).contains("panicked"));
+}
+
+#[test]
+#[cfg(target_os = "linux")]
+fn a_full_stdout_is_exit_1_with_a_message() {
+    let full = std::fs::OpenOptions::new().write(true).open("/dev/full").unwrap();
+    let out = bin()
+        .args(["run", repo("models/thermostat.json").to_str().unwrap(), "--json"])
+        .stdout(full)
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("cannot write to standard output"), "{err}");
+    assert!(!err.contains("panicked"), "{err}");
+}

@@ -257,7 +257,11 @@ impl<'a, M: HybridModel> Run<'a, M> {
                 Err(e) => return Err(self.fail(self.step_failure(e))),
             };
             // The dense output is built only when guards read it.
-            let dense = if self.set.is_empty() { None } else { self.stepper.dense() };
+            let dense = if self.set.is_empty() {
+                None
+            } else {
+                self.stepper.dense()
+            };
             let search = match dense {
                 Some(dense) => {
                     let y_dense = &mut self.y_dense;
