@@ -264,10 +264,16 @@ pub fn place(a: &DMatrix<f64>, b: &DMatrix<f64>, poles: &[f64]) -> Option<DMatri
 
 /// The largest real part of the eigenvalues of `m`.
 pub fn spectral_abscissa(m: &DMatrix<f64>) -> f64 {
-    m.complex_eigenvalues()
-        .iter()
-        .map(|z| z.re)
-        .fold(f64::NEG_INFINITY, f64::max)
+    // NaN if any eigenvalue is not finite (f64::max would drop a NaN and
+    // let an overflowed matrix pass as Hurwitz).
+    let mut abscissa = f64::NEG_INFINITY;
+    for z in m.complex_eigenvalues().iter() {
+        if !z.re.is_finite() {
+            return f64::NAN;
+        }
+        abscissa = abscissa.max(z.re);
+    }
+    abscissa
 }
 
 impl LinearFields {
@@ -352,7 +358,28 @@ impl LinearFields {
             };
             let observer = &a + &k * &c;
             let closed = &a + &b * &f;
+            // Gains that overflow make the closed loops non-finite (and a NaN
+            // spectral abscissa would pass a `>= 0` test).
+            for (what, field, m) in [("A + K C", "K", &observer), ("A + B F", "F", &closed)] {
+                if m.iter().any(|v| !v.is_finite()) {
+                    return Err(FieldError::new(
+                        at(field),
+                        format!("candidate `{}`: {what} is not finite (the gains overflow)", spec.name),
+                    ));
+                }
+            }
             let (so, sc) = (spectral_abscissa(&observer), spectral_abscissa(&closed));
+            for (what, field, abscissa) in [("A + K C", "K", so), ("A + B F", "F", sc)] {
+                if abscissa.is_nan() {
+                    return Err(FieldError::new(
+                        at(field),
+                        format!(
+                            "candidate `{}`: the eigenvalues of {what} are not finite (the gains overflow)",
+                            spec.name
+                        ),
+                    ));
+                }
+            }
             if so >= 0.0 {
                 return Err(FieldError::new(
                     at("K"),

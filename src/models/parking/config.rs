@@ -1,7 +1,7 @@
 //! The parking scenario's own fields (those besides the common ones of
 //! [`crate::io::scenario`]), validated into a ready-to-run supervisor.
 
-use super::control::Regulation;
+use super::control::{brockett, Regulation};
 use super::shared::{BoxMode, BoxSupervisor, SharedInit};
 use super::{EstimatorInit, GridSupervisor, Parameters, SupervisorMode};
 use serde::Deserialize;
@@ -185,6 +185,19 @@ impl ParkingFields {
                 format!("must be finite, found {}", self.x0[i]),
             )));
         }
+        if self.x0.len() == 3 && self.x0.iter().all(|v| v.is_finite()) {
+            // The supervisor works in Brockett coordinates and squares them.
+            let b = brockett(self.x0[0], self.x0[1], self.x0[2]);
+            if ![b.x, b.y, b.z].iter().all(|v| (v * v).is_finite()) {
+                keep(Err(bad(
+                    "x0",
+                    format!(
+                        "too large: the Brockett coordinates of this pose ({:e}, {:e}, {:e}) overflow when squared",
+                        b.x, b.y, b.z
+                    ),
+                )));
+            }
+        }
         match &self.candidates {
             Candidates::Grid([p1s, p2s]) => {
                 for (name, values) in [("candidates.grid[0]", p1s), ("candidates.grid[1]", p2s)] {
@@ -239,6 +252,7 @@ impl ParkingFields {
                 }
                 let model = GridSupervisor { candidates, params };
                 let y0 = model.initial_state(x_u, &init, pi0);
+                finite_start(&y0)?;
                 let mode0 = model.initial_mode(x_u, &init, &y0);
                 Ok(Validated::Grid(ParkingSetup {
                     model,
@@ -266,6 +280,7 @@ impl ParkingFields {
                     ));
                 }
                 let (model, y0) = BoxSupervisor::new(bounds, params, x_u, &init);
+                finite_start(&y0)?;
                 let mode0 = model.mode0(&y0);
                 Ok(Validated::Box(BoxSetup {
                     model,
@@ -276,6 +291,21 @@ impl ParkingFields {
                 }))
             }
         }
+    }
+}
+
+/// The initial state is built from `x0` (Brockett coordinates, estimator
+/// errors): a pose so large that it overflows there is an error at `x0`,
+/// not at an internal component.
+fn finite_start(y0: &[f64]) -> Result<(), FieldError> {
+    if y0.iter().all(|v| v.is_finite()) {
+        Ok(())
+    } else {
+        Err(bad(
+            "x0",
+            "too large: the initial state derived from this pose (Brockett coordinates, estimator errors) overflows"
+                .into(),
+        ))
     }
 }
 
