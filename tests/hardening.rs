@@ -43,3 +43,62 @@ fn linear_gains_that_overflow_are_an_error_naming_the_candidate() {
     assert!(message.contains(&format!("candidate `{name}`")), "{message}");
     assert!(message.contains("not finite"), "{message}");
 }
+
+/// The bouncing ball of models/bouncing-ball.json to `t_end`: its impact
+/// times and outcome.
+fn ball_to(t_end: f64) -> (Vec<f64>, hybridsim::Outcome<hybridsim::models::bouncing_ball::BallMode>) {
+    let model = hybridsim::models::BouncingBall {
+        gravity: 9.81,
+        restitution: 0.8,
+    };
+    let mut opts = hybridsim::SimOptions::default();
+    opts.step.rtol = hybridsim::Tolerance::Scalar(1e-10);
+    opts.step.atol = hybridsim::Tolerance::Scalar(1e-12);
+    let trace = hybridsim::simulate(
+        &model,
+        hybridsim::models::bouncing_ball::BallMode::Flight,
+        0.0,
+        &[10.0, 0.0],
+        t_end,
+        &opts,
+    )
+    .unwrap();
+    (trace.events.iter().map(|e| e.t).collect(), trace.outcome)
+}
+
+/// Impact k of the ball from 10 m with e = 0.8, in closed form.
+fn impact(k: usize) -> f64 {
+    let (e, t1) = (0.8f64, (2.0f64 * 10.0 / 9.81).sqrt());
+    t1 + 2.0 * e * t1 * (1.0 - e.powi(k as i32)) / (1.0 - e)
+}
+
+fn assert_horizon_free(t_end: f64) {
+    let (times, outcome) = ball_to(t_end);
+    let hybridsim::Outcome::Zeno { t_accumulation, .. } = outcome else {
+        panic!("t_end {t_end:e}: expected Zeno, got {outcome:?}")
+    };
+    // t1 (1 + e)/(1 − e) = 9 t1.
+    assert!((t_accumulation - 9.0 * impact(0)).abs() < 1e-3, "t_end {t_end:e}: {t_accumulation}");
+    assert_eq!(times.len(), 63, "t_end {t_end:e}");
+    for (k, t) in times.iter().enumerate() {
+        assert!((t - impact(k)).abs() < 1e-9, "t_end {t_end:e}: impact {k} at {t}, closed form {}", impact(k));
+    }
+}
+
+#[test]
+fn the_ball_is_the_same_whatever_the_horizon() {
+    // Before: 63 impacts at t_end = 20 and 1e6 (errors 7e-12 and 1.5e-6),
+    // 134 and `chattering` at 1e10 (errors 1.2e-2), and "step size 1.0e-3
+    // underflows the time axis at t = 0" at 1e300.
+    for t_end in [20.0, 1e6, 1e10, 1e300] {
+        assert_horizon_free(t_end);
+    }
+}
+
+proptest::proptest! {
+    #![proptest_config(proptest::prelude::ProptestConfig::with_cases(16))]
+    #[test]
+    fn the_ball_is_the_same_for_random_horizons(log10_t_end in 1.2f64..300.0) {
+        assert_horizon_free(10f64.powf(log10_t_end));
+    }
+}

@@ -8,7 +8,7 @@
 //!   hidden between them, and one extra evaluation at its vertex confirms it;
 //! - the earliest triggering interval of each guard is refined by
 //!   [`root::refine`] until the bracket is no wider than
-//!   [`root::time_tolerance`] `= 100·ε·(|t| + |h|)`, and the reported time is
+//!   [`root::time_tolerance`] `= 100·ε·|t|`, and the reported time is
 //!   the *far* end of the bracket, where the guard is already in its new domain — so it cannot fire
 //!   again right after the jump and no nudging is needed;
 //! - every guard whose refined time lies within that tolerance of the
@@ -281,7 +281,12 @@ impl Locator {
             let mut last_old = 0;
             for k in 1..=m {
                 let g_k = self.samples[k * ng + i];
-                let side_k = side_of(kind, g_k, side, atol);
+                // A guard at rest on its surface (side unknown) takes a side
+                // only outside a wider band: no event hangs on it, and the
+                // dense output of a state at rest overshoots by tens of
+                // times atol inside a step across a kink of the flow.
+                let band = if side == Side::Unknown { REST_BAND * atol } else { atol };
+                let side_k = side_of(kind, g_k, side, band);
                 if triggers(kind, side, side_k) {
                     let j = if matches!(kind, GuardKind::Crossing(_)) {
                         last_old
@@ -332,7 +337,7 @@ impl Locator {
             if b.lo.0 > earliest + tol {
                 break;
             }
-            let t_i = self.refine(set.kinds[b.guard], set.atol[b.guard], b, tol, &mut eval)?;
+            let t_i = self.refine(set.kinds[b.guard], b, tol, &mut eval)?;
             earliest = earliest.min(t_i);
             b.root = Some(t_i);
         }
@@ -510,23 +515,14 @@ impl Locator {
 
     /// Refines the bracket of `b` with [`root::refine`]; returns the far
     /// end, where the guard is on its target side.
-    fn refine<G>(
-        &mut self,
-        kind: GuardKind,
-        atol: f64,
-        b: &Bracket,
-        tol: f64,
-        eval: &mut G,
-    ) -> Result<f64, NonFiniteGuard>
+    fn refine<G>(&mut self, kind: GuardKind, b: &Bracket, tol: f64, eval: &mut G) -> Result<f64, NonFiniteGuard>
     where
         G: FnMut(f64, &mut [f64]),
     {
         let (i, target) = (b.guard, b.target);
-        // A crossing is located at the zero of g itself when the bracket's
-        // near end lies on the old side of zero (the usual case: the band
-        // then only decides *whether* the guard crossed, and biases no event
-        // time); at the band's edge only when g lingered inside the band
-        // past the near end.
+        // A crossing is located at the zero of g itself, from a near end on
+        // the old side of zero (the usual case: the band only decides
+        // *whether* the guard crossed, and biases no event time).
         let old_of_zero = |g: f64| match target {
             Side::High => g <= 0.0,
             Side::Low => g >= 0.0,
@@ -558,12 +554,14 @@ impl Locator {
                 }
             }
         }
-        let zero_old = old_of_zero(lo.1);
-        let (band, edge) = match (kind, zero_old, target) {
-            (GuardKind::Crossing(_), false, Side::High) => (atol, atol),
-            (GuardKind::Crossing(_), false, _) => (atol, -atol),
-            _ => (0.0, 0.0),
-        };
+        if !old_of_zero(lo.1) {
+            // The guard crossed zero before this step began and lingered
+            // inside its band since: the crossing is as close as the band
+            // tells to the near end, where the guard is already past zero
+            // (and within the band, so that the next segment starts on the
+            // surface).
+            return Ok(lo.0);
+        }
         let scratch = &mut self.scratch;
         let probe = |t: f64| {
             eval(t, scratch);
@@ -572,12 +570,11 @@ impl Locator {
                 return Err(NonFiniteGuard { t, guard: i, value: g });
             }
             Ok(Probe {
-                on_target: side_of(kind, g, Side::Unknown, band) == target,
-                magnitude: (g - edge).abs(),
+                on_target: side_of(kind, g, Side::Unknown, 0.0) == target,
+                magnitude: g.abs(),
             })
         };
-        let (lo, hi) = ((lo.0, lo.1 - edge), (b.hi.0, b.hi.1 - edge));
-        let r = root::refine(probe, lo, hi, tol, self.max_iterations)?;
+        let r = root::refine(probe, lo, b.hi, tol, self.max_iterations)?;
         self.stats.guard_evals += r.evaluations;
         self.stats.root_iterations += r.iterations;
         Ok(r.far)
@@ -605,6 +602,11 @@ fn stays_clear(samples: &[f64], ng: usize, m: usize, i: usize, side: Side, atol:
         Side::Unknown => false,
     }
 }
+
+/// The band, in units of a guard's own, outside which a crossing guard at
+/// rest on its surface (side unknown) takes a side: 50·atol of overshoot
+/// were measured on a state at rest under `x' = max(0, t − 1)·(t − 3)`.
+pub const REST_BAND: f64 = 100.0;
 
 /// A local extremum of a guard between samples is searched for when the
 /// sample parabola's vertex comes within this fraction of the samples'

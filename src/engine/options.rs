@@ -142,14 +142,16 @@ pub struct EventOptions {
     /// Iteration limit of the root refinement of one guard (default 200).
     pub max_root_iterations: usize,
     /// The zero band of crossing guards: values with `|g| ≤ guard_atol`
-    /// count as zero and keep their side (default: 100 × the solver's
-    /// largest `atol`, see
-    /// [`crate::engine::simulator::GUARD_ATOL_FACTOR`]). A guard that reads
-    /// a state at rest sees dense-output noise of the order of that
-    /// component's `atol`, and up to tens of times more across a kink of the
-    /// flow; the band keeps it from firing. Events are still located at the
-    /// zero of `g`. A guard in other units sets its own band
-    /// (`Guard::with_atol`, `guard_atol` on a JSON edge).
+    /// count as zero and keep their side (default: the solver's largest
+    /// `atol`, the noise level of a state near zero; a guard at rest on its
+    /// surface takes a side only outside
+    /// [`crate::engine::locator::REST_BAND`] times the band, since the dense
+    /// output of a state at rest overshoots by tens of times `atol` inside a
+    /// step across a kink of the flow). Events are located at the zero of
+    /// `g`. A guard in other units sets its own band (`Guard::with_atol`,
+    /// `guard_atol` on a JSON edge). The band must stay below the smallest
+    /// excursion that matters: a ball's last bounces before the Zeno test
+    /// stops it rise less than 1e-11 m from 10 m.
     pub guard_atol: Option<f64>,
 }
 

@@ -29,13 +29,17 @@
 use std::cell::Cell;
 
 /// The relative resolution of event times: two times within
-/// `TIME_RESOLUTION·(|t| + |h|)` of each other are one instant. The bracket
-/// width of [`refine`] on a step of size `h` ending at `t`.
+/// `TIME_RESOLUTION·|t|` of each other are one instant, and event brackets
+/// are refined to that width. It depends on `|t|` alone — not on the step
+/// size, which for a flow the error estimate never limits (a polynomial)
+/// can grow with the horizon and would make event times depend on `t_end`.
 pub const TIME_RESOLUTION: f64 = 100.0 * f64::EPSILON;
 
-/// The width to which event brackets on a step `t_a → t_b` are refined.
+/// The width to which event brackets on a step `t_a → t_b` are refined:
+/// `TIME_RESOLUTION·max(|t_a|, |t_b|)` (bisection stops at adjacent floats
+/// where that is narrower than they are).
 pub fn time_tolerance(t_a: f64, t_b: f64) -> f64 {
-    TIME_RESOLUTION * (t_b.abs() + (t_b - t_a).abs())
+    TIME_RESOLUTION * t_a.abs().max(t_b.abs())
 }
 
 /// What a probe found at one time.

@@ -99,10 +99,11 @@ pub fn simulate<M: HybridModel>(
         j: 0,
         y_dense: vec![0.0; dim],
         g_ahead: Vec::new(),
+        segment_start: t0,
         guard_atol: options
             .events
             .guard_atol
-            .unwrap_or_else(|| GUARD_ATOL_FACTOR * step.atol.expand(dim).into_iter().fold(0.0, f64::max)),
+            .unwrap_or_else(|| step.atol.expand(dim).into_iter().fold(0.0, f64::max)),
         time_event: None,
         trajectory: Trajectory::new(dim),
         events: Vec::new(),
@@ -122,15 +123,6 @@ struct JumpInstant {
     last: f64,
     jumps: u64,
 }
-
-/// The default zero band of crossing guards, in units of the solver's
-/// largest `atol`. The dense output meets the tolerance at step ends, but
-/// inside a step across a kink of the flow (a `max`, an `abs`, a switched
-/// input) it overshoots by more: 50·atol measured on a state at rest under
-/// `x' = max(0, t − 1)·(t − 3)`. A band of 100·atol keeps a guard reading
-/// such a state quiet; it biases no event time, since events are located at
-/// the zero of `g` itself.
-pub const GUARD_ATOL_FACTOR: f64 = 100.0;
 
 /// The mark of a guard slot that `eval_guards` has not written: a quiet NaN
 /// with a payload no arithmetic produces.
@@ -165,6 +157,8 @@ struct Run<'a, M: HybridModel> {
     g_ahead: Vec<f64>,
     /// The zero band of crossing guards that set none of their own.
     guard_atol: f64,
+    /// When the current flow segment began (`t0`, then each jump instant).
+    segment_start: f64,
     time_event: Option<f64>,
     trajectory: Trajectory,
     events: Vec<EventRecord<M::Mode>>,
@@ -289,6 +283,7 @@ impl<'a, M: HybridModel> Run<'a, M> {
                     self.stepper.truncate(t_event);
                     self.fire(Cause::Guards(&guards))?;
                     self.settle()?;
+                    self.begin_segment();
                     self.resume()?;
                 }
                 Ok(_) => {
@@ -300,12 +295,28 @@ impl<'a, M: HybridModel> Run<'a, M> {
                     if self.time_event == Some(step.t_new) {
                         self.fire(Cause::TimeEvent)?;
                         self.settle()?;
+                        self.begin_segment();
                         self.resume()?;
                     }
                 }
             }
         }
         Ok(())
+    }
+
+    /// A new flow segment starts after the jumps at this instant: the first
+    /// step may not be longer than the segment that just ended. This is the
+    /// default step bound of hybrid runs: no step spans more than the time
+    /// between the last two jump instants, so steps scale with the events
+    /// and not with `t_end` (a flow the error estimate never limits, such as
+    /// a polynomial, would otherwise grow its steps to the horizon, and the
+    /// dense output of a step of length `H` loses `ε·|f|·H` to rounding).
+    fn begin_segment(&mut self) {
+        let t = self.t();
+        if t > self.segment_start {
+            self.stepper.limit_step(t - self.segment_start);
+            self.segment_start = t;
+        }
     }
 
     /// Restarts the stepper at the current point in the current mode, and
@@ -342,7 +353,7 @@ impl<'a, M: HybridModel> Run<'a, M> {
         for (ahead, &now) in self.g_ahead.iter_mut().zip(&self.set.value) {
             *ahead = (*ahead - now) / delta;
         }
-        let resolution = time_tolerance(t, t + h);
+        let resolution = time_tolerance(t, t);
         self.set.orient(&self.g_ahead, resolution);
     }
 
@@ -417,9 +428,8 @@ impl<'a, M: HybridModel> Run<'a, M> {
             Cause::TimeEvent => Vec::new(),
         };
         // Chattering: count jumps at this instant before making another.
-        let h = self.stepper.h().unwrap_or(0.0).abs();
         match &mut self.instant {
-            Some(instant) if (t - instant.last).abs() <= TIME_RESOLUTION * (t.abs() + h) => {
+            Some(instant) if (t - instant.last).abs() <= TIME_RESOLUTION * t.abs() => {
                 instant.last = t;
                 if instant.jumps >= self.options.events.max_jumps_per_instant {
                     let jumps = instant.jumps;

@@ -243,6 +243,13 @@ impl Dopri5 {
         self.h
     }
 
+    /// Caps the proposed size of the next step at `h` (> 0).
+    pub fn limit_step(&mut self, h: f64) {
+        if h > 0.0 {
+            self.h = Some(self.h.map_or(h, |p| p.min(h)));
+        }
+    }
+
     /// Counters so far.
     pub fn stats(&self) -> StepStats {
         self.stats
@@ -262,7 +269,9 @@ impl Dopri5 {
         let mut h_prop = self.h.unwrap_or(1e-6).min(self.h_max);
         loop {
             let t = self.t;
-            let h_min = 16.0 * f64::EPSILON * t.abs().max(t_stop.abs());
+            // The time axis at t resolves no finer (t_stop plays no part: a
+            // far horizon must not forbid the steps near t0).
+            let h_min = 16.0 * f64::EPSILON * t.abs();
             if h_prop < h_min || h_prop == 0.0 {
                 return Err(StepError::StepSizeTooSmall { t, h: h_prop });
             }
