@@ -78,10 +78,17 @@ fn assert_horizon_free(t_end: f64) {
         panic!("t_end {t_end:e}: expected Zeno, got {outcome:?}")
     };
     // t1 (1 + e)/(1 − e) = 9 t1.
-    assert!((t_accumulation - 9.0 * impact(0)).abs() < 1e-3, "t_end {t_end:e}: {t_accumulation}");
+    assert!(
+        (t_accumulation - 9.0 * impact(0)).abs() < 1e-3,
+        "t_end {t_end:e}: {t_accumulation}"
+    );
     assert_eq!(times.len(), 63, "t_end {t_end:e}");
     for (k, t) in times.iter().enumerate() {
-        assert!((t - impact(k)).abs() < 1e-9, "t_end {t_end:e}: impact {k} at {t}, closed form {}", impact(k));
+        assert!(
+            (t - impact(k)).abs() < 1e-9,
+            "t_end {t_end:e}: impact {k} at {t}, closed form {}",
+            impact(k)
+        );
     }
 }
 
@@ -101,4 +108,70 @@ proptest::proptest! {
     fn the_ball_is_the_same_for_random_horizons(log10_t_end in 1.2f64..300.0) {
         assert_horizon_free(10f64.powf(log10_t_end));
     }
+}
+
+/// Runs a one-mode automaton with the given flows from 0 for one time unit.
+fn flows_to_one(flows: Value) -> Vec<f64> {
+    let names: Vec<String> = flows.as_object().unwrap().keys().cloned().collect();
+    let doc = json!({
+        "model": "automaton",
+        "variables": names.iter().map(|n| json!({"name": n, "init": 0.0})).collect::<Vec<_>>(),
+        "modes": [{"name": "a", "flow": flows}],
+        "initial_mode": "a", "t_end": 1.0, "solver": {"rtol": 1e-12, "atol": 1e-14}
+    });
+    let s = parse(Path::new("flows.json"), &serde_json::to_vec(&doc).unwrap()).unwrap();
+    let report = hybridsim::io::report::run_scenario(&s).unwrap();
+    report.summary.final_point.x
+}
+
+#[test]
+fn scientific_notation_parses_and_e_alone_is_euler() {
+    // Before: "cannot parse: we have 1 ops and 3 node…" (exmex read 1e-3 as
+    // 1·e − 3).
+    let x = flows_to_one(json!({"a": "1e-3", "b": "1E3", "c": "1.5e-3", "d": "2e+2", "f": "e", "g": "2*e-1"}));
+    // BTreeMap order: a, b, c, d, f, g; constant flows integrate exactly.
+    let want = [
+        1e-3,
+        1e3,
+        1.5e-3,
+        2e2,
+        std::f64::consts::E,
+        2.0 * std::f64::consts::E - 1.0,
+    ];
+    for (got, want) in x.iter().zip(want) {
+        assert!((got - want).abs() <= 1e-12 * want.abs(), "{got} vs {want}");
+    }
+}
+
+/// The error message of an automaton whose one flow is `text`.
+fn flow_error(text: &str) -> String {
+    let doc = json!({
+        "model": "automaton", "variables": [{"name": "x", "init": 0.0}],
+        "modes": [{"name": "a", "flow": {"x": text}}],
+        "initial_mode": "a", "t_end": 1.0
+    });
+    parse(Path::new("big.json"), &serde_json::to_vec(&doc).unwrap())
+        .unwrap_err()
+        .to_string()
+}
+
+#[test]
+fn oversized_expressions_are_rejected_before_parsing() {
+    // Before: 1e5 operands ran past 60 s; sin(sin(…)) 1e5 deep took 14.6 s.
+    let many = vec!["x"; 10_001].join(" + ");
+    assert!(flow_error(&many).contains("more than 10000 numbers and names"));
+    let deep = "sin(".repeat(100_000) + "x" + &")".repeat(100_000);
+    assert!(flow_error(&deep).contains("nested more than 256 parentheses deep"));
+    // 1e5 distinct names are rejected at the first unknown one, by the lexer.
+    let names: Vec<String> = (0..100_000).map(|i| format!("n{i}")).collect();
+    assert!(flow_error(&names.join(" + ")).contains("unknown variable or parameter `n0`"));
+}
+
+#[test]
+fn ten_thousand_operands_parse() {
+    // At the cap: 1e4 operands compile and evaluate (x' = 10000·x from 0
+    // stays 0; with names exmex parses in linear time, measured in the
+    // closing note).
+    let x = flows_to_one(json!({"x": vec!["x"; 10_000].join(" + ")}));
+    assert_eq!(x, vec![0.0]);
 }

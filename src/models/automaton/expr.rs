@@ -10,6 +10,17 @@ use std::fmt;
 /// Most distinct names one expression may use.
 pub const MAX_NAMES: usize = 32;
 
+/// Most operands (numbers and names) in one expression, checked before
+/// exmex parses it.
+pub const MAX_OPERANDS: usize = 10_000;
+
+/// Deepest nesting of parentheses in one expression.
+pub const MAX_DEPTH: usize = 256;
+
+/// Longest expression text, in bytes (a bound on the work before the
+/// operand count is known).
+pub const MAX_LENGTH: usize = 1_000_000;
+
 /// Functions that exmex knows, written `f(x)` (or `f(x, y)`).
 const FUNCTIONS: &[&str] = &[
     "abs", "signum", "sin", "cos", "tan", "asin", "acos", "atan", "sinh", "cosh", "tanh", "asinh", "acosh", "atanh",
@@ -98,8 +109,10 @@ impl PartialEq for Expr {
 }
 
 /// Checks the characters, the parentheses and every name of `text`, with
-/// positions, before exmex parses it (whose errors carry no position).
-fn lex_check(text: &str, names: &dyn Names) -> Result<(), ExprError> {
+/// positions, before exmex parses it (whose errors carry no position), and
+/// returns the text for exmex: numbers in scientific notation (`1e-3`,
+/// `2E+2`) written out in decimal, since exmex reads `1e-3` as `1·e − 3`.
+fn lex_check(text: &str, names: &dyn Names) -> Result<String, ExprError> {
     let chars: Vec<char> = text.chars().collect();
     let mut depth: Vec<usize> = Vec::new();
     let mut i = 0;
@@ -115,23 +128,45 @@ fn lex_check(text: &str, names: &dyn Names) -> Result<(), ExprError> {
             position: Some(0),
         });
     }
+    let mut out = String::with_capacity(text.len());
+    let mut operands = 0usize;
+    let mut operand = |position: usize| {
+        operands += 1;
+        if operands > MAX_OPERANDS {
+            Err(ExprError {
+                message: format!("has more than {MAX_OPERANDS} numbers and names"),
+                position: Some(position),
+            })
+        } else {
+            Ok(())
+        }
+    };
     while i < chars.len() {
         let c = chars[i];
         if c.is_whitespace() || "+-*/^,".contains(c) {
+            out.push(c);
             i += 1;
         } else if c == '(' {
+            if depth.len() >= MAX_DEPTH {
+                return err(format!("nested more than {MAX_DEPTH} parentheses deep"), i);
+            }
             depth.push(i);
+            out.push(c);
             i += 1;
         } else if c == ')' {
             if depth.pop().is_none() {
                 return err("unmatched `)`".into(), i);
             }
+            out.push(c);
             i += 1;
         } else if c.is_ascii_digit() || c == '.' {
             // A number, with an optional exponent such as 1e-3.
+            let start = i;
+            operand(start)?;
             while i < chars.len() && (chars[i].is_ascii_digit() || chars[i] == '.') {
                 i += 1;
             }
+            let mut scientific = false;
             if i < chars.len() && (chars[i] == 'e' || chars[i] == 'E') {
                 let mut j = i + 1;
                 if j < chars.len() && (chars[j] == '+' || chars[j] == '-') {
@@ -142,14 +177,31 @@ fn lex_check(text: &str, names: &dyn Names) -> Result<(), ExprError> {
                     while i < chars.len() && chars[i].is_ascii_digit() {
                         i += 1;
                     }
+                    scientific = true;
                 }
+            }
+            let literal: String = chars[start..i].iter().collect();
+            let Ok(value) = literal.parse::<f64>() else {
+                return err(format!("`{literal}` is not a number"), start);
+            };
+            if !value.is_finite() {
+                return err(format!("`{literal}` is out of the double range"), start);
+            }
+            if scientific {
+                // Display writes the shortest decimal that reads back to the
+                // same double, without an exponent.
+                out.push_str(&format!("{value}"));
+            } else {
+                out.push_str(&literal);
             }
         } else if c.is_alphabetic() || c == '_' {
             let start = i;
+            operand(start)?;
             while i < chars.len() && (chars[i].is_alphanumeric() || chars[i] == '_') {
                 i += 1;
             }
             let word: String = chars[start..i].iter().collect();
+            out.push_str(&word);
             let mut j = i;
             while j < chars.len() && chars[j].is_whitespace() {
                 j += 1;
@@ -170,14 +222,20 @@ fn lex_check(text: &str, names: &dyn Names) -> Result<(), ExprError> {
     if let Some(&open) = depth.last() {
         return err("unclosed `(`".into(), open);
     }
-    Ok(())
+    Ok(out)
 }
 
 impl Expr {
     /// Checks and compiles `text`, resolving its names with `names`.
     pub fn compile(text: &str, names: &dyn Names) -> Result<Expr, ExprError> {
-        lex_check(text, names)?;
-        let ex = exmex::parse::<f64>(text).map_err(|e| {
+        if text.len() > MAX_LENGTH {
+            return Err(ExprError {
+                message: format!("is {} characters long, at most {MAX_LENGTH} are supported", text.len()),
+                position: Some(MAX_LENGTH),
+            });
+        }
+        let normalized = lex_check(text, names)?;
+        let ex = exmex::parse::<f64>(&normalized).map_err(|e| {
             // exmex's messages end in debug dumps of its operators; keep the sentence.
             let full = e.to_string();
             let message = full.split(", Operator").next().unwrap_or(&full).to_string();
