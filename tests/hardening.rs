@@ -175,3 +175,39 @@ fn ten_thousand_operands_parse() {
     let x = flows_to_one(json!({"x": vec!["x"; 10_000].join(" + ")}));
     assert_eq!(x, vec![0.0]);
 }
+
+/// The error of the bytes `text`, as "field: message".
+fn error_of_text(text: &str) -> String {
+    let e = parse(Path::new("strict.json"), text.as_bytes()).unwrap_err();
+    format!("{}: {}", e.field.clone().unwrap_or_default(), e.kind)
+}
+
+#[test]
+fn duplicate_keys_are_errors_at_any_depth() {
+    // Before: the last value won — this ran the ball.
+    let e = error_of_text(
+        r#"{"model": "rocket", "gravity": 9.81, "restitution": 0.8, "x0": [10, 0], "t_end": 5, "model": "bouncing-ball"}"#,
+    );
+    assert!(e.contains("duplicate key `model`"), "{e}");
+    let e = error_of_text(
+        r#"{"model": "bouncing-ball", "gravity": 9.81, "restitution": 0.8, "x0": [10, 0], "t_end": 5, "solver": {"rtol": 1e-9, "rtol": 1e-3}}"#,
+    );
+    assert!(e.starts_with("solver: ") && e.contains("duplicate key `rtol`"), "{e}");
+}
+
+#[test]
+fn structs_are_read_only_from_objects() {
+    // Before: "solver": [1] was read positionally as rtol = 1.
+    let e = error_of_text(
+        r#"{"model": "bouncing-ball", "gravity": 9.81, "restitution": 0.8, "x0": [10, 0], "t_end": 5, "solver": [1]}"#,
+    );
+    assert!(e.starts_with("solver: ") && e.contains("expected an object"), "{e}");
+    // An automaton's variables written as arrays.
+    let e = error_of_text(
+        r#"{"model": "automaton", "variables": [["x", 0.0]], "modes": [{"name": "a", "flow": {"x": "1"}}], "initial_mode": "a", "t_end": 1}"#,
+    );
+    assert!(
+        e.starts_with("variables[0]: ") && e.contains("expected an object"),
+        "{e}"
+    );
+}

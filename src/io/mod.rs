@@ -8,3 +8,4 @@ pub mod figures;
 pub mod render;
 pub mod report;
 pub mod scenario;
+pub mod strict;

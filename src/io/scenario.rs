@@ -9,6 +9,7 @@
 
 use crate::engine::options::{EventOptions, OptionsError, OutputOptions, SimOptions, StepControl};
 use crate::engine::simulator::SetupError;
+use crate::io::strict;
 use crate::models::registry::{self, FieldError, FieldErrors, LoadContext, LoadedModel, ModelRun};
 use serde::de::DeserializeOwned;
 use serde_json::{Map, Value};
@@ -161,14 +162,7 @@ pub fn load(path: &Path) -> Result<Scenario, ScenarioError> {
 /// panics, whatever the bytes.
 pub fn parse(file: &Path, bytes: &[u8]) -> Result<Scenario, ScenarioError> {
     let err = |field: Option<String>, kind: ScenarioErrorKind| ScenarioError::new(file, field, kind);
-    let mut de = serde_json::Deserializer::from_slice(bytes);
-    let value: Value = serde_path_to_error::deserialize(&mut de).map_err(|e| {
-        let path = e.path().to_string();
-        let field = (path != ".").then_some(path);
-        err(field, ScenarioErrorKind::Syntax(e.into_inner().to_string()))
-    })?;
-    de.end()
-        .map_err(|e| err(None, ScenarioErrorKind::Syntax(e.to_string())))?;
+    let value = strict::parse(bytes).map_err(|(field, message)| err(field, ScenarioErrorKind::Syntax(message)))?;
     let Value::Object(mut map) = value else {
         return Err(err(None, ScenarioErrorKind::NotAnObject));
     };
@@ -291,13 +285,15 @@ pub fn parse(file: &Path, bytes: &[u8]) -> Result<Scenario, ScenarioError> {
 /// Removes `key` from `map` and deserializes it; errors carry the field path.
 fn take<T: DeserializeOwned>(map: &mut Map<String, Value>, key: &str) -> Result<Option<T>, FieldError> {
     let Some(v) = map.remove(key) else { return Ok(None) };
-    serde_path_to_error::deserialize(v).map(Some).map_err(|e| {
-        let inner = e.path().to_string();
-        let path = if inner == "." {
-            key.to_string()
-        } else {
-            format!("{key}.{inner}")
-        };
-        FieldError::new(path.replace(".[", "["), e.into_inner().to_string())
-    })
+    serde_path_to_error::deserialize(strict::Strict(v))
+        .map(Some)
+        .map_err(|e| {
+            let inner = e.path().to_string();
+            let path = if inner == "." {
+                key.to_string()
+            } else {
+                format!("{key}.{inner}")
+            };
+            FieldError::new(path.replace(".[", "["), e.into_inner().to_string())
+        })
 }

@@ -202,7 +202,8 @@ pub fn to_fields<T: Serialize>(value: &T) -> Map<String, Value> {
 /// Deserializes the model's own fields; errors carry the field path (a
 /// missing or unknown field is named in serde's message itself).
 pub fn parse_fields<T: serde::de::DeserializeOwned>(fields: Value) -> Result<T, FieldError> {
-    serde_path_to_error::deserialize(fields).map_err(|e| {
+    // Structs only from objects, at any depth (see `io::strict`).
+    serde_path_to_error::deserialize(crate::io::strict::Strict(fields)).map_err(|e| {
         let path = e.path().to_string();
         let message = e.into_inner().to_string();
         let field = if path == "." {
