@@ -4,7 +4,7 @@
 
 use crate::engine::trace::Trace;
 use crate::io::figures::{Chart, PALETTE};
-use crate::io::report::{build, write_all_atomic, write_dir, Report};
+use crate::io::report::{build, files as report_files, Report};
 use crate::io::scenario::{self, Scenario, ScenarioError, ScenarioErrorKind};
 use crate::models::parking::config::BoxSetup;
 use crate::models::parking::control::Regulation;
@@ -212,24 +212,27 @@ impl Fig4 {
     /// Writes `fig4.svg/png`, `paths.svg/png`, `animation.svg`, `fig4.json`
     /// and each run's own outputs in `exact/` and `practical/`.
     pub fn write(&self, dir: &Path) -> io::Result<()> {
-        std::fs::create_dir_all(dir)?;
-        write_dir(&dir.join("exact"), &self.exact.report)?;
-        write_dir(&dir.join("practical"), &self.practical.report)?;
+        let mut files = Vec::new();
+        for (sub, run) in [("exact", &self.exact), ("practical", &self.practical)] {
+            files.extend(
+                report_files(&run.report)?
+                    .into_iter()
+                    .map(|(n, b)| (format!("{sub}/{n}"), b)),
+            );
+        }
         let (panels, paths) = self.charts();
         let (fig_svg, fig_png) = Chart::render_panels(&panels, 2).map_err(io::Error::other)?;
         let (path_svg, path_png) = paths.render().map_err(io::Error::other)?;
         let summary = serde_json::to_string_pretty(&self.summary()).map_err(io::Error::other)? + "\n";
-        let anim = self.animation();
-        write_all_atomic(
-            dir,
-            &[
-                ("fig4.svg", fig_svg.as_bytes()),
-                ("fig4.png", &fig_png),
-                ("paths.svg", path_svg.as_bytes()),
-                ("paths.png", &path_png),
-                ("animation.svg", anim.as_bytes()),
-                ("fig4.json", summary.as_bytes()),
-            ],
-        )
+        files.extend([
+            ("fig4.svg".to_string(), fig_svg.into_bytes()),
+            ("fig4.png".to_string(), fig_png),
+            ("paths.svg".to_string(), path_svg.into_bytes()),
+            ("paths.png".to_string(), path_png),
+            ("animation.svg".to_string(), self.animation().into_bytes()),
+            ("fig4.json".to_string(), summary.into_bytes()),
+        ]);
+        // Both runs and the figures appear together, or none of them.
+        crate::io::publish::publish(dir, &files)
     }
 }

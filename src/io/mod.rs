@@ -1,9 +1,11 @@
 //! Files in and out: scenario files, run reports, figures and the Fig. 4
 //! command. The command-line binary (`main.rs`) is a thin layer over this.
 
-#[cfg(feature = "figures")]
+#[cfg(feature = "cli")]
 pub mod fig4;
 pub mod figures;
+#[cfg(feature = "cli")]
+pub mod publish;
 #[cfg(feature = "figures")]
 pub mod render;
 pub mod report;

@@ -11,7 +11,6 @@ use serde::Serialize;
 use serde_json::{Map, Value};
 use std::fmt::Write as _;
 use std::io;
-use std::path::Path;
 
 /// Everything one run of a scenario produces, ready to print or write.
 #[derive(Debug, Clone)]
@@ -297,49 +296,30 @@ fn human(scenario: &Scenario, trace: &Trace<Value>, names: &[String]) -> String 
     s
 }
 
-/// Writes `summary.json`, `events.json`, `trajectory.csv` and the figures
-/// (`<stem>.svg`, `<stem>.png`) into `dir` atomically: each is written to a temporary file first and all are renamed
-/// only when all were written, so a failure leaves no half-written file.
-pub fn write_dir(dir: &Path, report: &Report) -> io::Result<()> {
-    std::fs::create_dir_all(dir)?;
+/// The files of a run's output directory: `summary.json`, `events.json`,
+/// `trajectory.csv` and the figures (`<stem>.svg`, `<stem>.png`, with the
+/// `figures` feature).
+pub fn files(report: &Report) -> io::Result<Vec<(String, Vec<u8>)>> {
     let summary = serde_json::to_string_pretty(&report.summary).map_err(io::Error::other)? + "\n";
     let events = serde_json::to_string_pretty(&report.summary.events).map_err(io::Error::other)? + "\n";
-    #[allow(unused_mut)] // without figures, nothing is rendered
-    let mut rendered: Vec<(String, Vec<u8>)> = Vec::new();
+    #[allow(unused_mut)] // without figures, nothing more is added
+    let mut files = vec![
+        ("summary.json".to_string(), summary.into_bytes()),
+        ("events.json".to_string(), events.into_bytes()),
+        ("trajectory.csv".to_string(), report.csv.clone().into_bytes()),
+    ];
     #[cfg(feature = "figures")]
     for (stem, chart) in &report.charts {
         let (svg, png) = chart.render().map_err(io::Error::other)?;
-        rendered.push((format!("{stem}.svg"), svg.into_bytes()));
-        rendered.push((format!("{stem}.png"), png));
+        files.push((format!("{stem}.svg"), svg.into_bytes()));
+        files.push((format!("{stem}.png"), png));
     }
-    let mut files: Vec<(&str, &[u8])> = vec![
-        ("summary.json", summary.as_bytes()),
-        ("events.json", events.as_bytes()),
-        ("trajectory.csv", report.csv.as_bytes()),
-    ];
-    files.extend(rendered.iter().map(|(n, b)| (n.as_str(), b.as_slice())));
-    write_all_atomic(dir, &files)
+    Ok(files)
 }
 
-/// Writes every `(name, bytes)` into `dir` atomically as a group.
-pub fn write_all_atomic(dir: &Path, files: &[(&str, &[u8])]) -> io::Result<()> {
-    let pid = std::process::id();
-    let mut written = Vec::new();
-    let result = (|| {
-        for (name, bytes) in files {
-            let tmp = dir.join(format!(".{name}.tmp-{pid}"));
-            written.push(tmp.clone());
-            std::fs::write(&tmp, bytes)?;
-        }
-        for ((name, _), tmp) in files.iter().zip(&written) {
-            std::fs::rename(tmp, dir.join(name))?;
-        }
-        Ok(())
-    })();
-    if result.is_err() {
-        for tmp in &written {
-            let _ = std::fs::remove_file(tmp);
-        }
-    }
-    result
+/// Writes the run's files as the directory `dir`, all or none
+/// ([`crate::io::publish`]).
+#[cfg(feature = "cli")]
+pub fn write_dir(dir: &std::path::Path, report: &Report) -> io::Result<()> {
+    crate::io::publish::publish(dir, &files(report)?)
 }

@@ -1,0 +1,198 @@
+//! All-or-none output: a run's files appear in their directory together or
+//! not at all.
+//!
+//! Every file is written into a fresh temporary directory beside the target
+//! (`tempfile`: a random name, created exclusively, so a planted symlink or
+//! another run cannot be written through), synced, and the directory is then
+//! renamed into place. An existing output directory is moved aside first
+//! and deleted only once the new one is in place; if anything fails it is
+//! put back. SIGINT and SIGTERM while writing remove the temporary directory
+//! before the process ends; temporaries left by runs that were killed
+//! outright (SIGKILL) are removed by the next run into the same place.
+
+use std::fs::{self, File};
+use std::io::{self, Write};
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
+
+/// Files of an output directory: paths relative to it, and their bytes.
+pub type Files = Vec<(String, Vec<u8>)>;
+
+/// The marker of an output directory this program wrote: only such a
+/// directory (or an empty one) is replaced.
+const MARKERS: [&str; 2] = ["summary.json", "fig4.json"];
+
+/// Publishes `files` as the directory `dir`, all or none.
+pub fn publish(dir: &Path, files: &Files) -> io::Result<()> {
+    let name = dir
+        .file_name()
+        .and_then(|n| n.to_str())
+        .ok_or_else(|| io::Error::new(io::ErrorKind::InvalidInput, "the output path has no directory name"))?
+        .to_string();
+    let parent = match dir.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
+        _ => PathBuf::from("."),
+    };
+    if dir.exists() {
+        if !dir.is_dir() {
+            return Err(io::Error::new(
+                io::ErrorKind::AlreadyExists,
+                format!("{} exists and is not a directory", dir.display()),
+            ));
+        }
+        let ours = MARKERS.iter().any(|m| dir.join(m).is_file());
+        let empty = fs::read_dir(dir)?.next().is_none();
+        if !(ours || empty) {
+            return Err(io::Error::new(
+                io::ErrorKind::AlreadyExists,
+                format!(
+                    "{} exists and holds no earlier output of hybridsim (no summary.json): it is left alone; choose a new directory",
+                    dir.display()
+                ),
+            ));
+        }
+    }
+    fs::create_dir_all(&parent)?;
+    remove_stale(&parent, &name);
+    let pid = std::process::id();
+    let tmp = tempfile::Builder::new()
+        .prefix(&format!(".{name}.hybridsim-tmp-{pid}-"))
+        .tempdir_in(&parent)?;
+    let guard = SignalGuard::install(tmp.path());
+    for (rel, bytes) in files {
+        let path = tmp.path().join(rel);
+        if let Some(sub) = path.parent() {
+            fs::create_dir_all(sub)?;
+        }
+        let mut f = File::options().write(true).create_new(true).open(&path)?;
+        f.write_all(bytes)?;
+        f.sync_all()?;
+        guard.check();
+    }
+    sync_dir(tmp.path());
+    if dir.exists() {
+        let old = tempfile::Builder::new()
+            .prefix(&format!(".{name}.hybridsim-old-{pid}-"))
+            .tempdir_in(&parent)?
+            .keep();
+        // `old` is an empty placeholder: the previous output takes its name.
+        fs::remove_dir(&old)?;
+        fs::rename(dir, &old)?;
+        if let Err(e) = fs::rename(tmp.path(), dir) {
+            let _ = fs::rename(&old, dir);
+            return Err(e);
+        }
+        let _ = tmp.keep();
+        let _ = fs::remove_dir_all(&old);
+    } else {
+        fs::rename(tmp.path(), dir)?;
+        let _ = tmp.keep();
+    }
+    sync_dir(&parent);
+    drop(guard);
+    Ok(())
+}
+
+/// Removes temporaries `.{name}.hybridsim-{tmp,old}-PID-…` in `parent` left by
+/// runs that no longer exist.
+fn remove_stale(parent: &Path, name: &str) {
+    let Ok(entries) = fs::read_dir(parent) else { return };
+    let prefixes = [format!(".{name}.hybridsim-tmp-"), format!(".{name}.hybridsim-old-")];
+    for entry in entries.flatten() {
+        let file_name = entry.file_name();
+        let Some(s) = file_name.to_str() else { continue };
+        let Some(rest) = prefixes.iter().find_map(|p| s.strip_prefix(p.as_str())) else {
+            continue;
+        };
+        let Some(pid) = rest.split('-').next().and_then(|p| p.parse::<u32>().ok()) else {
+            continue;
+        };
+        if pid != std::process::id() && !alive(pid) {
+            let _ = fs::remove_dir_all(entry.path());
+        }
+    }
+}
+
+/// Whether process `pid` exists (Linux: `/proc/PID`; elsewhere assumed so,
+/// which keeps the temporary).
+fn alive(pid: u32) -> bool {
+    if cfg!(target_os = "linux") {
+        Path::new(&format!("/proc/{pid}")).exists()
+    } else {
+        true
+    }
+}
+
+fn sync_dir(dir: &Path) {
+    // Best effort: some file systems cannot sync a directory.
+    if let Ok(d) = File::open(dir) {
+        let _ = d.sync_all();
+    }
+}
+
+/// Set by SIGINT/SIGTERM while a directory is being written.
+static INTERRUPTED: AtomicBool = AtomicBool::new(false);
+
+/// Catches SIGINT and SIGTERM while it lives (on Unix), so that an
+/// interrupted write removes its temporary directory; restores the previous
+/// handlers when dropped.
+struct SignalGuard {
+    tmp: PathBuf,
+    #[cfg(unix)]
+    previous: [libc::sighandler_t; 2],
+}
+
+#[cfg(unix)]
+extern "C" fn on_signal(_: libc::c_int) {
+    INTERRUPTED.store(true, Ordering::SeqCst);
+}
+
+impl SignalGuard {
+    fn install(tmp: &Path) -> Self {
+        INTERRUPTED.store(false, Ordering::SeqCst);
+        #[cfg(unix)]
+        {
+            let handler = on_signal as extern "C" fn(libc::c_int) as libc::sighandler_t;
+            // SAFETY: the handler only stores to an atomic, which is
+            // async-signal-safe.
+            let previous = unsafe {
+                [
+                    libc::signal(libc::SIGINT, handler),
+                    libc::signal(libc::SIGTERM, handler),
+                ]
+            };
+            SignalGuard {
+                tmp: tmp.to_path_buf(),
+                previous,
+            }
+        }
+        #[cfg(not(unix))]
+        SignalGuard { tmp: tmp.to_path_buf() }
+    }
+
+    /// Ends the process (exit 130) after removing the temporary directory if
+    /// a signal came.
+    fn check(&self) {
+        if INTERRUPTED.load(Ordering::SeqCst) {
+            let _ = fs::remove_dir_all(&self.tmp);
+            let _ = writeln!(io::stderr(), "interrupted: no output was written");
+            std::process::exit(130);
+        }
+    }
+}
+
+impl Drop for SignalGuard {
+    fn drop(&mut self) {
+        #[cfg(unix)]
+        // SAFETY: restores the handlers `install` replaced.
+        unsafe {
+            libc::signal(libc::SIGINT, self.previous[0]);
+            libc::signal(libc::SIGTERM, self.previous[1]);
+        }
+        // A signal during the last renames: the output is complete or put
+        // back; end as the signal asked.
+        if INTERRUPTED.load(Ordering::SeqCst) {
+            std::process::exit(130);
+        }
+    }
+}
