@@ -211,3 +211,53 @@ fn structs_are_read_only_from_objects() {
         "{e}"
     );
 }
+
+#[test]
+fn resource_blow_ups_are_errors_before_the_work() {
+    // Before: a 1e4 × 1e4 grid aborted allocating 3.2 GB (exit 134);
+    // delta = 1e-300 ran 11 s to 1.9 GB; every = 1e-300 ran 24 s to 4.1 GB;
+    // every = 1e-9 ran 21 s to 4.2 GB.
+    let (path, mut doc) = shipped("parking-exact.json");
+    let axis: Vec<f64> = (0..10_000).map(|i| 1.0 + 1e-4 * i as f64).collect();
+    doc["candidates"] = json!({"grid": [axis.clone(), axis]});
+    let (field, message) = first_error(&path, &doc);
+    assert_eq!(field, "candidates.grid");
+    assert!(
+        message.contains("400000005 components") && message.contains("GB"),
+        "{message}"
+    );
+    let (path, mut doc) = shipped("parking-exact.json");
+    doc["delta"] = json!(1e-300);
+    let (field, message) = first_error(&path, &doc);
+    assert_eq!(field, "delta", "{message}");
+    assert!(message.contains("shortest delay"), "{message}");
+    let every = |p: f64| {
+        json!({
+            "model": "automaton", "variables": [{"name": "x", "init": 0.0}], "parameters": {"p": p},
+            "modes": [{"name": "a", "flow": {"x": "1"}}],
+            "edges": [{"from": "a", "to": "a", "every": "p"}],
+            "initial_mode": "a", "t_end": 10.0
+        })
+    };
+    let (field, message) = first_error(Path::new("every.json"), &every(1e-300));
+    assert_eq!(field, "edges[0].every");
+    assert!(message.contains("shortest delay"), "{message}");
+    let (_, message) = first_error(Path::new("every.json"), &every(1e-9));
+    assert!(message.contains("1.00e10 events"), "{message}");
+}
+
+#[test]
+fn the_sample_limit_stops_a_run_with_an_error() {
+    // At run time, for what cannot be counted before: here a limit of 100.
+    let doc = json!({
+        "model": "thermostat", "rate": 0.5, "ambient": 10.0, "heater": 30.0, "low": 18.0, "high": 22.0,
+        "x0": [20.0], "initial_mode": "on", "t_end": 20.0, "output": {"refine": 20, "max_samples": 100}
+    });
+    let s = parse(Path::new("limit.json"), &serde_json::to_vec(&doc).unwrap()).unwrap();
+    let report = hybridsim::io::report::run_scenario(&s).unwrap();
+    let hybridsim::Outcome::Error { error, .. } = &report.summary.outcome else {
+        panic!("expected an error, got {:?}", report.summary.outcome)
+    };
+    assert!(matches!(error, hybridsim::SimError::SampleLimit { .. }), "{error:?}");
+    assert!(report.summary.stats.steps_accepted < 20);
+}

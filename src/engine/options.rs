@@ -132,7 +132,8 @@ pub struct EventOptions {
     /// Jumps allowed at one instant before the run stops with `Chattering`
     /// (default 100).
     pub max_jumps_per_instant: u64,
-    /// Largest number of jumps in one run (default: no limit).
+    /// Largest number of jumps in one run (default: as many as fit in
+    /// [`MEMORY_BUDGET`] bytes of event log for the model's state).
     pub max_jumps: Option<u64>,
     /// Zeno test: the run stops when the intervals between jump instants have
     /// decreased monotonically by at least this factor overall (default 1e-6)…
@@ -232,6 +233,26 @@ pub struct OutputOptions {
     /// Interior points per step from the dense output, evenly spaced, for
     /// smooth plots of long steps (MATLAB's `Refine`; default 0).
     pub refine: usize,
+    /// Most samples the trajectory may hold (default: as many as fit in
+    /// [`MEMORY_BUDGET`] bytes for the model's state; checked while the run
+    /// records, so that `refine` with many steps stops with an error instead
+    /// of exhausting memory).
+    pub max_samples: Option<u64>,
+}
+
+/// The memory a run may fill with recorded samples and events by default,
+/// in bytes: samples (`8·(dim + 2)` bytes each) and events (`16·dim + 256`)
+/// beyond it stop the run with an error rather than exhaust the machine.
+pub const MEMORY_BUDGET: f64 = 2e9;
+
+/// The default sample limit for a state of dimension `dim`.
+pub fn default_max_samples(dim: usize) -> u64 {
+    (MEMORY_BUDGET / (8.0 * (dim as f64 + 2.0))) as u64
+}
+
+/// The default jump limit for a state of dimension `dim`.
+pub fn default_max_jumps(dim: usize) -> u64 {
+    (MEMORY_BUDGET / (16.0 * dim as f64 + 256.0)) as u64
 }
 
 impl Default for OutputOptions {
@@ -240,6 +261,7 @@ impl Default for OutputOptions {
             steps: true,
             dt: None,
             refine: 0,
+            max_samples: None,
         }
     }
 }

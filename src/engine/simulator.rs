@@ -100,6 +100,14 @@ pub fn simulate<M: HybridModel>(
         y_dense: vec![0.0; dim],
         g_ahead: Vec::new(),
         segment_start: t0,
+        max_samples: options
+            .output
+            .max_samples
+            .unwrap_or_else(|| crate::engine::options::default_max_samples(dim)),
+        max_jumps: options
+            .events
+            .max_jumps
+            .unwrap_or_else(|| crate::engine::options::default_max_jumps(dim)),
         guard_atol: options
             .events
             .guard_atol
@@ -159,6 +167,9 @@ struct Run<'a, M: HybridModel> {
     guard_atol: f64,
     /// When the current flow segment began (`t0`, then each jump instant).
     segment_start: f64,
+    /// Most samples and jumps the run may record.
+    max_samples: u64,
+    max_jumps: u64,
     time_event: Option<f64>,
     trajectory: Trajectory,
     events: Vec<EventRecord<M::Mode>>,
@@ -246,6 +257,10 @@ impl<'a, M: HybridModel> Run<'a, M> {
             let model = self.model;
             let mode = &self.mode;
             let mut rhs = |t: f64, y: &[f64], dy: &mut [f64]| model.flow(mode, t, y, dy);
+            if self.trajectory.len() as u64 >= self.max_samples {
+                let samples = self.trajectory.len() as u64;
+                return Err(self.fail(SimError::SampleLimit { t: self.t(), samples }));
+            }
             let step = match self.stepper.step(&mut rhs, t_stop) {
                 Ok(step) => step,
                 Err(e) => return Err(self.fail(self.step_failure(e))),
@@ -459,10 +474,11 @@ impl<'a, M: HybridModel> Run<'a, M> {
                 }
             }
         }
-        if let Some(limit) = self.options.events.max_jumps {
-            if self.events.len() as u64 >= limit {
-                return Err(self.fail(SimError::JumpLimit { t, jumps: limit }));
-            }
+        if self.events.len() as u64 >= self.max_jumps {
+            return Err(self.fail(SimError::JumpLimit {
+                t,
+                jumps: self.max_jumps,
+            }));
         }
         let y_minus = self.stepper.y().to_vec();
         let to = self.model.jump(&self.mode, cause, t, self.stepper.y_mut());

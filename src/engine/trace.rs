@@ -233,6 +233,14 @@ pub enum SimError {
         /// The model's explanation.
         message: String,
     },
+    /// The sample limit of the run was reached.
+    #[error("sample limit of {samples} samples reached at t = {t} (output.max_samples; default: what fits in 2 GB)")]
+    SampleLimit {
+        /// Time.
+        t: f64,
+        /// Samples recorded.
+        samples: u64,
+    },
     /// The jump limit of the run was reached.
     #[error("jump limit of {jumps} jumps reached at t = {t}")]
     JumpLimit {

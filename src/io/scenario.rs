@@ -242,15 +242,17 @@ pub fn parse(file: &Path, bytes: &[u8]) -> Result<Scenario, ScenarioError> {
             entry
         }
     };
-    let model = entry.and_then(|entry| match entry.load(Value::Object(map), &LoadContext { t0 }) {
-        Ok(model) => Some((entry, model)),
-        Err(FieldErrors(all)) => {
-            for e in all {
-                field_error(e, &mut errors);
+    let model = entry.and_then(
+        |entry| match entry.load(Value::Object(map), &LoadContext { t0, t_end }) {
+            Ok(model) => Some((entry, model)),
+            Err(FieldErrors(all)) => {
+                for e in all {
+                    field_error(e, &mut errors);
+                }
+                None
             }
-            None
-        }
-    });
+        },
+    );
     if let Some((_, model)) = &model {
         let dim = model.dim();
         let sections = [

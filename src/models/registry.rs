@@ -98,6 +98,38 @@ pub fn did_you_mean<'a>(word: &str, known: impl IntoIterator<Item = &'a str>) ->
 pub struct LoadContext {
     /// The start time `t0`.
     pub t0: f64,
+    /// The end time `t_end`.
+    pub t_end: f64,
+}
+
+impl LoadContext {
+    /// The shortest delay or period a model may ask for: a thousand times
+    /// the event-time resolution at the run's largest `|t|`, so that its
+    /// instants stay distinct.
+    pub fn min_delay(&self) -> f64 {
+        1e3 * crate::engine::root::TIME_RESOLUTION * self.t0.abs().max(self.t_end.abs())
+    }
+}
+
+/// The memory a model's state may take in the integrator, in bytes (about
+/// twenty state vectors: stages, dense output, scratch).
+pub const STATE_BUDGET: f64 = 4e9;
+
+/// Checks that a state of `dim` components fits [`STATE_BUDGET`]; the error
+/// at `field` gives the estimate.
+pub fn check_state_size(field: &str, dim: usize) -> Result<(), FieldError> {
+    let bytes = 20.0 * 8.0 * dim as f64;
+    if bytes > STATE_BUDGET {
+        return Err(FieldError::new(
+            field,
+            format!(
+                "makes a state of {dim} components: about {:.1} GB for the integrator alone, more than the {:.0} GB allowed",
+                bytes / 1e9,
+                STATE_BUDGET / 1e9
+            ),
+        ));
+    }
+    Ok(())
 }
 
 /// A model as scenario files name it: an entry of [`MODELS`].

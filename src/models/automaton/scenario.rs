@@ -16,9 +16,9 @@ impl ScenarioModel for Entry {
         "automaton"
     }
 
-    fn load(&self, fields: Value, _ctx: &LoadContext) -> Result<Box<dyn LoadedModel>, FieldErrors> {
+    fn load(&self, fields: Value, ctx: &LoadContext) -> Result<Box<dyn LoadedModel>, FieldErrors> {
         let f: AutomatonFields = registry::parse_fields(fields)?;
-        Ok(Box::new(f.validate()?))
+        Ok(Box::new(f.validate(ctx)?))
     }
 }
 

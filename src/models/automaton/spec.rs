@@ -104,7 +104,7 @@ pub struct EdgeSpec {
     pub guard_atol: Option<f64>,
 }
 
-pub use crate::models::registry::{did_you_mean, FieldError, FieldErrors, MAX_ERRORS};
+pub use crate::models::registry::{did_you_mean, FieldError, FieldErrors, LoadContext, MAX_ERRORS};
 
 struct Scope<'a> {
     variables: &'a HashMap<&'a str, usize>,
@@ -160,7 +160,8 @@ fn check_name(name: &str, field: String, what: &str) -> Result<(), FieldError> {
 impl AutomatonFields {
     /// Validates and compiles the automaton.
     /// Every error is reported, up to [`MAX_ERRORS`], each at its field.
-    pub fn validate(self) -> Result<Automaton, FieldErrors> {
+    pub fn validate(self, ctx: &LoadContext) -> Result<Automaton, FieldErrors> {
+        let max_events = crate::engine::options::default_max_jumps(self.variables.len()) as f64;
         let mut errors: Vec<FieldError> = Vec::new();
         // Records an error and yields None, so that validation goes on.
         macro_rules! keep {
@@ -369,7 +370,24 @@ impl AutomatonFields {
                 let ex = compile(text, &constants, field(f))?;
                 let v = ex.eval(0.0, &[]);
                 let ok = v.is_finite() && (v > 0.0 || (allow_zero && v == 0.0));
-                if ok {
+                if ok && v > 0.0 && v < ctx.min_delay() {
+                    Err(FieldError::new(
+                        field(f),
+                        format!(
+                            "{v:e} is below the shortest delay this run can tell apart, {:e} (1000 × the event-time resolution 100·ε·|t| at |t| = {})",
+                            ctx.min_delay(),
+                            ctx.t0.abs().max(ctx.t_end.abs())
+                        ),
+                    ))
+                } else if ok && f == "every" && (ctx.t_end - ctx.t0) / v > max_events {
+                    Err(FieldError::new(
+                        field(f),
+                        format!(
+                            "a period of {v:e} makes about {:.2e} events over the run, more than the limit of {max_events} (events.max_jumps; default: what fits in 2 GB)",
+                            (ctx.t_end - ctx.t0) / v
+                        ),
+                    ))
+                } else if ok {
                     Ok(v)
                 } else {
                     let bound = if allow_zero { "≥ 0" } else { "> 0" };

@@ -105,7 +105,7 @@ pub struct ParkingSetup {
     pub warnings: Vec<String>,
 }
 
-pub use crate::models::registry::{FieldError, FieldErrors};
+pub use crate::models::registry::{check_state_size, FieldError, FieldErrors, LoadContext};
 
 fn bad(field: &str, message: String) -> FieldError {
     FieldError::new(field, message)
@@ -122,7 +122,8 @@ fn finite_positive(field: &str, v: f64) -> Result<(), FieldError> {
 impl ParkingFields {
     /// Validates the fields into a supervisor starting at `t0`. The checks
     /// of independent fields are all made, and all their errors reported.
-    pub fn validate(self, t0: f64) -> Result<Validated, FieldErrors> {
+    pub fn validate(self, ctx: &LoadContext) -> Result<Validated, FieldErrors> {
+        let t0 = ctx.t0;
         let mut errors: Vec<FieldError> = Vec::new();
         let mut keep = |r: Result<(), FieldError>| {
             if let Err(e) = r {
@@ -137,6 +138,17 @@ impl ParkingFields {
         }
         keep(finite_positive("h", self.h));
         keep(finite_positive("delta", self.delta));
+        if self.delta > 0.0 && self.delta < ctx.min_delay() {
+            keep(Err(bad(
+                "delta",
+                format!(
+                    "{:e} is below the shortest delay this run can tell apart, {:e} (1000 × the event-time resolution at |t| = {})",
+                    self.delta,
+                    ctx.min_delay(),
+                    ctx.t0.abs().max(ctx.t_end.abs())
+                ),
+            )));
+        }
         if !(self.pi0.is_finite() && self.pi0 >= 0.0) {
             keep(Err(bad(
                 "pi0",
@@ -208,6 +220,13 @@ impl ParkingFields {
                         keep(finite_positive(&format!("{name}[{i}]"), v));
                     }
                 }
+                // Estimated before anything is allocated (3 plant, 3 + 1
+                // per candidate, 2 for the circle).
+                let n = p1s.len().saturating_mul(p2s.len());
+                keep(check_state_size(
+                    "candidates.grid",
+                    n.saturating_mul(4).saturating_add(5),
+                ));
             }
             Candidates::Box(bounds) => {
                 for (i, [lo, hi]) in bounds.iter().enumerate() {

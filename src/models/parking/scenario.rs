@@ -25,7 +25,7 @@ impl ScenarioModel for Entry {
 
     fn load(&self, fields: Value, ctx: &LoadContext) -> Result<Box<dyn LoadedModel>, FieldErrors> {
         let f: ParkingFields = registry::parse_fields(fields)?;
-        Ok(match f.validate(ctx.t0)? {
+        Ok(match f.validate(ctx)? {
             Validated::Grid(g) => Box::new(g),
             Validated::Box(b) => Box::new(b),
         })
