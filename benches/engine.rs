@@ -31,8 +31,7 @@ fn options() -> SimOptions {
         },
         output: hybridsim::OutputOptions {
             steps: false,
-            dt: None,
-            refine: 0,
+            ..hybridsim::OutputOptions::default()
         },
         ..SimOptions::default()
     }
