@@ -51,3 +51,74 @@ proptest! {
         }
     }
 }
+
+/// Every shipped scenario, as JSON.
+fn shipped() -> Vec<Value> {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("models");
+    let mut files: Vec<_> = std::fs::read_dir(dir).unwrap().map(|e| e.unwrap().path()).collect();
+    files.sort();
+    files
+        .iter()
+        .filter(|p| p.extension().is_some_and(|e| e == "json"))
+        .map(|p| serde_json::from_slice(&std::fs::read(p).unwrap()).unwrap())
+        .collect()
+}
+
+/// The paths of every value in `v` (object keys and array indices).
+fn paths(v: &Value, prefix: Vec<Value>, out: &mut Vec<Vec<Value>>) {
+    match v {
+        Value::Object(m) => {
+            for (k, x) in m {
+                let mut p = prefix.clone();
+                p.push(json!(k));
+                out.push(p.clone());
+                paths(x, p, out);
+            }
+        }
+        Value::Array(a) => {
+            for (i, x) in a.iter().enumerate().take(4) {
+                let mut p = prefix.clone();
+                p.push(json!(i));
+                out.push(p.clone());
+                paths(x, p, out);
+            }
+        }
+        _ => {}
+    }
+}
+
+fn at<'a>(v: &'a mut Value, path: &[Value]) -> &'a mut Value {
+    path.iter().fold(v, |v, k| match k {
+        Value::String(s) => &mut v[s.as_str()],
+        Value::Number(n) => &mut v[n.as_u64().unwrap() as usize],
+        _ => unreachable!(),
+    })
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig {
+        cases: 1000,
+        rng_seed: proptest::test_runner::RngSeed::Fixed(20_261_214),
+        failure_persistence: None,
+        ..ProptestConfig::default()
+    })]
+
+    #[test]
+    fn mutated_shipped_scenarios_never_panic_and_are_judged_at_once(
+        file in any::<prop::sample::Index>(),
+        place in any::<prop::sample::Index>(),
+        value in any_json(),
+    ) {
+        let docs = shipped();
+        let mut doc = docs[file.index(docs.len())].clone();
+        let mut all = Vec::new();
+        paths(&doc, Vec::new(), &mut all);
+        let path = &all[place.index(all.len())];
+        *at(&mut doc, path) = value;
+        let bytes = serde_json::to_vec(&doc).unwrap();
+        // A hang guard, not a speed claim: validation is microseconds.
+        let start = std::time::Instant::now();
+        let _ = parse(Path::new("mutated.json"), &bytes);
+        prop_assert!(start.elapsed().as_secs_f64() < 1.0, "validation took {:?}", start.elapsed());
+    }
+}
