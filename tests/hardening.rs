@@ -261,3 +261,33 @@ fn the_sample_limit_stops_a_run_with_an_error() {
     assert!(matches!(error, hybridsim::SimError::SampleLimit { .. }), "{error:?}");
     assert!(report.summary.stats.steps_accepted < 20);
 }
+
+#[test]
+fn every_malformed_expression_error_has_a_position() {
+    // Before: exmex's "cannot parse: …" with no position for these.
+    for (text, position) in [
+        ("1 +", 3),
+        ("* 2", 0),
+        ("2 3", 2),
+        ("sin()", 4),
+        ("(x)(x)", 3),
+        ("x y", 2),
+        ("min(x,)", 6),
+    ] {
+        let e = flow_error(text);
+        assert!(e.contains(&format!("at position {position}")), "{text}: {e}");
+    }
+}
+
+#[test]
+fn ten_thousand_numbers_parse_and_evaluate() {
+    // Numbers are passed to exmex as named constants beyond 64 of them
+    // (exmex parses literals in quadratic time): the sum of 1e4 halves.
+    let x = flows_to_one(json!({"x": vec!["0.5"; 10_000].join(" + ")}));
+    assert!((x[0] - 5000.0).abs() < 1e-9, "{}", x[0]);
+    // Distinct values, scientific notation among them.
+    let terms: Vec<String> = (0..200).map(|i| format!("{i}e-3")).collect();
+    let x = flows_to_one(json!({"x": terms.join(" + ")}));
+    let want: f64 = (0..200).map(|i| i as f64 * 1e-3).sum();
+    assert!((x[0] - want).abs() < 1e-9, "{} vs {want}", x[0]);
+}

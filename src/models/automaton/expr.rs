@@ -7,7 +7,8 @@
 use exmex::prelude::*;
 use std::fmt;
 
-/// Most distinct names one expression may use.
+/// Distinct names (and named numbers) one expression evaluates without
+/// allocating; more are allowed and allocate on each evaluation.
 pub const MAX_NAMES: usize = 32;
 
 /// Most operands (numbers and names) in one expression, checked before
@@ -34,8 +35,14 @@ const CONSTANTS: &[&str] = &["PI", "π", "E", "e", "TAU", "τ"];
 /// Whether `name` cannot name a variable or parameter (it means a function
 /// or a constant in expressions, or the time `t`).
 pub fn is_reserved(name: &str) -> bool {
-    name == "t" || FUNCTIONS.contains(&name) || CONSTANTS.contains(&name)
+    name == "t" || FUNCTIONS.contains(&name) || CONSTANTS.contains(&name) || name.starts_with("__")
 }
+
+/// Expressions with more numbers than this have their numbers passed to
+/// exmex as named constants (`__k0`, `__k1`, …): exmex parses numeric
+/// literals in time quadratic in their count (8 000 of them: 236 ms, against
+/// 10 ms for as many names).
+const INLINE_LITERALS: usize = 64;
 
 /// Whether `name` is an identifier `[A-Za-z_][A-Za-z0-9_]*`.
 pub fn is_identifier(name: &str) -> bool {
@@ -112,7 +119,7 @@ impl PartialEq for Expr {
 /// positions, before exmex parses it (whose errors carry no position), and
 /// returns the text for exmex: numbers in scientific notation (`1e-3`,
 /// `2E+2`) written out in decimal, since exmex reads `1e-3` as `1·e − 3`.
-fn lex_check(text: &str, names: &dyn Names) -> Result<String, ExprError> {
+fn lex_check(text: &str, names: &dyn Names) -> Result<(String, Vec<f64>), ExprError> {
     let chars: Vec<char> = text.chars().collect();
     let mut depth: Vec<usize> = Vec::new();
     let mut i = 0;
@@ -129,6 +136,16 @@ fn lex_check(text: &str, names: &dyn Names) -> Result<String, ExprError> {
         });
     }
     let mut out = String::with_capacity(text.len());
+    let mut literals: Vec<f64> = Vec::new();
+    // What came last, for the grammar checks: an operand (number, name or
+    // closing parenthesis) or not (start, operator, opening parenthesis,
+    // comma).
+    let mut after_operand = false;
+    let numbers = text
+        .split(|c: char| !(c.is_ascii_alphanumeric() || c == '.' || c == '_'))
+        .filter(|w| w.starts_with(|c: char| c.is_ascii_digit() || c == '.'))
+        .count();
+    let name_literals = numbers > INLINE_LITERALS;
     let mut operands = 0usize;
     let mut operand = |position: usize| {
         operands += 1;
@@ -143,10 +160,21 @@ fn lex_check(text: &str, names: &dyn Names) -> Result<String, ExprError> {
     };
     while i < chars.len() {
         let c = chars[i];
-        if c.is_whitespace() || "+-*/^,".contains(c) {
+        if c.is_whitespace() {
+            out.push(c);
+            i += 1;
+        } else if "+-*/^,".contains(c) {
+            let unary = c == '+' || c == '-';
+            if !after_operand && !unary {
+                return err(format!("`{c}` needs an operand before it"), i);
+            }
+            after_operand = false;
             out.push(c);
             i += 1;
         } else if c == '(' {
+            if after_operand {
+                return err("an operator is missing before `(`".into(), i);
+            }
             if depth.len() >= MAX_DEPTH {
                 return err(format!("nested more than {MAX_DEPTH} parentheses deep"), i);
             }
@@ -157,12 +185,20 @@ fn lex_check(text: &str, names: &dyn Names) -> Result<String, ExprError> {
             if depth.pop().is_none() {
                 return err("unmatched `)`".into(), i);
             }
+            if !after_operand {
+                return err("an operand is missing before `)`".into(), i);
+            }
+            after_operand = true;
             out.push(c);
             i += 1;
         } else if c.is_ascii_digit() || c == '.' {
             // A number, with an optional exponent such as 1e-3.
             let start = i;
             operand(start)?;
+            if after_operand {
+                return err("an operator is missing before this number".into(), start);
+            }
+            after_operand = true;
             while i < chars.len() && (chars[i].is_ascii_digit() || chars[i] == '.') {
                 i += 1;
             }
@@ -187,7 +223,16 @@ fn lex_check(text: &str, names: &dyn Names) -> Result<String, ExprError> {
             if !value.is_finite() {
                 return err(format!("`{literal}` is out of the double range"), start);
             }
-            if scientific {
+            if name_literals {
+                let k = literals
+                    .iter()
+                    .position(|v| v.to_bits() == value.to_bits())
+                    .unwrap_or_else(|| {
+                        literals.push(value);
+                        literals.len() - 1
+                    });
+                out.push_str(&format!("__k{k}"));
+            } else if scientific {
                 // Display writes the shortest decimal that reads back to the
                 // same double, without an exponent.
                 out.push_str(&format!("{value}"));
@@ -197,6 +242,9 @@ fn lex_check(text: &str, names: &dyn Names) -> Result<String, ExprError> {
         } else if c.is_alphabetic() || c == '_' {
             let start = i;
             operand(start)?;
+            if after_operand {
+                return err("an operator is missing before this name".into(), start);
+            }
             while i < chars.len() && (chars[i].is_alphanumeric() || chars[i] == '_') {
                 i += 1;
             }
@@ -207,6 +255,9 @@ fn lex_check(text: &str, names: &dyn Names) -> Result<String, ExprError> {
                 j += 1;
             }
             let called = j < chars.len() && chars[j] == '(';
+            // A function name is followed by its parenthesis; any other name
+            // is an operand.
+            after_operand = !called;
             if called {
                 if !FUNCTIONS.contains(&word.as_str()) {
                     return err(format!("unknown function `{word}`"), start);
@@ -222,7 +273,10 @@ fn lex_check(text: &str, names: &dyn Names) -> Result<String, ExprError> {
     if let Some(&open) = depth.last() {
         return err("unclosed `(`".into(), open);
     }
-    Ok(out)
+    if !after_operand {
+        return err("an operand is missing at the end".into(), chars.len());
+    }
+    Ok((out, literals))
 }
 
 impl Expr {
@@ -234,9 +288,11 @@ impl Expr {
                 position: Some(MAX_LENGTH),
             });
         }
-        let normalized = lex_check(text, names)?;
+        let (normalized, literals) = lex_check(text, names)?;
         let ex = exmex::parse::<f64>(&normalized).map_err(|e| {
-            // exmex's messages end in debug dumps of its operators; keep the sentence.
+            // exmex's messages end in debug dumps of its operators; keep the
+            // sentence. (The lexer's grammar checks come first and carry
+            // positions; what reaches exmex and fails is rare.)
             let full = e.to_string();
             let message = full.split(", Operator").next().unwrap_or(&full).to_string();
             ExprError {
@@ -245,14 +301,14 @@ impl Expr {
             }
         })?;
         let vars = ex.var_names();
-        if vars.len() > MAX_NAMES {
-            return Err(ExprError {
-                message: format!("uses {} distinct names, at most {MAX_NAMES} are supported", vars.len()),
-                position: None,
-            });
-        }
         let mut slots = Vec::with_capacity(vars.len());
         for v in vars {
+            if let Some(k) = v.strip_prefix("__k").and_then(|k| k.parse::<usize>().ok()) {
+                if let Some(&value) = literals.get(k) {
+                    slots.push(Slot::Const(value));
+                    continue;
+                }
+            }
             let slot = names.resolve(v).ok_or_else(|| ExprError {
                 message: format!("unknown variable or parameter `{v}`{}", names.suggest(v)),
                 position: text.find(v.as_str()),
@@ -280,14 +336,22 @@ impl Expr {
     /// a non-finite error naming the place).
     #[inline]
     pub fn eval(&self, t: f64, y: &[f64]) -> f64 {
-        let mut buf = [0.0; MAX_NAMES];
-        for (b, s) in buf.iter_mut().zip(&self.slots) {
-            *b = match *s {
-                Slot::State(i) => y[i],
-                Slot::Const(v) => v,
-                Slot::Time => t,
-            };
+        let value = |s: &Slot| match *s {
+            Slot::State(i) => y[i],
+            Slot::Const(v) => v,
+            Slot::Time => t,
+        };
+        if self.slots.len() <= MAX_NAMES {
+            let mut buf = [0.0; MAX_NAMES];
+            for (b, s) in buf.iter_mut().zip(&self.slots) {
+                *b = value(s);
+            }
+            self.ex.eval(&buf[..self.slots.len()]).unwrap_or(f64::NAN)
+        } else {
+            // More names than the stack buffer holds: one allocation per
+            // evaluation.
+            let buf: Vec<f64> = self.slots.iter().map(value).collect();
+            self.ex.eval(&buf).unwrap_or(f64::NAN)
         }
-        self.ex.eval(&buf[..self.slots.len()]).unwrap_or(f64::NAN)
     }
 }
