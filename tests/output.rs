@@ -125,3 +125,42 @@ fn a_file_size_limit_mid_write_leaves_the_earlier_output_whole() {
     assert_eq!(std::fs::read_to_string(out.join("summary.json")).unwrap(), "old");
     assert_eq!(names(&root), ["out"], "no temporary is left behind");
 }
+
+#[test]
+#[cfg(target_os = "linux")]
+fn sigint_at_any_moment_leaves_the_output_whole_or_absent_and_no_temporary() {
+    // A run whose output takes a while to write (2e6 trajectory samples),
+    // interrupted at different moments: while simulating (no temporary
+    // exists yet), while writing (the temporary is removed, exit 130), or
+    // after (the output is complete).
+    let root = scratch("sigint");
+    let doc = serde_json::json!({
+        "model": "thermostat", "rate": 0.5, "ambient": 10.0, "heater": 30.0, "low": 18.0, "high": 22.0,
+        "x0": [20.0], "initial_mode": "on", "t_end": 200.0, "output": {"dt": 1e-4, "steps": false}
+    });
+    let file = root.join("long.json");
+    std::fs::write(&file, serde_json::to_vec(&doc).unwrap()).unwrap();
+    for (k, delay_ms) in [30u64, 150, 300, 600, 1200].into_iter().enumerate() {
+        let out = root.join(format!("out{k}"));
+        let mut child = bin()
+            .args(["run", file.to_str().unwrap(), "--out", out.to_str().unwrap()])
+            .stdout(std::process::Stdio::null())
+            .stderr(std::process::Stdio::null())
+            .spawn()
+            .unwrap();
+        std::thread::sleep(std::time::Duration::from_millis(delay_ms));
+        // SAFETY: sends a signal to our own child.
+        unsafe {
+            libc::kill(child.id() as libc::pid_t, libc::SIGINT);
+        }
+        let _ = child.wait().unwrap();
+        let leftovers: Vec<String> = names(&root).into_iter().filter(|n| n.contains(".hybridsim-")).collect();
+        assert!(leftovers.is_empty(), "delay {delay_ms} ms: {leftovers:?}");
+        if out.exists() {
+            let have = names(&out);
+            for f in ["events.json", "summary.json", "trajectory.csv"] {
+                assert!(have.contains(&f.to_string()), "delay {delay_ms} ms: {have:?}");
+            }
+        }
+    }
+}

@@ -161,6 +161,16 @@ impl SignalGuard {
                     libc::signal(libc::SIGTERM, handler),
                 ]
             };
+            // A signal the parent ignores (nohup, a background job) stays
+            // ignored.
+            for (signal, old) in [libc::SIGINT, libc::SIGTERM].into_iter().zip(previous) {
+                if old == libc::SIG_IGN {
+                    // SAFETY: restores the ignored disposition.
+                    unsafe {
+                        libc::signal(signal, libc::SIG_IGN);
+                    }
+                }
+            }
             SignalGuard {
                 tmp: tmp.to_path_buf(),
                 previous,
