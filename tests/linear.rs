@@ -112,3 +112,14 @@ fn unknown_true_candidate_is_bad_input() {
     let e = parse(Path::new("linear.json"), &serde_json::to_vec(&d).unwrap()).unwrap_err();
     assert_eq!(e.field.as_deref(), Some("p_true"));
 }
+
+#[test]
+fn every_error_of_a_linear_file_is_reported() {
+    let mut d = doc();
+    d["h"] = serde_json::json!(-1.0);
+    d["candidates"][0]["A"] = serde_json::json!([[1.0]]);
+    d["candidates"][2]["observer_poles"] = serde_json::json!([1.0, 2.0]);
+    let e = parse(Path::new("linear.json"), &serde_json::to_vec(&d).unwrap()).unwrap_err();
+    let fields: Vec<&str> = e.errors().map(|(f, _)| f.unwrap_or_default()).collect();
+    assert_eq!(fields, ["h", "candidates[0].A", "candidates[2].K"], "{e}");
+}

@@ -218,7 +218,7 @@ pub struct LinearFields {
     pub pi0: f64,
 }
 
-pub use crate::models::registry::FieldError;
+pub use crate::models::registry::{FieldError, FieldErrors};
 
 fn matrix(rows: &Rows, field: &str, shape: Option<(usize, usize)>) -> Result<DMatrix<f64>, FieldError> {
     let r = rows.len();
@@ -278,142 +278,157 @@ pub fn spectral_abscissa(m: &DMatrix<f64>) -> f64 {
 
 impl LinearFields {
     /// Validates into a supervisor, its initial state and mode.
-    pub fn validate(self) -> Result<(LinearSupervisor, Vec<f64>, LinearMode), FieldError> {
+    /// Every error of the common fields and one per candidate (each
+    /// candidate's first) is reported.
+    pub fn validate(self) -> Result<(LinearSupervisor, Vec<f64>, LinearMode), FieldErrors> {
+        let mut errors: Vec<FieldError> = Vec::new();
         if self.candidates.is_empty() {
-            return Err(FieldError::new("candidates", "must hold at least one candidate"));
+            return Err(FieldError::new("candidates", "must hold at least one candidate").into());
         }
         if !(self.h.is_finite() && self.h > 0.0) {
-            return Err(FieldError::new(
+            errors.push(FieldError::new(
                 "h",
                 format!("must be a finite number > 0, found {}", self.h),
             ));
         }
         if !(self.pi0.is_finite() && self.pi0 >= 0.0) {
-            return Err(FieldError::new(
+            errors.push(FieldError::new(
                 "pi0",
                 format!("must be a finite number ≥ 0, found {}", self.pi0),
             ));
         }
         let n = self.x0.len();
         if n == 0 || self.x0.iter().any(|v| !v.is_finite()) {
-            return Err(FieldError::new("x0", "must be a non-empty list of finite numbers"));
+            errors.push(FieldError::new("x0", "must be a non-empty list of finite numbers"));
+            // The candidates' shapes are checked against the state size.
+            return Err(FieldErrors(errors));
         }
         let mut candidates: Vec<Candidate> = Vec::new();
         for (i, spec) in self.candidates.iter().enumerate() {
-            let at = |f: &str| format!("candidates[{i}].{f}");
-            if candidates.iter().any(|c| *c.name == *spec.name) {
-                return Err(FieldError::new(
-                    at("name"),
-                    format!("duplicate candidate `{}`", spec.name),
-                ));
-            }
-            let a = matrix(&spec.a, &at("A"), Some((n, n)))?;
-            let b = matrix(&spec.b, &at("B"), None)?;
-            let c = matrix(&spec.c, &at("C"), None)?;
-            let (m, k_out) = (b.ncols(), c.nrows());
-            if b.nrows() != n || c.ncols() != n {
-                return Err(FieldError::new(
-                    at("B"),
-                    format!("B must have {n} rows and C {n} columns"),
-                ));
-            }
-            if m > MAX_IO || k_out > MAX_IO {
-                return Err(FieldError::new(
-                    at("B"),
-                    format!("at most {MAX_IO} inputs and outputs are supported"),
-                ));
-            }
-            let k = match (&spec.k, &spec.observer_poles) {
-                (Some(rows), None) => matrix(rows, &at("K"), Some((n, k_out)))?,
-                (None, Some(poles)) => place(&a.transpose(), &c.transpose(), poles)
-                    .map(|f| f.transpose())
-                    .ok_or_else(|| {
+            let checked = (|| -> Result<Candidate, FieldError> {
+                let at = |f: &str| format!("candidates[{i}].{f}");
+                if candidates.iter().any(|c| *c.name == *spec.name) {
+                    return Err(FieldError::new(
+                        at("name"),
+                        format!("duplicate candidate `{}`", spec.name),
+                    ));
+                }
+                let a = matrix(&spec.a, &at("A"), Some((n, n)))?;
+                let b = matrix(&spec.b, &at("B"), None)?;
+                let c = matrix(&spec.c, &at("C"), None)?;
+                let (m, k_out) = (b.ncols(), c.nrows());
+                if b.nrows() != n || c.ncols() != n {
+                    return Err(FieldError::new(
+                        at("B"),
+                        format!("B must have {n} rows and C {n} columns"),
+                    ));
+                }
+                if m > MAX_IO || k_out > MAX_IO {
+                    return Err(FieldError::new(
+                        at("B"),
+                        format!("at most {MAX_IO} inputs and outputs are supported"),
+                    ));
+                }
+                let k = match (&spec.k, &spec.observer_poles) {
+                    (Some(rows), None) => matrix(rows, &at("K"), Some((n, k_out)))?,
+                    (None, Some(poles)) => place(&a.transpose(), &c.transpose(), poles)
+                        .map(|f| f.transpose())
+                        .ok_or_else(|| {
+                            FieldError::new(
+                                at("observer_poles"),
+                                format!(
+                                    "cannot place {} poles: needs one output, n poles and an observable (A, C)",
+                                    poles.len()
+                                ),
+                            )
+                        })?,
+                    _ => return Err(FieldError::new(at("K"), "give exactly one of `K` and `observer_poles`")),
+                };
+                let f = match (&spec.f, &spec.controller_poles) {
+                    (Some(rows), None) => matrix(rows, &at("F"), Some((m, n)))?,
+                    (None, Some(poles)) => place(&a, &b, poles).ok_or_else(|| {
                         FieldError::new(
-                            at("observer_poles"),
+                            at("controller_poles"),
                             format!(
-                                "cannot place {} poles: needs one output, n poles and an observable (A, C)",
+                                "cannot place {} poles: needs one input, n poles and a controllable (A, B)",
                                 poles.len()
                             ),
                         )
                     })?,
-                _ => return Err(FieldError::new(at("K"), "give exactly one of `K` and `observer_poles`")),
-            };
-            let f = match (&spec.f, &spec.controller_poles) {
-                (Some(rows), None) => matrix(rows, &at("F"), Some((m, n)))?,
-                (None, Some(poles)) => place(&a, &b, poles).ok_or_else(|| {
-                    FieldError::new(
-                        at("controller_poles"),
-                        format!(
-                            "cannot place {} poles: needs one input, n poles and a controllable (A, B)",
-                            poles.len()
-                        ),
-                    )
-                })?,
-                _ => {
-                    return Err(FieldError::new(
-                        at("F"),
-                        "give exactly one of `F` and `controller_poles`",
-                    ))
+                    _ => {
+                        return Err(FieldError::new(
+                            at("F"),
+                            "give exactly one of `F` and `controller_poles`",
+                        ))
+                    }
+                };
+                let observer = &a + &k * &c;
+                let closed = &a + &b * &f;
+                // Gains that overflow make the closed loops non-finite (and a NaN
+                // spectral abscissa would pass a `>= 0` test).
+                for (what, field, m) in [("A + K C", "K", &observer), ("A + B F", "F", &closed)] {
+                    if m.iter().any(|v| !v.is_finite()) {
+                        return Err(FieldError::new(
+                            at(field),
+                            format!("candidate `{}`: {what} is not finite (the gains overflow)", spec.name),
+                        ));
+                    }
                 }
-            };
-            let observer = &a + &k * &c;
-            let closed = &a + &b * &f;
-            // Gains that overflow make the closed loops non-finite (and a NaN
-            // spectral abscissa would pass a `>= 0` test).
-            for (what, field, m) in [("A + K C", "K", &observer), ("A + B F", "F", &closed)] {
-                if m.iter().any(|v| !v.is_finite()) {
-                    return Err(FieldError::new(
-                        at(field),
-                        format!("candidate `{}`: {what} is not finite (the gains overflow)", spec.name),
-                    ));
+                let (so, sc) = (spectral_abscissa(&observer), spectral_abscissa(&closed));
+                for (what, field, abscissa) in [("A + K C", "K", so), ("A + B F", "F", sc)] {
+                    if abscissa.is_nan() {
+                        return Err(FieldError::new(
+                            at(field),
+                            format!(
+                                "candidate `{}`: the eigenvalues of {what} are not finite (the gains overflow)",
+                                spec.name
+                            ),
+                        ));
+                    }
                 }
-            }
-            let (so, sc) = (spectral_abscissa(&observer), spectral_abscissa(&closed));
-            for (what, field, abscissa) in [("A + K C", "K", so), ("A + B F", "F", sc)] {
-                if abscissa.is_nan() {
+                if so >= 0.0 {
                     return Err(FieldError::new(
-                        at(field),
+                        at("K"),
                         format!(
-                            "candidate `{}`: the eigenvalues of {what} are not finite (the gains overflow)",
+                            "candidate `{}`: A + K C is not Hurwitz (largest real part of an eigenvalue {so})",
                             spec.name
                         ),
                     ));
                 }
+                if sc >= 0.0 {
+                    return Err(FieldError::new(
+                        at("F"),
+                        format!(
+                            "candidate `{}`: A + B F is not Hurwitz (largest real part of an eigenvalue {sc})",
+                            spec.name
+                        ),
+                    ));
+                }
+                Ok(Candidate {
+                    name: Arc::from(spec.name.as_str()),
+                    a,
+                    b,
+                    c,
+                    k,
+                    f,
+                    observer,
+                })
+            })();
+            match checked {
+                Ok(c) => candidates.push(c),
+                Err(e) => errors.push(e),
             }
-            if so >= 0.0 {
-                return Err(FieldError::new(
-                    at("K"),
-                    format!(
-                        "candidate `{}`: A + K C is not Hurwitz (largest real part of an eigenvalue {so})",
-                        spec.name
-                    ),
-                ));
-            }
-            if sc >= 0.0 {
-                return Err(FieldError::new(
-                    at("F"),
-                    format!(
-                        "candidate `{}`: A + B F is not Hurwitz (largest real part of an eigenvalue {sc})",
-                        spec.name
-                    ),
-                ));
-            }
-            candidates.push(Candidate {
-                name: Arc::from(spec.name.as_str()),
-                a,
-                b,
-                c,
-                k,
-                f,
-                observer,
-            });
+        }
+        if !errors.is_empty() {
+            return Err(FieldErrors(errors));
         }
         let (m0, k0) = (candidates[0].b.ncols(), candidates[0].c.nrows());
         if let Some(i) = candidates.iter().position(|c| c.b.ncols() != m0 || c.c.nrows() != k0) {
             return Err(FieldError::new(
                 format!("candidates[{i}].B"),
                 "every candidate needs the same numbers of inputs and outputs",
-            ));
+            )
+            .into());
         }
         let p_true = candidates
             .iter()
@@ -448,7 +463,8 @@ impl LinearFields {
                     return Err(FieldError::new(
                         "estimator_init",
                         format!("must hold {} finite states of {n} components", model.candidates.len()),
-                    ));
+                    )
+                    .into());
                 }
                 for (p, s) in states.iter().enumerate() {
                     let i = model.obs(p);
