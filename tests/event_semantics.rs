@@ -70,18 +70,50 @@ fn either_ball_does_not_refire_after_its_jump() {
     assert!(lowest >= -1e-9, "the ball went down to {lowest}");
 }
 
+/// The either-crossing ball and the jump-set ball from `h0` with
+/// restitution `e` bounce at the same times, up to 0.9 of the accumulation.
+fn same_bounces(e: f64, h0: f64) -> Result<(), String> {
+    let opts = options(1e-10, 1e-12);
+    let t_end = 0.9 * impact(h0, e, 0) * (1.0 + e) / (1.0 - e);
+    let a = simulate(&ball(e, true), 0, 0.0, &[h0, 0.0], t_end, &opts).unwrap();
+    let b = simulate(&ball(e, false), 0, 0.0, &[h0, 0.0], t_end, &opts).unwrap();
+    if a.events.len() != b.events.len() {
+        return Err(format!(
+            "e {e}, h0 {h0}: {} against {} impacts",
+            a.events.len(),
+            b.events.len()
+        ));
+    }
+    for (x, y) in a.events.iter().zip(&b.events) {
+        if (x.t - y.t).abs() >= 1e-9 {
+            return Err(format!("e {e}, h0 {h0}: {} vs {}", x.t, y.t));
+        }
+    }
+    Ok(())
+}
+
+#[test]
+fn either_ball_regressions_found_by_the_property_test() {
+    // Two cases the property below once failed on: after an impact located
+    // 1e-13 s past the floor, the guard's residual exceeded the value test
+    // for "on the surface" and the bounce read as a second crossing. A guard
+    // that just fired is now on its surface by definition.
+    for (e, h0) in [(0.870402482137436, 0.5), (0.7248150927529166, 18.784943962300616)] {
+        same_bounces(e, h0).unwrap();
+    }
+}
+
 proptest! {
-    #![proptest_config(ProptestConfig::with_cases(24))]
+    // A fixed seed keeps CI reproducible; PROPTEST_RNG_SEED overrides it.
+    #![proptest_config(ProptestConfig {
+        cases: 64,
+        rng_seed: proptest::test_runner::RngSeed::Fixed(20_261_213),
+        failure_persistence: None,
+        ..ProptestConfig::default()
+    })]
     #[test]
     fn either_ball_and_jump_set_ball_bounce_at_the_same_times(e in 0.3f64..0.9, h0 in 0.5f64..20.0) {
-        let opts = options(1e-10, 1e-12);
-        let t_end = 0.9 * impact(h0, e, 0) * (1.0 + e) / (1.0 - e);
-        let a = simulate(&ball(e, true), 0, 0.0, &[h0, 0.0], t_end, &opts).unwrap();
-        let b = simulate(&ball(e, false), 0, 0.0, &[h0, 0.0], t_end, &opts).unwrap();
-        prop_assert_eq!(a.events.len(), b.events.len());
-        for (x, y) in a.events.iter().zip(&b.events) {
-            prop_assert!((x.t - y.t).abs() < 1e-9, "{} vs {}", x.t, y.t);
-        }
+        prop_assert!(same_bounces(e, h0).is_ok(), "{:?}", same_bounces(e, h0));
     }
 }
 

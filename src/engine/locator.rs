@@ -115,16 +115,26 @@ impl GuardSet {
     /// surface, from where they go next (SUNDIALS' `cvRcheck1` looks a small
     /// step ahead the same way). `slope[i]` is `dg_i/dt` at the segment's
     /// start and `resolution` the event-time resolution there. A guard with
-    /// `|g| ≤ atol + 2·|dg/dt|·resolution` is on the surface — it is zero to
-    /// within what event location can tell, as a guard that just fired is —
-    /// and its side is that of its slope (`Unknown` for a zero slope, so that
+    /// `|g| ≤ atol + 2·|dg/dt|·resolution` — or `200·|dg/dt|·resolution`
+    /// for one that fired in the jumps just made (`just_fired[i]`) — is on
+    /// the surface, zero to within what event location can tell, and its
+    /// side is that of its slope (`Unknown` for a zero slope, so that
     /// the first value off the surface sets it without an event). Other
     /// guards keep the side of their value.
-    pub fn orient(&mut self, slope: &[f64], resolution: f64) {
+    pub fn orient(&mut self, slope: &[f64], resolution: f64, just_fired: &[bool]) {
         for (i, &d) in slope.iter().enumerate().take(self.kinds.len()) {
             if let GuardKind::Crossing(_) = self.kinds[i] {
                 let g = self.value[i];
-                if g.abs() <= self.atol[i] + 2.0 * d.abs() * resolution {
+                // A guard that just fired may sit a little farther past zero
+                // (its bracket's far end, and the reset's rounding): allow it
+                // a hundred resolutions; a guard of the same name that now
+                // watches another surface is far from zero and not affected.
+                let reach = if just_fired.get(i).copied().unwrap_or(false) {
+                    200.0
+                } else {
+                    2.0
+                };
+                if g.abs() <= self.atol[i] + reach * d.abs() * resolution {
                     self.side[i] = if d > 0.0 {
                         Side::High
                     } else if d < 0.0 {

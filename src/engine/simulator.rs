@@ -99,6 +99,7 @@ pub fn simulate<M: HybridModel>(
         j: 0,
         y_dense: vec![0.0; dim],
         g_ahead: Vec::new(),
+        fired_now: Vec::new(),
         segment_start: t0,
         max_samples: options
             .output
@@ -163,6 +164,8 @@ struct Run<'a, M: HybridModel> {
     y_dense: Vec<f64>,
     /// Scratch: guard values a small step ahead, for orienting crossings.
     g_ahead: Vec<f64>,
+    /// The guards (name, kind) that fired at the current instant.
+    fired_now: Vec<(std::borrow::Cow<'static, str>, crate::engine::model::GuardKind)>,
     /// The zero band of crossing guards that set none of their own.
     guard_atol: f64,
     /// When the current flow segment began (`t0`, then each jump instant).
@@ -346,6 +349,7 @@ impl<'a, M: HybridModel> Run<'a, M> {
         if self.set.any_crossing() {
             self.orient();
         }
+        self.fired_now.clear();
         Ok(())
     }
 
@@ -369,7 +373,15 @@ impl<'a, M: HybridModel> Run<'a, M> {
             *ahead = (*ahead - now) / delta;
         }
         let resolution = time_tolerance(t, t);
-        self.set.orient(&self.g_ahead, resolution);
+        // The guards of this mode that fired at this instant (matched by
+        // name and kind: a mode's guards are re-read on entry).
+        let fired: Vec<bool> = self
+            .guards
+            .iter()
+            .map(|g| self.fired_now.iter().any(|(n, k)| *n == g.name && *k == g.kind))
+            .collect();
+        self.fired_now.clear();
+        self.set.orient(&self.g_ahead, resolution, &fired);
     }
 
     /// Reads the guards and the time event of the current mode at the
@@ -442,6 +454,10 @@ impl<'a, M: HybridModel> Run<'a, M> {
             Cause::Guards(g) => g.iter().map(|&i| self.guards[i].name.to_string()).collect(),
             Cause::TimeEvent => Vec::new(),
         };
+        if let Cause::Guards(g) = cause {
+            self.fired_now
+                .extend(g.iter().map(|&i| (self.guards[i].name.clone(), self.guards[i].kind)));
+        }
         // Chattering: count jumps at this instant before making another.
         match &mut self.instant {
             Some(instant) if (t - instant.last).abs() <= TIME_RESOLUTION * t.abs() => {
