@@ -103,7 +103,13 @@ fn the_ball_is_the_same_whatever_the_horizon() {
 }
 
 proptest::proptest! {
-    #![proptest_config(proptest::prelude::ProptestConfig::with_cases(16))]
+    // A fixed seed keeps CI reproducible.
+    #![proptest_config(proptest::prelude::ProptestConfig {
+        cases: 16,
+        rng_seed: proptest::test_runner::RngSeed::Fixed(20_261_213),
+        failure_persistence: None,
+        ..proptest::prelude::ProptestConfig::default()
+    })]
     #[test]
     fn the_ball_is_the_same_for_random_horizons(log10_t_end in 1.2f64..300.0) {
         assert_horizon_free(10f64.powf(log10_t_end));
