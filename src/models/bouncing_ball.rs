@@ -40,7 +40,6 @@ impl HybridModel for BouncingBall {
     }
 
     fn guards(&self, _mode: &BallMode, guards: &mut Vec<Guard>) {
-        guards.clear();
         guards.push(Guard::jump_set("impact"));
     }
 

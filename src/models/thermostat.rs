@@ -49,7 +49,6 @@ impl HybridModel for Thermostat {
     }
 
     fn guards(&self, mode: &Heater, guards: &mut Vec<Guard>) {
-        guards.clear();
         guards.push(Guard::jump_set(match mode {
             Heater::On => "too_warm",
             Heater::Off => "too_cold",

@@ -149,7 +149,6 @@ impl HybridModel for LinearSupervisor {
     }
 
     fn guards(&self, _mode: &LinearMode, guards: &mut Vec<Guard>) {
-        guards.clear();
         guards.push(Guard::jump_set("hysteresis"));
     }
 

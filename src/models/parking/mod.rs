@@ -454,7 +454,6 @@ impl HybridModel for GridSupervisor {
     }
 
     fn guards(&self, mode: &SupervisorMode, guards: &mut Vec<Guard>) {
-        guards.clear();
         if mode.s == 1 {
             guards.push(Guard::jump_set("hysteresis"));
         }

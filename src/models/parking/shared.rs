@@ -510,7 +510,6 @@ impl HybridModel for BoxSupervisor {
     }
 
     fn guards(&self, mode: &BoxMode, guards: &mut Vec<Guard>) {
-        guards.clear();
         let (hysteresis, conditioning) = self.guard_indices(mode);
         if hysteresis.is_some() {
             guards.push(Guard::jump_set("hysteresis"));
