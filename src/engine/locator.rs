@@ -598,11 +598,17 @@ impl Locator {
 /// sample.)
 #[inline]
 fn stays_clear(samples: &[f64], ng: usize, m: usize, i: usize, side: Side, atol: f64) -> bool {
-    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
-    for k in 0..=m {
+    // The samples are finite (checked when taken): plain comparisons, not
+    // the NaN-aware min/max, on the hot path of every step.
+    let (mut lo, mut hi) = (samples[i], samples[i]);
+    for k in 1..=m {
         let g = samples[k * ng + i];
-        lo = lo.min(g);
-        hi = hi.max(g);
+        if g < lo {
+            lo = g;
+        }
+        if g > hi {
+            hi = g;
+        }
     }
     // Within (1/2 + NEAR)·spread of the middle sample, with spread ≤ 3·range.
     let reach = (1.5 + 3.0 * NEAR) * (hi - lo);
