@@ -29,6 +29,9 @@ const FUNCTIONS: &[&str] = &[
     "max",
 ];
 
+/// The functions of two arguments; the others take one.
+const BINARY: &[&str] = &["atan2", "min", "max"];
+
 /// Constants that exmex knows.
 const CONSTANTS: &[&str] = &["PI", "π", "E", "e", "TAU", "τ"];
 
@@ -121,7 +124,9 @@ impl PartialEq for Expr {
 /// `2E+2`) written out in decimal, since exmex reads `1e-3` as `1·e − 3`.
 fn lex_check(text: &str, names: &dyn Names) -> Result<(String, Vec<f64>), ExprError> {
     let chars: Vec<char> = text.chars().collect();
-    let mut depth: Vec<usize> = Vec::new();
+    // Open parentheses: position, the function called (if any), commas seen.
+    let mut depth: Vec<(usize, Option<String>, usize)> = Vec::new();
+    let mut pending_call: Option<String> = None;
     let mut i = 0;
     let err = |message: String, position: usize| {
         Err(ExprError {
@@ -164,6 +169,12 @@ fn lex_check(text: &str, names: &dyn Names) -> Result<(String, Vec<f64>), ExprEr
             out.push(c);
             i += 1;
         } else if "+-*/^,".contains(c) {
+            if c == ',' {
+                match depth.last_mut() {
+                    Some((_, Some(_), commas)) => *commas += 1,
+                    _ => return err("`,` outside the arguments of a function".into(), i),
+                }
+            }
             let unary = c == '+' || c == '-';
             if !after_operand && !unary {
                 return err(format!("`{c}` needs an operand before it"), i);
@@ -178,12 +189,25 @@ fn lex_check(text: &str, names: &dyn Names) -> Result<(String, Vec<f64>), ExprEr
             if depth.len() >= MAX_DEPTH {
                 return err(format!("nested more than {MAX_DEPTH} parentheses deep"), i);
             }
-            depth.push(i);
+            depth.push((i, pending_call.take(), 0));
             out.push(c);
             i += 1;
         } else if c == ')' {
-            if depth.pop().is_none() {
+            let Some((_, call, commas)) = depth.pop() else {
                 return err("unmatched `)`".into(), i);
+            };
+            if let Some(name) = call {
+                let arity = if BINARY.contains(&name.as_str()) { 2 } else { 1 };
+                if commas + 1 != arity {
+                    return err(
+                        format!(
+                            "`{name}` takes {arity} argument{}, found {}",
+                            if arity == 1 { "" } else { "s" },
+                            commas + 1
+                        ),
+                        i,
+                    );
+                }
             }
             if !after_operand {
                 return err("an operand is missing before `)`".into(), i);
@@ -259,6 +283,7 @@ fn lex_check(text: &str, names: &dyn Names) -> Result<(String, Vec<f64>), ExprEr
             // is an operand.
             after_operand = !called;
             if called {
+                pending_call = Some(word.clone());
                 if !FUNCTIONS.contains(&word.as_str()) {
                     return err(format!("unknown function `{word}`"), start);
                 }
@@ -270,7 +295,7 @@ fn lex_check(text: &str, names: &dyn Names) -> Result<(String, Vec<f64>), ExprEr
             return err(format!("unexpected character `{c}`"), i);
         }
     }
-    if let Some(&open) = depth.last() {
+    if let Some(&(open, _, _)) = depth.last() {
         return err("unclosed `(`".into(), open);
     }
     if !after_operand {
