@@ -116,12 +116,12 @@ impl GuardSet {
     /// step ahead the same way). `slope[i]` is `dg_i/dt` at the segment's
     /// start and `resolution` the event-time resolution there. A guard with
     /// `|g| ≤ atol + 2·|dg/dt|·resolution` — or `200·|dg/dt|·resolution`
-    /// for one that fired in the jumps just made (`just_fired[i]`) — is on
+    /// for one that fired in the jumps just made (`just_fired(i)`) — is on
     /// the surface, zero to within what event location can tell, and its
     /// side is that of its slope (`Unknown` for a zero slope, so that
     /// the first value off the surface sets it without an event). Other
     /// guards keep the side of their value.
-    pub fn orient(&mut self, slope: &[f64], resolution: f64, just_fired: &[bool]) {
+    pub fn orient(&mut self, slope: &[f64], resolution: f64, just_fired: impl Fn(usize) -> bool) {
         for (i, &d) in slope.iter().enumerate().take(self.kinds.len()) {
             if let GuardKind::Crossing(_) = self.kinds[i] {
                 let g = self.value[i];
@@ -129,11 +129,7 @@ impl GuardSet {
                 // (its bracket's far end, and the reset's rounding): allow it
                 // a hundred resolutions; a guard of the same name that now
                 // watches another surface is far from zero and not affected.
-                let reach = if just_fired.get(i).copied().unwrap_or(false) {
-                    200.0
-                } else {
-                    2.0
-                };
+                let reach = if just_fired(i) { 200.0 } else { 2.0 };
                 if g.abs() <= self.atol[i] + reach * d.abs() * resolution {
                     self.side[i] = if d > 0.0 {
                         Side::High

@@ -375,13 +375,13 @@ impl<'a, M: HybridModel> Run<'a, M> {
         let resolution = time_tolerance(t, t);
         // The guards of this mode that fired at this instant (matched by
         // name and kind: a mode's guards are re-read on entry).
-        let fired: Vec<bool> = self
-            .guards
-            .iter()
-            .map(|g| self.fired_now.iter().any(|(n, k)| *n == g.name && *k == g.kind))
-            .collect();
-        self.fired_now.clear();
-        self.set.orient(&self.g_ahead, resolution, &fired);
+        let (guards, fired_now) = (&self.guards, &self.fired_now);
+        let just_fired = |i: usize| {
+            fired_now
+                .iter()
+                .any(|(n, k)| *n == guards[i].name && *k == guards[i].kind)
+        };
+        self.set.orient(&self.g_ahead, resolution, just_fired);
     }
 
     /// Reads the guards and the time event of the current mode at the

@@ -59,6 +59,32 @@ impl FieldErrors {
     pub fn first(&self) -> &FieldError {
         &self.0[0]
     }
+
+    /// An empty collection, for a validation that goes on after an error.
+    pub fn collect() -> Self {
+        FieldErrors(Vec::new())
+    }
+
+    /// Records `e`.
+    pub fn push(&mut self, e: FieldError) {
+        self.0.push(e);
+    }
+
+    /// The value of `r`, or `None` with its error recorded.
+    pub fn keep<T>(&mut self, r: Result<T, FieldError>) -> Option<T> {
+        r.map_err(|e| self.0.push(e)).ok()
+    }
+
+    /// `Ok(())` if nothing was recorded, else the first [`MAX_ERRORS`]
+    /// errors.
+    pub fn check(mut self) -> Result<(), FieldErrors> {
+        if self.0.is_empty() {
+            Ok(())
+        } else {
+            self.0.truncate(MAX_ERRORS);
+            Err(self)
+        }
+    }
 }
 
 impl From<FieldError> for FieldErrors {

@@ -104,7 +104,7 @@ pub struct EdgeSpec {
     pub guard_atol: Option<f64>,
 }
 
-pub use crate::models::registry::{did_you_mean, FieldError, FieldErrors, LoadContext, MAX_ERRORS};
+pub use crate::models::registry::{did_you_mean, FieldError, FieldErrors, LoadContext};
 
 struct Scope<'a> {
     variables: &'a HashMap<&'a str, usize>,
@@ -162,25 +162,13 @@ impl AutomatonFields {
     /// Every error is reported, up to [`MAX_ERRORS`], each at its field.
     pub fn validate(self, ctx: &LoadContext) -> Result<Automaton, FieldErrors> {
         let max_events = crate::engine::options::default_max_jumps(self.variables.len()) as f64;
-        let mut errors: Vec<FieldError> = Vec::new();
-        // Records an error and yields None, so that validation goes on.
-        macro_rules! keep {
-            ($r:expr) => {
-                match $r {
-                    Ok(v) => Some(v),
-                    Err(e) => {
-                        errors.push(e);
-                        None
-                    }
-                }
-            };
-        }
+        let mut errors = FieldErrors::collect();
         if self.variables.is_empty() {
             errors.push(FieldError::new("variables", "must hold at least one variable"));
         }
         let mut variables: HashMap<&str, usize> = HashMap::new();
         for (i, v) in self.variables.iter().enumerate() {
-            keep!(check_name(&v.name, format!("variables[{i}].name"), "variable"));
+            errors.keep(check_name(&v.name, format!("variables[{i}].name"), "variable"));
             if variables.insert(v.name.as_str(), i).is_some() {
                 errors.push(FieldError::new(
                     format!("variables[{i}].name"),
@@ -195,7 +183,7 @@ impl AutomatonFields {
             }
         }
         for (name, value) in &self.parameters {
-            keep!(check_name(name, format!("parameters.{name}"), "parameter"));
+            errors.keep(check_name(name, format!("parameters.{name}"), "parameter"));
             if variables.contains_key(name.as_str()) {
                 errors.push(FieldError::new(
                     format!("parameters.{name}"),
@@ -252,7 +240,7 @@ impl AutomatonFields {
                     ));
                     continue;
                 };
-                if let Some(ex) = keep!(compile(text, &scope, format!("modes[{m}].flow.{}", v.name))) {
+                if let Some(ex) = errors.keep(compile(text, &scope, format!("modes[{m}].flow.{}", v.name))) {
                     flow.push(ex);
                 }
             }
@@ -353,7 +341,7 @@ impl AutomatonFields {
                             continue;
                         }
                     }
-                    match keep!(compile(text, &scope, field("guard"))) {
+                    match errors.keep(compile(text, &scope, field("guard"))) {
                         Some(ex) => Some((ex, kind)),
                         None => continue,
                     }
@@ -398,11 +386,11 @@ impl AutomatonFields {
                 }
             };
             let timing = match (&spec.after, &spec.every) {
-                (Some(a), _) => match keep!(constant(a, "after", true)) {
+                (Some(a), _) => match errors.keep(constant(a, "after", true)) {
                     Some(v) => Some(Timing::After(v)),
                     None => continue,
                 },
-                (_, Some(e)) => match keep!(constant(e, "every", false)) {
+                (_, Some(e)) => match errors.keep(constant(e, "every", false)) {
                     Some(v) => Some(Timing::Every(v)),
                     None => continue,
                 },
@@ -419,7 +407,7 @@ impl AutomatonFields {
                         continue;
                     }
                 };
-                if let Some(ex) = keep!(compile(text, &scope, format!("edges[{k}].reset.{var}"))) {
+                if let Some(ex) = errors.keep(compile(text, &scope, format!("edges[{k}].reset.{var}"))) {
                     reset.push((i, ex));
                 }
             }
@@ -453,10 +441,7 @@ impl AutomatonFields {
                 format!("unknown mode `{}`{hint}", self.initial_mode),
             ));
         }
-        if !errors.is_empty() {
-            errors.truncate(MAX_ERRORS);
-            return Err(FieldErrors(errors));
-        }
+        errors.check()?;
         let initial = initial.unwrap_or(0);
         Ok(Automaton {
             variables: self.variables.iter().map(|v| v.name.clone()).collect(),

@@ -280,7 +280,7 @@ impl LinearFields {
     /// Every error of the common fields and one per candidate (each
     /// candidate's first) is reported.
     pub fn validate(self) -> Result<(LinearSupervisor, Vec<f64>, LinearMode), FieldErrors> {
-        let mut errors: Vec<FieldError> = Vec::new();
+        let mut errors = FieldErrors::collect();
         if self.candidates.is_empty() {
             return Err(FieldError::new("candidates", "must hold at least one candidate").into());
         }
@@ -300,7 +300,7 @@ impl LinearFields {
         if n == 0 || self.x0.iter().any(|v| !v.is_finite()) {
             errors.push(FieldError::new("x0", "must be a non-empty list of finite numbers"));
             // The candidates' shapes are checked against the state size.
-            return Err(FieldErrors(errors));
+            return Err(errors);
         }
         let mut candidates: Vec<Candidate> = Vec::new();
         for (i, spec) in self.candidates.iter().enumerate() {
@@ -418,9 +418,7 @@ impl LinearFields {
                 Err(e) => errors.push(e),
             }
         }
-        if !errors.is_empty() {
-            return Err(FieldErrors(errors));
-        }
+        errors.check()?;
         let (m0, k0) = (candidates[0].b.ncols(), candidates[0].c.nrows());
         if let Some(i) = candidates.iter().position(|c| c.b.ncols() != m0 || c.c.nrows() != k0) {
             return Err(FieldError::new(

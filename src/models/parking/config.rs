@@ -124,22 +124,17 @@ impl ParkingFields {
     /// of independent fields are all made, and all their errors reported.
     pub fn validate(self, ctx: &LoadContext) -> Result<Validated, FieldErrors> {
         let t0 = ctx.t0;
-        let mut errors: Vec<FieldError> = Vec::new();
-        let mut keep = |r: Result<(), FieldError>| {
-            if let Err(e) = r {
-                errors.push(e);
-            }
-        };
+        let mut errors = FieldErrors::collect();
         if !(self.lambda > 0.0 && self.lambda < 2.0) {
-            keep(Err(bad(
+            errors.push(bad(
                 "lambda",
                 format!("must satisfy 0 < lambda < 2, found {}", self.lambda),
-            )));
+            ));
         }
-        keep(finite_positive("h", self.h));
-        keep(finite_positive("delta", self.delta));
+        errors.keep(finite_positive("h", self.h));
+        errors.keep(finite_positive("delta", self.delta));
         if self.delta > 0.0 && self.delta < ctx.min_delay() {
-            keep(Err(bad(
+            errors.push(bad(
                 "delta",
                 format!(
                     "{:e} is below the shortest delay this run can tell apart, {:e} (1000 × the event-time resolution at |t| = {})",
@@ -147,102 +142,94 @@ impl ParkingFields {
                     ctx.min_delay(),
                     ctx.t0.abs().max(ctx.t_end.abs())
                 ),
-            )));
+            ));
         }
         if !(self.pi0.is_finite() && self.pi0 >= 0.0) {
-            keep(Err(bad(
-                "pi0",
-                format!("must be a finite number ≥ 0, found {}", self.pi0),
-            )));
+            errors.push(bad("pi0", format!("must be a finite number ≥ 0, found {}", self.pi0)));
         }
         let law = match (self.regulation, self.r_star) {
             (RegulationName::Exact, None) => Regulation::Exact,
             (RegulationName::Exact, Some(_)) => {
-                keep(Err(bad(
-                    "r_star",
-                    "applies only to \"regulation\": \"practical\"".into(),
-                )));
+                errors.push(bad("r_star", "applies only to \"regulation\": \"practical\"".into()));
                 Regulation::Exact
             }
             (RegulationName::Practical, Some(r)) => {
-                keep(finite_positive("r_star", r));
+                errors.keep(finite_positive("r_star", r));
                 Regulation::Practical { r_star: r }
             }
             (RegulationName::Practical, None) => {
-                keep(Err(bad(
+                errors.push(bad(
                     "r_star",
                     "missing; practical regulation needs the radius r* > 0".into(),
-                )));
+                ));
                 Regulation::Exact
             }
         };
         if self.p_true.len() != 2 {
-            keep(Err(bad(
+            errors.push(bad(
                 "p_true",
                 format!("must be [p1*, p2*], found {} values", self.p_true.len()),
-            )));
+            ));
         }
         for (i, &v) in self.p_true.iter().enumerate() {
-            keep(finite_positive(&format!("p_true[{i}]"), v));
+            errors.keep(finite_positive(&format!("p_true[{i}]"), v));
         }
         if self.x0.len() != 3 {
-            keep(Err(bad(
+            errors.push(bad(
                 "x0",
                 format!("must be [x1, x2, theta], found {} values", self.x0.len()),
-            )));
+            ));
         }
         if let Some(i) = self.x0.iter().position(|v| !v.is_finite()) {
-            keep(Err(bad(
+            errors.push(bad(
                 &format!("x0[{i}]"),
                 format!("must be finite, found {}", self.x0[i]),
-            )));
+            ));
         }
         if self.x0.len() == 3 && self.x0.iter().all(|v| v.is_finite()) {
             // The supervisor works in Brockett coordinates and squares them.
             let b = brockett(self.x0[0], self.x0[1], self.x0[2]);
             if ![b.x, b.y, b.z].iter().all(|v| (v * v).is_finite()) {
-                keep(Err(bad(
+                errors.push(bad(
                     "x0",
                     format!(
                         "too large: the Brockett coordinates of this pose ({:e}, {:e}, {:e}) overflow when squared",
                         b.x, b.y, b.z
                     ),
-                )));
+                ));
             }
         }
         match &self.candidates {
             Candidates::Grid([p1s, p2s]) => {
                 for (name, values) in [("candidates.grid[0]", p1s), ("candidates.grid[1]", p2s)] {
                     if values.is_empty() {
-                        keep(Err(bad(name, "must hold at least one value".into())));
+                        errors.push(bad(name, "must hold at least one value".into()));
                     }
                     for (i, &v) in values.iter().enumerate() {
-                        keep(finite_positive(&format!("{name}[{i}]"), v));
+                        errors.keep(finite_positive(&format!("{name}[{i}]"), v));
                     }
                 }
                 // Estimated before anything is allocated (3 plant, 3 + 1
                 // per candidate, 2 for the circle).
                 let n = p1s.len().saturating_mul(p2s.len());
-                keep(check_state_size(
+                errors.keep(check_state_size(
                     "candidates.grid",
                     n.saturating_mul(4).saturating_add(5),
                 ));
             }
             Candidates::Box(bounds) => {
                 for (i, [lo, hi]) in bounds.iter().enumerate() {
-                    keep(finite_positive(&format!("candidates.box[{i}][0]"), *lo));
+                    errors.keep(finite_positive(&format!("candidates.box[{i}][0]"), *lo));
                     if !(hi.is_finite() && hi > lo) {
-                        keep(Err(bad(
+                        errors.push(bad(
                             &format!("candidates.box[{i}][1]"),
                             format!("must be a finite number greater than {lo}, found {hi}"),
-                        )));
+                        ));
                     }
                 }
             }
         }
-        if !errors.is_empty() {
-            return Err(FieldErrors(errors));
-        }
+        errors.check()?;
         let p_true = [self.p_true[0], self.p_true[1]];
         let x_u = [self.x0[0], self.x0[1], self.x0[2]];
         let mut warnings = Vec::new();
