@@ -329,12 +329,17 @@ impl<'a, M: HybridModel> Run<'a, M> {
     /// and not with `t_end` (a flow the error estimate never limits, such as
     /// a polynomial, would otherwise grow its steps to the horizon, and the
     /// dense output of a step of length `H` loses `ε·|f|·H` to rounding).
+    /// Segments shorter than a thousand resolutions (jumps that follow each
+    /// other within rounding, as in a cascade) set no bound: a step that
+    /// short could not even be taken, and the bound of the last real segment
+    /// still holds.
     fn begin_segment(&mut self) {
         let t = self.t();
-        if t > self.segment_start {
-            self.stepper.limit_step(t - self.segment_start);
-            self.segment_start = t;
+        let segment = t - self.segment_start;
+        if segment > 1e3 * TIME_RESOLUTION * t.abs() {
+            self.stepper.limit_step(segment);
         }
+        self.segment_start = t;
     }
 
     /// Restarts the stepper at the current point in the current mode, and
