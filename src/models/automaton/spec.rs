@@ -159,7 +159,7 @@ fn check_name(name: &str, field: String, what: &str) -> Result<(), FieldError> {
 
 impl AutomatonFields {
     /// Validates and compiles the automaton.
-    /// Every error is reported, up to [`MAX_ERRORS`], each at its field.
+    /// Every error is reported, up to [`crate::models::registry::MAX_ERRORS`], each at its field.
     pub fn validate(self, ctx: &LoadContext) -> Result<Automaton, FieldErrors> {
         let max_events = crate::engine::options::default_max_jumps(self.variables.len()) as f64;
         let mut errors = FieldErrors::collect();
