@@ -504,3 +504,116 @@ fn every_error_of_a_parking_file_is_reported() {
     let fields: Vec<&str> = e.errors().map(|(f, _)| f.unwrap_or_default()).collect();
     assert_eq!(fields, ["t_end", "lambda", "h", "x0"]);
 }
+
+/// A cubic guard on one step `[0, h]`, given by its Bézier control values
+/// `b` (so that its interior may dip anywhere between its ends).
+struct Cubic {
+    b: [f64; 4],
+    h: f64,
+}
+
+impl Cubic {
+    fn g(&self, t: f64) -> f64 {
+        let (u, v) = (t / self.h, 1.0 - t / self.h);
+        let b = self.b;
+        v * v * v * b[0] + 3.0 * u * v * v * b[1] + 3.0 * u * u * v * b[2] + u * u * u * b[3]
+    }
+    fn dg(&self, t: f64) -> f64 {
+        let (u, v) = (t / self.h, 1.0 - t / self.h);
+        let b = self.b;
+        3.0 * (v * v * (b[1] - b[0]) + 2.0 * u * v * (b[2] - b[1]) + u * u * (b[3] - b[2])) / self.h
+    }
+}
+
+impl hybridsim::engine::locator::GuardEval for &Cubic {
+    fn eval(&mut self, t: f64, g: &mut [f64]) {
+        g[0] = self.g(t);
+    }
+    // What the simulator gives for a guard linear in the state along a flow
+    // that is a cubic in t: values on the end tangents a third of the way in.
+    fn tangent_controls(&mut self, rows: &mut [f64]) -> bool {
+        let third = self.h / 3.0;
+        rows[0] = self.g(0.0) + third * self.dg(0.0);
+        rows[1] = self.g(self.h) - third * self.dg(self.h);
+        rows[2] = self.g(self.h);
+        true
+    }
+}
+
+/// Searches one step of the cubic with a crossing guard of either
+/// direction; returns whether the tangent screen alone passed the step
+/// (three guard evaluations and no event) and whether an event was found.
+fn screen_cubic(cubic: &Cubic) -> (bool, bool) {
+    use hybridsim::engine::locator::{GuardSet, Locator, Search, Side};
+    use hybridsim::engine::model::GuardKind;
+    let g0 = cubic.g(0.0);
+    let mut set = GuardSet {
+        kinds: vec![GuardKind::Crossing(Direction::Either)],
+        atol: vec![0.0],
+        value: vec![g0],
+        side: vec![if g0 > 0.0 { Side::High } else { Side::Low }],
+    };
+    let mut locator = Locator::new(3, 100);
+    let found = locator.search(&mut set, 0.0, cubic.h, cubic).unwrap();
+    let screened = locator.stats().guard_evals == 3 && found == Search::None;
+    (screened, found != Search::None)
+}
+
+/// The tangent screen's values are the Bézier control points of a cubic
+/// guard, whose curve lies in their range: a step it passes without sampling
+/// holds no zero of the guard (checked on a fine grid), over 20 000 cubics
+/// whose interior control values stray up to twice the start's distance
+/// from zero (a screen that read only the ends would pass dips to zero).
+#[test]
+fn the_tangent_screen_never_passes_a_step_where_a_cubic_guard_has_a_zero() {
+    let mut state = 0x2545_f491_4f6c_dd1du64;
+    let mut uniform = move || {
+        state ^= state << 13;
+        state ^= state >> 7;
+        state ^= state << 17;
+        (state >> 11) as f64 / (1u64 << 53) as f64
+    };
+    let mut passed = 0;
+    for _ in 0..20_000 {
+        let b0 = (if uniform() < 0.5 { -1.0 } else { 1.0 }) * 10f64.powf(4.0 * uniform() - 2.0);
+        let spread = 2.0 * b0.abs() * uniform();
+        let mut b = [b0; 4];
+        for bk in &mut b[1..] {
+            *bk += spread * (2.0 * uniform() - 1.0);
+        }
+        let cubic = Cubic {
+            b,
+            h: 10f64.powf(2.0 * uniform() - 1.0),
+        };
+        let (screened, _) = screen_cubic(&cubic);
+        if screened {
+            passed += 1;
+            for k in 0..=2000 {
+                let t = cubic.h * k as f64 / 2000.0;
+                assert!(
+                    b0.signum() * cubic.g(t) > 0.0,
+                    "{b:?}: g({t}) = {} passed the screen",
+                    cubic.g(t)
+                );
+            }
+        }
+    }
+    // The screen is used at all: small spreads pass.
+    assert!(passed > 1000, "only {passed} of 20000 steps passed the screen");
+}
+
+#[test]
+fn the_tangent_screen_passes_a_guard_far_from_its_boundary() {
+    // g near −100 with a variation of about 1 over the step: no sampling.
+    let (screened, fired) = screen_cubic(&Cubic {
+        b: [-100.0, -99.5, -100.5, -99.0],
+        h: 1.0,
+    });
+    assert!(screened && !fired);
+    // Near its boundary the same shape is sampled, and the crossing found.
+    let (screened, fired) = screen_cubic(&Cubic {
+        b: [-0.5, 0.5, 0.5, -0.5],
+        h: 1.0,
+    });
+    assert!(!screened && fired);
+}

@@ -2,7 +2,10 @@
 //! inside one step, given only an interpolant of the guard vector.
 //!
 //! Contract (after SUNDIALS' `cvRcheck*` and DifferentialEquations.jl):
-//! - guards are sampled at `interp_points` evenly spaced points of the step,
+//! - a step whose guards all stay far from their boundaries, judged from
+//!   their values at its ends and on its end tangents (the Bézier control
+//!   points of their cubic Hermite interpolants), passes without sampling;
+//! - other steps' guards are sampled at `interp_points` evenly spaced points of the step,
 //!   the end included; between two samples on one side of the boundary, a
 //!   parabola through three consecutive samples flags a pair of crossings
 //!   hidden between them, and one extra evaluation at its vertex confirms it;
@@ -202,6 +205,30 @@ pub enum Search {
     },
 }
 
+/// Evaluates the guard vector on one step. Any `FnMut(t, g)` closure is
+/// one (reading, say, a dense output); an evaluator that knows the step's
+/// end tangents also offers [`GuardEval::tangent_controls`], which lets
+/// the locator pass a step whose guards stay far from their boundaries
+/// without interpolating.
+pub trait GuardEval {
+    /// Writes the guard vector at `t` (in the step) into `g`.
+    fn eval(&mut self, t: f64, g: &mut [f64]);
+
+    /// Writes three rows of guard values into `rows`: on the step's start
+    /// tangent a third of the way in, on its end tangent a third of the way
+    /// back ([`crate::engine::stepper::Dopri5::end_tangents`]), and at its
+    /// end; `false` if not available.
+    fn tangent_controls(&mut self, _rows: &mut [f64]) -> bool {
+        false
+    }
+}
+
+impl<F: FnMut(f64, &mut [f64])> GuardEval for F {
+    fn eval(&mut self, t: f64, g: &mut [f64]) {
+        self(t, g)
+    }
+}
+
 /// Searches steps for guard events. Holds its scratch buffers, so a search
 /// does not allocate once the buffers have grown to the guard count.
 #[derive(Debug, Clone)]
@@ -213,6 +240,11 @@ pub struct Locator {
     /// Guard values, `(m + 1) × n_g`, row per sample.
     samples: Vec<f64>,
     scratch: Vec<f64>,
+    /// Guard values at the step's tangent control points and its end.
+    controls: Vec<f64>,
+    /// Whether to try the tangent screen on the next step: after a step
+    /// that passed it or whose samples all stayed clear.
+    screen_hopeful: bool,
     brackets: Vec<Bracket>,
     stats: LocatorStats,
 }
@@ -227,6 +259,8 @@ impl Locator {
             taus: Vec::new(),
             samples: Vec::new(),
             scratch: Vec::new(),
+            controls: Vec::new(),
+            screen_hopeful: true,
             brackets: Vec::new(),
             stats: LocatorStats::default(),
         }
@@ -242,11 +276,19 @@ impl Locator {
     /// output).
     pub fn search<G>(&mut self, set: &mut GuardSet, t_a: f64, t_b: f64, mut eval: G) -> Result<Search, NonFiniteGuard>
     where
-        G: FnMut(f64, &mut [f64]),
+        G: GuardEval,
     {
         let ng = set.len();
         if ng == 0 {
             return Ok(Search::None);
+        }
+        if self.screen_hopeful {
+            if self.screen(set, &mut eval) {
+                return Ok(Search::None);
+            }
+            // A screen that failed is likely to fail on the next step too
+            // (a guard near its boundary): sample until all guards are clear.
+            self.screen_hopeful = false;
         }
         let m = self.interp_points;
         let h = t_b - t_a;
@@ -261,7 +303,7 @@ impl Locator {
         self.samples[..ng].copy_from_slice(&set.value);
         for k in 1..=m {
             let row = &mut self.samples[k * ng..(k + 1) * ng];
-            eval(self.taus[k], row);
+            eval.eval(self.taus[k], row);
             self.stats.guard_evals += 1;
             if let Some(i) = row.iter().position(|g| !g.is_finite()) {
                 return Err(NonFiniteGuard {
@@ -274,12 +316,14 @@ impl Locator {
 
         // Earliest triggering bracket of each guard.
         self.brackets.clear();
+        let mut all_clear = true;
         for i in 0..ng {
             let (kind, atol) = (set.kinds[i], set.atol[i]);
             let mut side = set.side[i];
             if side != Side::Unknown && stays_clear(&self.samples, ng, m, i, side, atol) {
                 continue;
             }
+            all_clear = false;
             let mut found = None;
             // The last sample on the old side of zero itself: a crossing that
             // leaves the band at sample k crossed zero after it, so the
@@ -326,6 +370,7 @@ impl Locator {
                 None => set.side[i] = side,
             }
         }
+        self.screen_hopeful = all_clear;
         if self.brackets.is_empty() {
             set.value.copy_from_slice(&self.samples[m * ng..]);
             return Ok(Search::None);
@@ -361,6 +406,42 @@ impl Locator {
             t: t_event,
             guards: fired,
         })
+    }
+
+    /// The cheap test of a step that most guards pass: from the guard values
+    /// at the step's start, at its end and on its end tangents
+    /// ([`GuardEval::tangent_controls`]) — to first order the Bézier
+    /// control points of the guard's cubic Hermite interpolant, whose curve
+    /// lies in their range — every guard stays clear of its boundary by the
+    /// same margin [`stays_clear`] asks of the samples. Then nothing can
+    /// happen in the step, the set takes the end values, and the dense
+    /// output is neither built nor read. Guards with an unknown side, or
+    /// non-finite control values (a tangent point need not be a state the
+    /// flow reaches), fall back to sampling.
+    fn screen<G: GuardEval>(&mut self, set: &mut GuardSet, eval: &mut G) -> bool {
+        let ng = set.len();
+        self.controls.resize(3 * ng, 0.0);
+        if set.side.contains(&Side::Unknown) || !eval.tangent_controls(&mut self.controls) {
+            return false;
+        }
+        self.stats.guard_evals += 3;
+        let (b1, rest) = self.controls.split_at(ng);
+        let (b2, g1) = rest.split_at(ng);
+        let (b1, b2, g1) = (&b1[..ng], &b2[..ng], &g1[..ng]);
+        let (g0, side, atol) = (&set.value[..ng], &set.side[..ng], &set.atol[..ng]);
+        for i in 0..ng {
+            // Non-finite values (or a sum that overflows) go to sampling,
+            // which reports a non-finite guard where the flow reaches one.
+            if !(g0[i] + b1[i] + b2[i] + g1[i]).is_finite() {
+                return false;
+            }
+            let (lo, hi) = range4(g0[i], b1[i], b2[i], g1[i]);
+            if !clear_of(lo, hi, side[i], atol[i]) {
+                return false;
+            }
+        }
+        set.value.copy_from_slice(g1);
+        true
     }
 
     /// For guard `i` on the interval `[τ_{k−1}, τ_k]` where it stays on
@@ -444,7 +525,7 @@ impl Locator {
         eval: &mut G,
     ) -> Result<Option<Bracket>, NonFiniteGuard>
     where
-        G: FnMut(f64, &mut [f64]),
+        G: GuardEval,
     {
         let ng = self.scratch.len(); // one slot per guard, sized by `search`
         let start = (self.taus[k - 1], self.samples[(k - 1) * ng + i]);
@@ -456,7 +537,7 @@ impl Locator {
         let mut t = t_v;
         let width = BUMP_WIDTH * (end.0 - start.0);
         for _ in 0..BUMP_EVALUATIONS {
-            eval(t, &mut self.scratch);
+            eval.eval(t, &mut self.scratch);
             self.stats.guard_evals += 1;
             let g = self.scratch[i];
             if !g.is_finite() {
@@ -523,7 +604,7 @@ impl Locator {
     /// end, where the guard is on its target side.
     fn refine<G>(&mut self, kind: GuardKind, b: &Bracket, tol: f64, eval: &mut G) -> Result<f64, NonFiniteGuard>
     where
-        G: FnMut(f64, &mut [f64]),
+        G: GuardEval,
     {
         let (i, target) = (b.guard, b.target);
         // A crossing is located at the zero of g itself, from a near end on
@@ -548,7 +629,7 @@ impl Locator {
                 if t <= lo.0 {
                     break;
                 }
-                eval(t, &mut self.scratch);
+                eval.eval(t, &mut self.scratch);
                 self.stats.guard_evals += 1;
                 let g = self.scratch[i];
                 if !g.is_finite() {
@@ -570,7 +651,7 @@ impl Locator {
         }
         let scratch = &mut self.scratch;
         let probe = |t: f64| {
-            eval(t, scratch);
+            eval.eval(t, scratch);
             let g = scratch[i];
             if !g.is_finite() {
                 return Err(NonFiniteGuard { t, guard: i, value: g });
@@ -606,7 +687,22 @@ fn stays_clear(samples: &[f64], ng: usize, m: usize, i: usize, side: Side, atol:
             hi = g;
         }
     }
-    // Within (1/2 + NEAR)·spread of the middle sample, with spread ≤ 3·range.
+    clear_of(lo, hi, side, atol)
+}
+
+/// The least and greatest of four finite values, by plain comparisons.
+#[inline]
+fn range4(a: f64, b: f64, c: f64, d: f64) -> (f64, f64) {
+    let (l1, h1) = if a < b { (a, b) } else { (b, a) };
+    let (l2, h2) = if c < d { (c, d) } else { (d, c) };
+    (if l1 < l2 { l1 } else { l2 }, if h1 > h2 { h1 } else { h2 })
+}
+
+/// Whether values ranging over `[lo, hi]` on `side` stay farther from the
+/// boundary than a parabola through three of them can reach: within
+/// `(1/2 + NEAR)·spread` of its middle value, with spread `≤ 3·(hi − lo)`.
+#[inline]
+fn clear_of(lo: f64, hi: f64, side: Side, atol: f64) -> bool {
     let reach = (1.5 + 3.0 * NEAR) * (hi - lo);
     match side {
         Side::Low => hi + reach < -atol,

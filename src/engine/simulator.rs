@@ -6,7 +6,7 @@
 //! repeatedly, every jump set that holds (all together, in guard order); then
 //! a due time event; until nothing applies.
 
-use crate::engine::locator::{GuardSet, Locator, Search};
+use crate::engine::locator::{GuardEval, GuardSet, Locator, Search};
 use crate::engine::model::{Cause, Guard, HybridModel};
 use crate::engine::options::{OptionsError, SimOptions};
 use crate::engine::root::{time_tolerance, TIME_RESOLUTION};
@@ -98,6 +98,7 @@ pub fn simulate<M: HybridModel>(
         t_end,
         j: 0,
         y_dense: vec![0.0; dim],
+        y_near: vec![0.0; dim],
         g_ahead: Vec::new(),
         fired_now: Vec::new(),
         segment_start: t0,
@@ -162,6 +163,8 @@ struct Run<'a, M: HybridModel> {
     /// Scratch for dense-output evaluations. The state itself has one
     /// owner, the stepper.
     y_dense: Vec<f64>,
+    /// Scratch: a state on a step's start tangent.
+    y_near: Vec<f64>,
     /// Scratch: guard values a small step ahead, for orienting crossings.
     g_ahead: Vec<f64>,
     /// The guards (name, kind) that fired at the current instant.
@@ -269,21 +272,17 @@ impl<'a, M: HybridModel> Run<'a, M> {
                 Err(e) => return Err(self.fail(self.step_failure(e))),
             };
             // The dense output is built only when guards read it.
-            let dense = if self.set.is_empty() {
-                None
+            let search = if self.set.is_empty() {
+                Ok(Search::None)
             } else {
-                self.stepper.dense()
-            };
-            let search = match dense {
-                Some(dense) => {
-                    let y_dense = &mut self.y_dense;
-                    let eval = |t: f64, g: &mut [f64]| {
-                        dense.eval(t, y_dense);
-                        model.eval_guards(mode, t, y_dense, g);
-                    };
-                    self.locator.search(&mut self.set, step.t_old, step.t_new, eval)
-                }
-                _ => Ok(Search::None),
+                let eval = StepGuards {
+                    model,
+                    mode,
+                    stepper: &mut self.stepper,
+                    y: &mut self.y_dense,
+                    near: &mut self.y_near,
+                };
+                self.locator.search(&mut self.set, step.t_old, step.t_new, eval)
             };
             match search {
                 Err(bad) => {
@@ -619,5 +618,39 @@ impl<'a, M: HybridModel> Run<'a, M> {
                 _ => r += 1,
             }
         }
+    }
+}
+
+/// The guards of one mode on the stepper's last step: sampled from its
+/// dense output (built on first use), screened from its end tangents.
+struct StepGuards<'a, M: HybridModel> {
+    model: &'a M,
+    mode: &'a M::Mode,
+    stepper: &'a mut Dopri5,
+    /// Scratch for states; `y` also holds the end-tangent state.
+    y: &'a mut Vec<f64>,
+    near: &'a mut Vec<f64>,
+}
+
+impl<M: HybridModel> GuardEval for StepGuards<'_, M> {
+    fn eval(&mut self, t: f64, g: &mut [f64]) {
+        if let Some(dense) = self.stepper.dense() {
+            dense.eval(t, self.y);
+            self.model.eval_guards(self.mode, t, self.y, g);
+        }
+    }
+
+    fn tangent_controls(&mut self, rows: &mut [f64]) -> bool {
+        let ng = rows.len() / 3;
+        let Some((t_near, t_far, y1)) = self.stepper.end_tangents(self.near, self.y) else {
+            return false;
+        };
+        let (b1, rest) = rows.split_at_mut(ng);
+        let (b2, g1) = rest.split_at_mut(ng);
+        self.model.eval_guards(self.mode, t_near, self.near, b1);
+        self.model.eval_guards(self.mode, t_far, self.y, b2);
+        let t1 = self.stepper.t();
+        self.model.eval_guards(self.mode, t1, y1, g1);
+        true
     }
 }

@@ -394,6 +394,31 @@ impl Dopri5 {
         weighted_rms(&self.y_prev, &self.y, &self.y_stage, &self.rtol, &self.atol)
     }
 
+    /// The states on the end tangents of the last accepted step
+    /// `t0 → t1 = t0 + h`, a third of the step in from each end:
+    /// `y0 + (h/3)·f(t0, y0)` at `t0 + h/3` into `near` and
+    /// `y1 − (h/3)·f(t1, y1)` at `t1 − h/3` into `far`; returns those two
+    /// times and the end state `y1`. A scalar function of `(t, y)` evaluated
+    /// there and at the ends gives, to first order, the Bézier control
+    /// points of its cubic Hermite interpolant on the step (exactly, for a
+    /// guard linear in `(t, y)` along a flow that is a cubic in t). The
+    /// event locator screens guards with them before it reads the dense
+    /// output. `None` before the first step and right after a restart.
+    pub fn end_tangents(&self, near: &mut [f64], far: &mut [f64]) -> Option<(f64, f64, &[f64])> {
+        let step = self.last_step?;
+        let third = (step.t_new - step.t_old) / 3.0;
+        let n = self.dim;
+        // After the swaps: k[STAGES-1] is f(t0, y0), k[0] is f(t1, y1).
+        let (y0, f0) = (&self.y_prev[..n], &self.k[STAGES - 1][..n]);
+        let (y1, f1) = (&self.y[..n], &self.k[0][..n]);
+        let (near, far) = (&mut near[..n], &mut far[..n]);
+        for i in 0..n {
+            near[i] = y0[i] + third * f0[i];
+            far[i] = y1[i] - third * f1[i];
+        }
+        Some((step.t_old + third, step.t_new - third, y1))
+    }
+
     /// The interpolant of the last accepted step, built on first use (steps
     /// whose dense output nobody reads cost nothing extra). `None` before the
     /// first step and right after a restart.
