@@ -164,3 +164,64 @@ fn sigint_at_any_moment_leaves_the_output_whole_or_absent_and_no_temporary() {
         }
     }
 }
+
+/// Makes `dir` read-only for this process, also when it runs as root (for
+/// whom permission bits do not count): the immutable attribute, which
+/// root's writes obey too. Undone on drop.
+struct ReadOnly<'a>(&'a Path);
+
+impl<'a> ReadOnly<'a> {
+    fn new(dir: &'a Path) -> Self {
+        // SAFETY: geteuid has no preconditions.
+        let root = unsafe { libc::geteuid() } == 0;
+        let ok = if root {
+            Command::new("chattr")
+                .arg("+i")
+                .arg(dir)
+                .status()
+                .is_ok_and(|s| s.success())
+        } else {
+            use std::os::unix::fs::PermissionsExt;
+            std::fs::set_permissions(dir, std::fs::Permissions::from_mode(0o555)).is_ok()
+        };
+        assert!(ok, "could not make {} read-only", dir.display());
+        ReadOnly(dir)
+    }
+}
+
+impl Drop for ReadOnly<'_> {
+    fn drop(&mut self) {
+        let _ = Command::new("chattr").arg("-i").arg(self.0).status();
+        use std::os::unix::fs::PermissionsExt;
+        let _ = std::fs::set_permissions(self.0, std::fs::Permissions::from_mode(0o755));
+    }
+}
+
+#[test]
+#[cfg(target_os = "linux")]
+fn a_read_only_target_is_an_error_that_changes_nothing() {
+    // On the clone's own file system (the immutable attribute needs ext4 or
+    // the like; /tmp may be a tmpfs).
+    let root = Path::new(env!("CARGO_TARGET_TMPDIR")).join(format!("output-readonly-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&root);
+    std::fs::create_dir_all(&root).unwrap();
+    let out = root.join("out");
+    earlier_output(&out);
+    let before = names(&out);
+    let o = {
+        let _guard = ReadOnly::new(&root);
+        bin()
+            .args(["run", scenario().to_str().unwrap(), "--out", out.to_str().unwrap()])
+            .output()
+            .unwrap()
+    };
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{stderr}");
+    assert!(
+        stderr.contains(root.to_str().unwrap()),
+        "the message names the place: {stderr}"
+    );
+    assert_eq!(names(&out), before, "the earlier output is kept whole");
+    assert_eq!(names(&root), ["out"], "no temporary is left behind");
+    std::fs::remove_dir_all(&root).unwrap();
+}
