@@ -14,7 +14,7 @@ use hybridsim::models::BouncingBall;
 #[path = "../tests/common/problems.rs"]
 #[allow(dead_code)] // shared with the tests, which use the rest
 mod problems;
-use hybridsim::engine::stepper::Dopri5;
+use hybridsim::engine::stepper::Stepper;
 use hybridsim::{simulate, SimOptions, StepControl, Tolerance};
 use problems::{Flow, Ode, Single, SmoothRing};
 
@@ -64,7 +64,7 @@ impl HybridModel for Guarded {
 
 fn stepper_loop(y0: &[f64]) -> Vec<f64> {
     let c = options().step;
-    let mut s = Dopri5::new(N, &c, T_END).unwrap();
+    let mut s = Stepper::new(N, &c, T_END).unwrap();
     let mut rhs = |t: f64, y: &[f64], dy: &mut [f64]| SmoothRing.rhs(t, y, dy);
     s.restart(&mut rhs, 0.0, y0).unwrap();
     while s.t() < T_END {

@@ -5,7 +5,7 @@
 use hybridsim::engine::norm::weighted_rms;
 mod common;
 use common::problems::{Analytic, ExponentialDecay, HarmonicOscillator, Ode, SmoothRing};
-use hybridsim::engine::stepper::Dopri5;
+use hybridsim::engine::stepper::Stepper;
 use hybridsim::{StepControl, Tolerance};
 
 fn control(rtol: f64, atol: f64) -> StepControl {
@@ -19,7 +19,7 @@ fn control(rtol: f64, atol: f64) -> StepControl {
 /// Integrates `ode` from `y0` at 0 to `t_end`; returns the final state and
 /// the number of accepted steps.
 fn integrate<O: Ode>(ode: &O, y0: &[f64], t_end: f64, c: &StepControl) -> (Vec<f64>, u64) {
-    let mut s = Dopri5::new(ode.dim(), c, t_end).unwrap();
+    let mut s = Stepper::new(ode.dim(), c, t_end).unwrap();
     let mut rhs = |t: f64, y: &[f64], dy: &mut [f64]| ode.rhs(t, y, dy);
     s.restart(&mut rhs, 0.0, y0).unwrap();
     while s.t() < t_end {
@@ -168,7 +168,7 @@ fn agrees_with_ode_solvers_on_the_39_state_ring() {
 fn dense_output_equals_the_step_values_at_both_ends_of_every_step() {
     let ode = HarmonicOscillator { omega: 3.0 };
     let c = control(1e-8, 1e-8);
-    let mut s = Dopri5::new(2, &c, 10.0).unwrap();
+    let mut s = Stepper::new(2, &c, 10.0).unwrap();
     let mut rhs = |t: f64, y: &[f64], dy: &mut [f64]| ode.rhs(t, y, dy);
     s.restart(&mut rhs, 0.0, &[1.0, 0.5]).unwrap();
     let mut y_start = s.y().to_vec();
@@ -177,7 +177,7 @@ fn dense_output_equals_the_step_values_at_both_ends_of_every_step() {
     while s.t() < 10.0 {
         let step = s.step(&mut rhs, 10.0).unwrap();
         let y_end = s.y().to_vec();
-        let dense = s.dense().unwrap();
+        let dense = s.dense(&mut rhs).unwrap();
         dense.eval(step.t_old, &mut out);
         assert_eq!(out.to_vec(), y_start, "start of step {steps}");
         dense.eval(step.t_new, &mut out);
@@ -194,14 +194,14 @@ fn dense_output_is_accurate_inside_steps() {
     let tol = 1e-10;
     let c = control(tol, tol);
     let y0 = [1.0, 0.0];
-    let mut s = Dopri5::new(2, &c, 10.0).unwrap();
+    let mut s = Stepper::new(2, &c, 10.0).unwrap();
     let mut rhs = |t: f64, y: &[f64], dy: &mut [f64]| ode.rhs(t, y, dy);
     s.restart(&mut rhs, 0.0, &y0).unwrap();
     let mut out = [0.0; 2];
     let mut worst: f64 = 0.0;
     while s.t() < 10.0 {
         let step = s.step(&mut rhs, 10.0).unwrap();
-        let dense = s.dense().unwrap();
+        let dense = s.dense(&mut rhs).unwrap();
         for k in 1..10 {
             let t = step.t_old + (step.t_new - step.t_old) * k as f64 / 10.0;
             dense.eval(t, &mut out);
@@ -217,7 +217,7 @@ fn dense_output_is_accurate_inside_steps() {
 fn steps_never_pass_the_stop_time_and_land_on_it() {
     let ode = ExponentialDecay { lambda: 1.0 };
     let c = control(1e-6, 1e-9);
-    let mut s = Dopri5::new(1, &c, 10.0).unwrap();
+    let mut s = Stepper::new(1, &c, 10.0).unwrap();
     let mut rhs = |t: f64, y: &[f64], dy: &mut [f64]| ode.rhs(t, y, dy);
     s.restart(&mut rhs, 0.0, &[1.0]).unwrap();
     let stops = [0.1, 0.30000000000000004, 1.0 / 3.0, 2.5, 7.0];
@@ -233,7 +233,7 @@ fn steps_never_pass_the_stop_time_and_land_on_it() {
 #[test]
 fn non_finite_derivative_is_an_error_naming_the_component() {
     let c = control(1e-6, 1e-9);
-    let mut s = Dopri5::new(2, &c, 10.0).unwrap();
+    let mut s = Stepper::new(2, &c, 10.0).unwrap();
     // Component 1 of the right-hand side is undefined past t = 0.5.
     let mut rhs = |t: f64, _y: &[f64], dy: &mut [f64]| {
         dy[0] = 1.0;
@@ -260,4 +260,170 @@ fn non_finite_derivative_is_an_error_naming_the_component() {
         }
         other => panic!("expected a non-finite derivative, got {other}"),
     }
+}
+
+// ---- DOP853 -------------------------------------------------------------
+
+fn control853(rtol: f64, atol: f64) -> StepControl {
+    StepControl {
+        method: hybridsim::engine::options::Method::Dop853,
+        ..control(rtol, atol)
+    }
+}
+
+/// Least-squares slope of `ln y` against `ln x`.
+fn slope(points: &[(f64, f64)]) -> f64 {
+    let m = points.len() as f64;
+    let (sx, sy) = points.iter().fold((0.0, 0.0), |(a, b), p| (a + p.0, b + p.1));
+    let (mx, my) = (sx / m, sy / m);
+    let num: f64 = points.iter().map(|p| (p.0 - mx) * (p.1 - my)).sum();
+    let den: f64 = points.iter().map(|p| (p.0 - mx).powi(2)).sum();
+    num / den
+}
+
+#[test]
+fn dop853_global_error_has_observed_order_eight() {
+    // Constant steps as for DP5; coarse enough that C·h^8 stays far above
+    // rounding.
+    let ode = HarmonicOscillator { omega: 2.0 };
+    let t_end = 10.0;
+    let ex = ode.exact(&[1.0, 0.0], t_end);
+    let points: Vec<(f64, f64)> = [20u32, 28, 40, 56]
+        .iter()
+        .map(|&n| {
+            let h = t_end / n as f64;
+            let c = StepControl {
+                h0: Some(h),
+                h_max: Some(h),
+                ..control853(1.0, 1.0)
+            };
+            let (y, steps) = integrate(&ode, &[1.0, 0.0], t_end, &c);
+            assert!(steps.abs_diff(n as u64) <= 1, "{steps} steps for N = {n}");
+            let err = (y[0] - ex[0]).hypot(y[1] - ex[1]);
+            (h.ln(), err.ln())
+        })
+        .collect();
+    let p = slope(&points);
+    assert!((p - 8.0).abs() < 0.3, "observed order {p}, points {points:?}");
+}
+
+#[test]
+fn dop853_dense_output_has_observed_order_seven() {
+    // One step of size h from the exact state: the interpolant's error
+    // inside the step is C·h^8 (a continuous extension of order 7), far
+    // above the step's own error at θ = 1, which is C'·h^9.
+    let ode = HarmonicOscillator { omega: 1.0 };
+    let y0 = [1.0, 0.3];
+    let points: Vec<(f64, f64)> = [0.8, 0.56, 0.4, 0.28]
+        .iter()
+        .map(|&h: &f64| {
+            let c = StepControl {
+                h0: Some(h),
+                h_max: Some(h),
+                ..control853(1.0, 1.0)
+            };
+            let mut s = Stepper::new(2, &c, h).unwrap();
+            let mut rhs = |t: f64, y: &[f64], dy: &mut [f64]| ode.rhs(t, y, dy);
+            s.restart(&mut rhs, 0.0, &y0).unwrap();
+            let step = s.step(&mut rhs, h).unwrap();
+            assert_eq!(step.t_new, h);
+            let dense = s.dense(&mut rhs).unwrap();
+            assert_eq!(dense.order(), 7);
+            let mut out = [0.0; 2];
+            let mut worst: f64 = 0.0;
+            for k in 1..20 {
+                let t = h * k as f64 / 20.0;
+                dense.eval(t, &mut out);
+                let ex = ode.exact(&y0, t);
+                worst = worst.max((out[0] - ex[0]).hypot(out[1] - ex[1]));
+            }
+            (h.ln(), worst.ln())
+        })
+        .collect();
+    let p = slope(&points);
+    assert!(
+        (p - 8.0).abs() < 0.4,
+        "local dense error slope {p} (order + 1 = 8), points {points:?}"
+    );
+}
+
+#[test]
+fn dop853_dense_output_equals_the_step_values_at_both_ends() {
+    let ode = HarmonicOscillator { omega: 3.0 };
+    let mut s = Stepper::new(2, &control853(1e-10, 1e-10), 10.0).unwrap();
+    let mut rhs = |t: f64, y: &[f64], dy: &mut [f64]| ode.rhs(t, y, dy);
+    s.restart(&mut rhs, 0.0, &[1.0, 0.5]).unwrap();
+    let mut y_start = s.y().to_vec();
+    let mut out = [0.0; 2];
+    while s.t() < 10.0 {
+        let step = s.step(&mut rhs, 10.0).unwrap();
+        let y_end = s.y().to_vec();
+        let dense = s.dense(&mut rhs).unwrap();
+        dense.eval(step.t_old, &mut out);
+        assert_eq!(out.to_vec(), y_start);
+        dense.eval(step.t_new, &mut out);
+        assert_eq!(out.to_vec(), y_end);
+        y_start = y_end;
+    }
+}
+
+#[test]
+fn dop853_agrees_with_ode_solvers_dop853_on_the_harmonic_oscillator() {
+    struct Osc;
+    impl ode_solvers::System<f64, ode_solvers::SVector<f64, 2>> for Osc {
+        fn system(&self, t: f64, y: &ode_solvers::SVector<f64, 2>, dy: &mut ode_solvers::SVector<f64, 2>) {
+            HarmonicOscillator { omega: 2.0 }.rhs(t, y.as_slice(), dy.as_mut_slice());
+        }
+    }
+    for tol in [1e-6, 1e-8, 1e-10, 1e-12] {
+        let y0 = ode_solvers::SVector::<f64, 2>::new(1.0, 0.0);
+        let mut solver = ode_solvers::Dop853::new(Osc, 0.0, 10.0, 10.0, y0, tol, tol);
+        // (Its Dense output mode returned wrong states in ode_solvers 0.6.2.)
+        solver.set_output(ode_solvers::OutputType::Sparse);
+        let stats = solver.integrate().unwrap();
+        let theirs = solver.y_out().last().unwrap().as_slice().to_vec();
+        let (ours, steps) = integrate(
+            &HarmonicOscillator { omega: 2.0 },
+            &[1.0, 0.0],
+            10.0,
+            &control853(tol, tol),
+        );
+        assert_agree(&ours, &theirs, tol);
+        // The same pair and controller: the same steps, give or take one.
+        assert!(
+            steps.abs_diff(stats.accepted_steps as u64) <= 1,
+            "tol {tol}: {steps} steps against {}",
+            stats.accepted_steps
+        );
+    }
+}
+
+#[test]
+fn dop853_agrees_with_dopri5_on_the_39_state_ring() {
+    // Two independent pairs: DOP853 at 1e-10 against DP5 at 1e-13.
+    let y0 = SmoothRing::y0();
+    let tol = 1e-10;
+    let (reference, _) = integrate(&SmoothRing, &y0, 10.0, &control(1e-13, 1e-13));
+    let (ours, _) = integrate(&SmoothRing, &y0, 10.0, &control853(tol, tol));
+    assert_agree(&ours, &reference, tol);
+}
+
+#[test]
+fn dop853_takes_fewer_rhs_evaluations_than_dopri5_at_tight_tolerances() {
+    let ode = HarmonicOscillator { omega: 2.0 };
+    let count = |c: &StepControl| {
+        let mut s = Stepper::new(2, c, 50.0).unwrap();
+        let mut rhs = |t: f64, y: &[f64], dy: &mut [f64]| ode.rhs(t, y, dy);
+        s.restart(&mut rhs, 0.0, &[1.0, 0.0]).unwrap();
+        while s.t() < 50.0 {
+            s.step(&mut rhs, 50.0).unwrap();
+        }
+        let ex = ode.exact(&[1.0, 0.0], 50.0);
+        let err = (s.y()[0] - ex[0]).hypot(s.y()[1] - ex[1]);
+        (s.stats().rhs_evals, err)
+    };
+    let (n5, e5) = count(&control(1e-12, 1e-12));
+    let (n8, e8) = count(&control853(1e-12, 1e-12));
+    assert!(e8 < 1e-9 && e5 < 1e-9, "errors {e5:e} (dopri5), {e8:e} (dop853)");
+    assert!(2 * n8 < n5, "{n8} RHS evaluations (dop853) against {n5} (dopri5)");
 }

@@ -1,7 +1,15 @@
-//! Dense output of one accepted Dormand–Prince step: Hairer's fourth-order
-//! continuous extension (`dopri5.f`, `CONTD5`), valid on `[t0, t0 + h]`.
+//! Dense output of one accepted step: Hairer's continuous extensions,
+//! fourth order for Dormand–Prince 5(4) (`dopri5.f`, `CONTD5`) and seventh
+//! order for DOP853 (`dop853.f`, `CONTD8`), valid on `[t0, t0 + h]`.
+//!
+//! Both have one shape: with `θ = (t − t0)/h` and `θ' = 1 − θ`,
+//! `y(θ) = c0 + θ(c1 + θ'(c2 + θ(c3 + θ'(c4 + …))))`, the factors
+//! alternating, with five coefficient vectors for DP5 and eight for DOP853.
 
 use crate::engine::tableau::D;
+
+/// Most coefficient vectors (DOP853's eight).
+const MAX_COEFFICIENTS: usize = 8;
 
 /// The interpolant of one step. Built by the stepper, read by the event
 /// locator and the output grid; it never calls the right-hand side.
@@ -10,9 +18,10 @@ pub struct DenseOutput {
     t0: f64,
     t1: f64,
     h: f64,
-    /// `r1 = y0`, `r2 = y1 − y0`, `r3 = h·k1 − r2`, `r4 = r2 − h·k7 − r3`,
-    /// `r5 = h·Σ d_s k_s`; `y(θ) = r1 + θ(r2 + (1−θ)(r3 + θ(r4 + (1−θ) r5)))`.
-    r: [Vec<f64>; 5],
+    /// Coefficient vectors `c0..c_{m−1}` (`m = len`): `c0 = y0`, `c1 = y1 − y0`.
+    r: [Vec<f64>; MAX_COEFFICIENTS],
+    /// How many of `r` the method uses (5 or 8).
+    len: usize,
     y1: Vec<f64>,
 }
 
@@ -24,19 +33,20 @@ impl DenseOutput {
             t1: 0.0,
             h: 0.0,
             r: std::array::from_fn(|_| vec![0.0; dim]),
+            len: 5,
             y1: vec![0.0; dim],
         }
     }
 
-    /// Fills the coefficients from a step `t0 → t1 = t0 + h` with states
-    /// `y0`, `y1` and stage derivatives `k[0..7]` (`k[6] = f(t1, y1)`).
+    /// Fills the coefficients from a Dormand–Prince 5(4) step
+    /// `t0 → t1 = t0 + h` with states `y0`, `y1` and stage derivatives
+    /// `k[0..7]` (`k[6] = f(t1, y1)`): `c2 = h·k1 − c1`,
+    /// `c3 = c1 − h·k7 − c2`, `c4 = h·Σ d_s k_s`.
     pub(crate) fn build(&mut self, t0: f64, t1: f64, y0: &[f64], y1: &[f64], k: [&[f64]; 7]) {
         let h = t1 - t0;
-        self.t0 = t0;
-        self.t1 = t1;
-        self.h = h;
+        self.set_step(t0, t1, 5);
         let n = y0.len();
-        let [r1, r2, r3, r4, r5] = &mut self.r;
+        let [r1, r2, r3, r4, r5, ..] = &mut self.r;
         let (r1, r2, r3, r4, r5) = (&mut r1[..n], &mut r2[..n], &mut r3[..n], &mut r4[..n], &mut r5[..n]);
         let (y0, y1, k) = (&y0[..n], &y1[..n], k.map(|kj| &kj[..n]));
         for i in 0..n {
@@ -52,6 +62,40 @@ impl DenseOutput {
         self.y1.copy_from_slice(y1);
     }
 
+    /// Fills the coefficients from a DOP853 step (`dop853.f`) with states
+    /// `(y0, y1)` and derivatives `(f0, f1)` at its ends: `c1 = Δy`,
+    /// `c2 = h·f0 − Δy`, `c3 = 2Δy − h(f1 + f0)`, and `c4..c7` from
+    /// `tail(r, i)`, which gives `h·Σ_s D[r][s] k_s` for component `i`.
+    pub(crate) fn build8(
+        &mut self,
+        (t0, t1): (f64, f64),
+        (y0, y1): (&[f64], &[f64]),
+        (f0, f1): (&[f64], &[f64]),
+        tail: impl Fn(usize, usize) -> f64,
+    ) {
+        let h = t1 - t0;
+        self.set_step(t0, t1, 8);
+        let n = y0.len();
+        for i in 0..n {
+            let dy = y1[i] - y0[i];
+            self.r[0][i] = y0[i];
+            self.r[1][i] = dy;
+            self.r[2][i] = h * f0[i] - dy;
+            self.r[3][i] = 2.0 * dy - h * (f1[i] + f0[i]);
+            for r in 0..4 {
+                self.r[4 + r][i] = tail(r, i);
+            }
+        }
+        self.y1.copy_from_slice(y1);
+    }
+
+    fn set_step(&mut self, t0: f64, t1: f64, len: usize) {
+        self.t0 = t0;
+        self.t1 = t1;
+        self.h = t1 - t0;
+        self.len = len;
+    }
+
     /// Start of the step.
     pub fn t_start(&self) -> f64 {
         self.t0
@@ -60,6 +104,15 @@ impl DenseOutput {
     /// End of the step.
     pub fn t_end(&self) -> f64 {
         self.t1
+    }
+
+    /// Order of the interpolant (4 for DP5, 7 for DOP853).
+    pub fn order(&self) -> u32 {
+        if self.len == 8 {
+            7
+        } else {
+            4
+        }
     }
 
     /// Writes `y(t)` into `out`. At `t_end` it returns the step's solution
@@ -72,12 +125,20 @@ impl DenseOutput {
         let theta = (t - self.t0) / self.h;
         let theta1 = 1.0 - theta;
         let n = out.len();
-        // Slices of one length let the loop run without bounds checks (and
+        // Slices of one length let the loops run without bounds checks (and
         // vectorize): the locator evaluates the whole state at every sample.
-        let [r1, r2, r3, r4, r5] = &self.r;
-        let (r1, r2, r3, r4, r5) = (&r1[..n], &r2[..n], &r3[..n], &r4[..n], &r5[..n]);
-        for i in 0..n {
-            out[i] = r1[i] + theta * (r2[i] + theta1 * (r3[i] + theta * (r4[i] + theta1 * r5[i])));
+        if self.len == 8 {
+            let r: [&[f64]; 8] = std::array::from_fn(|j| &self.r[j][..n]);
+            for i in 0..n {
+                let tail = r[4][i] + theta * (r[5][i] + theta1 * (r[6][i] + theta * r[7][i]));
+                out[i] = r[0][i] + theta * (r[1][i] + theta1 * (r[2][i] + theta * (r[3][i] + theta1 * tail)));
+            }
+        } else {
+            let [r1, r2, r3, r4, r5, ..] = &self.r;
+            let (r1, r2, r3, r4, r5) = (&r1[..n], &r2[..n], &r3[..n], &r4[..n], &r5[..n]);
+            for i in 0..n {
+                out[i] = r1[i] + theta * (r2[i] + theta1 * (r3[i] + theta * (r4[i] + theta1 * r5[i])));
+            }
         }
     }
 
@@ -88,7 +149,12 @@ impl DenseOutput {
         }
         let theta = (t - self.t0) / self.h;
         let theta1 = 1.0 - theta;
-        let [r1, r2, r3, r4, r5] = &self.r;
-        r1[i] + theta * (r2[i] + theta1 * (r3[i] + theta * (r4[i] + theta1 * r5[i])))
+        let r = &self.r;
+        let tail = if self.len == 8 {
+            r[4][i] + theta * (r[5][i] + theta1 * (r[6][i] + theta * r[7][i]))
+        } else {
+            r[4][i]
+        };
+        r[0][i] + theta * (r[1][i] + theta1 * (r[2][i] + theta * (r[3][i] + theta1 * tail)))
     }
 }

@@ -216,7 +216,7 @@ pub trait GuardEval {
 
     /// Writes three rows of guard values into `rows`: on the step's start
     /// tangent a third of the way in, on its end tangent a third of the way
-    /// back ([`crate::engine::stepper::Dopri5::end_tangents`]), and at its
+    /// back ([`crate::engine::stepper::Stepper::end_tangents`]), and at its
     /// end; `false` if not available.
     fn tangent_controls(&mut self, _rows: &mut [f64]) -> bool {
         false

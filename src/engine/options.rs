@@ -65,10 +65,37 @@ impl Tolerance {
     }
 }
 
+/// The Runge–Kutta pair of the stepper.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+#[non_exhaustive]
+pub enum Method {
+    /// Dormand–Prince 5(4), 7 stages (6 per step with FSAL), with Hairer's
+    /// fourth-order dense output (`dopri5.f`). The default.
+    #[default]
+    Dopri5,
+    /// Dormand–Prince 8(5,3), 12 stages per step, with the seventh-order
+    /// dense output of `dop853.f` (3 more stages, only for steps whose
+    /// dense output is read). Fewer steps at tight tolerances.
+    Dop853,
+}
+
+impl Method {
+    /// The name used in scenario files.
+    pub fn name(self) -> &'static str {
+        match self {
+            Method::Dopri5 => "dopri5",
+            Method::Dop853 => "dop853",
+        }
+    }
+}
+
 /// Step-size control of the Dormand–Prince stepper.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct StepControl {
+    /// The Runge–Kutta pair (default `dopri5`).
+    pub method: Method,
     /// Relative tolerance (default 1e-8).
     pub rtol: Tolerance,
     /// Absolute tolerance (default 1e-10).
@@ -84,6 +111,7 @@ pub struct StepControl {
 impl Default for StepControl {
     fn default() -> Self {
         StepControl {
+            method: Method::Dopri5,
             rtol: Tolerance::Scalar(1e-8),
             atol: Tolerance::Scalar(1e-10),
             h_max: None,

@@ -10,8 +10,8 @@ use crate::engine::locator::{GuardEval, GuardSet, Locator, Search};
 use crate::engine::model::{Cause, Guard, HybridModel};
 use crate::engine::options::{OptionsError, SimOptions};
 use crate::engine::root::{time_tolerance, TIME_RESOLUTION};
-use crate::engine::stepper::Dopri5;
 use crate::engine::stepper::StepError;
+use crate::engine::stepper::Stepper;
 use crate::engine::trace::{EventKind, EventRecord, Outcome, SampleKind, SimError, Stats, Trace, Trajectory};
 use std::time::Instant;
 use thiserror::Error;
@@ -83,7 +83,7 @@ pub fn simulate<M: HybridModel>(
     if let Some(h) = model.max_step().filter(|h| h.is_finite() && *h > 0.0) {
         step.h_max = Some(step.h_max.map_or(h, |user| user.min(h)));
     }
-    let mut stepper = Dopri5::new(dim, &step, t_end - t0)?;
+    let mut stepper = Stepper::new(dim, &step, t_end - t0)?;
     stepper.set_point(t0, y0);
     let run = Run {
         model,
@@ -150,7 +150,7 @@ struct ZenoTracker {
 struct Run<'a, M: HybridModel> {
     model: &'a M,
     options: &'a SimOptions,
-    stepper: Dopri5,
+    stepper: Stepper,
     locator: Locator,
     guards: Vec<Guard>,
     set: GuardSet,
@@ -286,7 +286,7 @@ impl<'a, M: HybridModel> Run<'a, M> {
             };
             match search {
                 Err(bad) => {
-                    self.stepper.truncate(bad.t);
+                    self.truncate_at(bad.t);
                     let guard = self.guards[bad.guard].name.to_string();
                     return Err(self.fail(SimError::NonFiniteGuard {
                         t: bad.t,
@@ -297,7 +297,7 @@ impl<'a, M: HybridModel> Run<'a, M> {
                 }
                 Ok(Search::Event { t: t_event, guards }) => {
                     self.emit_samples(step.t_old, t_event);
-                    self.stepper.truncate(t_event);
+                    self.truncate_at(t_event);
                     self.fire(Cause::Guards(&guards))?;
                     self.settle()?;
                     self.begin_segment();
@@ -576,6 +576,13 @@ impl<'a, M: HybridModel> Run<'a, M> {
         None
     }
 
+    /// Moves the stepper back to `t` inside its last step (at an event).
+    fn truncate_at(&mut self, t: f64) {
+        let (model, mode) = (self.model, &self.mode);
+        let mut rhs = |t: f64, y: &[f64], dy: &mut [f64]| model.flow(mode, t, y, dy);
+        self.stepper.truncate(&mut rhs, t);
+    }
+
     /// Emits, in time order, the output grid points in `(previous, t_upper]`
     /// and `refine` evenly spaced interior points of the used part
     /// `t_old → t_upper` of the last step, all from its dense output.
@@ -584,7 +591,11 @@ impl<'a, M: HybridModel> Run<'a, M> {
         if self.options.output.dt.is_none() && refine == 0 {
             return;
         }
-        let Some(dense) = self.stepper.dense() else { return };
+        let (model, mode) = (self.model, &self.mode);
+        let mut rhs = |t: f64, y: &[f64], dy: &mut [f64]| model.flow(mode, t, y, dy);
+        let Some(dense) = self.stepper.dense(&mut rhs) else {
+            return;
+        };
         let h = t_upper - t_old;
         let mut r = 1;
         loop {
@@ -626,7 +637,7 @@ impl<'a, M: HybridModel> Run<'a, M> {
 struct StepGuards<'a, M: HybridModel> {
     model: &'a M,
     mode: &'a M::Mode,
-    stepper: &'a mut Dopri5,
+    stepper: &'a mut Stepper,
     /// Scratch for states; `y` also holds the end-tangent state.
     y: &'a mut Vec<f64>,
     near: &'a mut Vec<f64>,
@@ -634,7 +645,9 @@ struct StepGuards<'a, M: HybridModel> {
 
 impl<M: HybridModel> GuardEval for StepGuards<'_, M> {
     fn eval(&mut self, t: f64, g: &mut [f64]) {
-        if let Some(dense) = self.stepper.dense() {
+        let (model, mode) = (self.model, self.mode);
+        let mut rhs = |t: f64, y: &[f64], dy: &mut [f64]| model.flow(mode, t, y, dy);
+        if let Some(dense) = self.stepper.dense(&mut rhs) {
             dense.eval(t, self.y);
             self.model.eval_guards(self.mode, t, self.y, g);
         }

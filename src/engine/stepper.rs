@@ -1,16 +1,20 @@
-//! The Dormand–Prince 5(4) stepper: one accepted step per call, PI step-size
-//! control, FSAL, and a restart after events. It knows nothing of guards.
+//! The Dormand–Prince stepper: one accepted step per call of either pair,
+//! 5(4) (`dopri5.f`) or 8(5,3) (`dop853.f`), PI step-size control, FSAL,
+//! lazily built dense output, and a restart after events. It knows nothing
+//! of guards.
 //!
-//! Why not `ode_solvers::Dopri5`: it integrates a whole interval and exposes
-//! no step-level API (its `solout` sees only step ends, and a stale state in
-//! Dense mode), and with `DVector` it allocates in every stage. The loop here
-//! works on slices and never allocates after construction. `ode_solvers`
-//! still supplies the PI controller (`controller::Controller`, Hairer's
-//! constants) and serves as the independent check in tests and benches.
+//! Why not `ode_solvers::Dopri5`/`Dop853`: they integrate a whole interval
+//! and expose no step-level API (their `solout` sees only step ends, and a
+//! stale state in Dense mode), and with `DVector` they allocate in every
+//! stage. The loop here works on slices and never allocates after
+//! construction. `ode_solvers` still supplies the PI controller
+//! (`controller::Controller`, Hairer's constants for each pair) and serves
+//! as the independent check in tests and benches.
 
 use crate::engine::dense::DenseOutput;
 use crate::engine::norm::{initial_step, weighted_rms};
-use crate::engine::options::{OptionsError, StepControl};
+use crate::engine::options::{Method, OptionsError, StepControl};
+use crate::engine::tableau::dop853;
 use crate::engine::tableau::{A, C, E, ERROR_ORDER, STAGES};
 use ode_solvers::controller::Controller;
 use serde::Serialize;
@@ -75,8 +79,12 @@ pub struct Step {
     pub t_new: f64,
 }
 
-/// Dormand–Prince 5(4) with dense output, for states of a fixed dimension.
-pub struct Dopri5 {
+/// A Dormand–Prince stepper ([`Method`]) with dense output, for states of
+/// a fixed dimension.
+pub struct Stepper {
+    method: Method,
+    /// Index of the stage at the new solution (the next step's stage 0).
+    last: usize,
     dim: usize,
     rtol: Vec<f64>,
     atol: Vec<f64>,
@@ -87,7 +95,8 @@ pub struct Dopri5 {
     t: f64,
     y: Vec<f64>,
     /// Stage derivatives; `k[0] = f(t, y)` at the current point (FSAL).
-    k: [Vec<f64>; STAGES],
+    /// After an accepted step, `k[last]` is `f` at its start.
+    k: Vec<Vec<f64>>,
     y_stage: Vec<f64>,
     /// After an accepted step: the state at the start of that step.
     y_prev: Vec<f64>,
@@ -102,18 +111,34 @@ pub struct Dopri5 {
     stats: StepStats,
 }
 
-impl Dopri5 {
-    /// A stepper for states of dimension `dim`; `span` is the length of the
-    /// run, the default `h_max`.
+impl Stepper {
+    /// A stepper of `control.method` for states of dimension `dim`; `span`
+    /// is the length of the run, the default `h_max`.
     pub fn new(dim: usize, control: &StepControl, span: f64) -> Result<Self, OptionsError> {
         control.validate(dim)?;
         let h_max = control
             .h_max
             .unwrap_or(f64::INFINITY)
             .min(span.abs().max(f64::MIN_POSITIVE));
-        // Hairer's constants: β = 0.04, α = 1/5 − 0.75·β, step ratio in [0.2, 10], safety 0.9.
-        let controller = Controller::new(0.2 - 0.75 * 0.04, 0.04, 10.0, 0.2, h_max, 0.9, 1.0);
-        Ok(Dopri5 {
+        let method = control.method;
+        let (controller, last, stages) = match method {
+            // Hairer's constants: β = 0.04, α = 1/5 − 0.75·β, step ratio in
+            // [0.2, 10], safety 0.9.
+            Method::Dopri5 => (
+                Controller::new(0.2 - 0.75 * 0.04, 0.04, 10.0, 0.2, h_max, 0.9, 1.0),
+                STAGES - 1,
+                STAGES,
+            ),
+            // dop853.f: α = 1/8, β = 0, step ratio in [0.333, 6], safety 0.9.
+            Method::Dop853 => (
+                Controller::new(1.0 / 8.0, 0.0, 6.0, 0.333, h_max, 0.9, 1.0),
+                dop853::STAGES - 1,
+                dop853::STAGES_DENSE,
+            ),
+        };
+        Ok(Stepper {
+            method,
+            last,
             dim,
             rtol: control.rtol.expand(dim),
             atol: control.atol.expand(dim),
@@ -123,7 +148,7 @@ impl Dopri5 {
             controller,
             t: 0.0,
             y: vec![0.0; dim],
-            k: std::array::from_fn(|_| vec![0.0; dim]),
+            k: (0..stages).map(|_| vec![0.0; dim]).collect(),
             y_stage: vec![0.0; dim],
             y_prev: vec![0.0; dim],
             h: None,
@@ -136,7 +161,7 @@ impl Dopri5 {
         })
     }
 
-    /// (Re)starts at `(t, y)`: [`Dopri5::set_point`] then [`Dopri5::resume`].
+    /// (Re)starts at `(t, y)`: [`Stepper::set_point`] then [`Stepper::resume`].
     pub fn restart<F>(&mut self, rhs: &mut F, t: f64, y: &[f64]) -> Result<(), StepError>
     where
         F: FnMut(f64, &[f64], &mut [f64]),
@@ -146,7 +171,7 @@ impl Dopri5 {
     }
 
     /// Moves to `(t, y)` without evaluating anything; the next step (or
-    /// [`Dopri5::resume`]) evaluates the derivative there.
+    /// [`Stepper::resume`]) evaluates the derivative there.
     pub fn set_point(&mut self, t: f64, y: &[f64]) {
         self.t = t;
         self.y.copy_from_slice(y);
@@ -154,7 +179,7 @@ impl Dopri5 {
     }
 
     /// The current state, for a jump to change in place; the next step (or
-    /// [`Dopri5::resume`]) re-evaluates the derivative. (The stepper is the
+    /// [`Stepper::resume`]) re-evaluates the derivative. (The stepper is the
     /// one owner of the state: the simulator reads and resets it here.)
     pub fn y_mut(&mut self) -> &mut [f64] {
         self.forget_step();
@@ -163,9 +188,12 @@ impl Dopri5 {
 
     /// Moves the current point back to `t` inside the last accepted step,
     /// on its dense output (at a located event); the next step (or
-    /// [`Dopri5::resume`]) re-evaluates the derivative.
-    pub fn truncate(&mut self, t: f64) {
-        if self.dense().is_some() {
+    /// [`Stepper::resume`]) re-evaluates the derivative.
+    pub fn truncate<F>(&mut self, rhs: &mut F, t: f64)
+    where
+        F: FnMut(f64, &[f64], &mut [f64]),
+    {
+        if self.dense(rhs).is_some() {
             self.dense.eval(t, &mut self.y);
             self.t = t;
         }
@@ -199,6 +227,7 @@ impl Dopri5 {
             let h = match self.h0 {
                 Some(h0) => h0.min(self.h_max),
                 None => {
+                    let order = self.method_order();
                     let (k1, rest) = self.k.split_at_mut(1);
                     self.stats.rhs_evals += 1;
                     initial_step(
@@ -210,7 +239,7 @@ impl Dopri5 {
                         &mut rest[0],
                         &self.rtol,
                         &self.atol,
-                        ERROR_ORDER + 1,
+                        order,
                         self.h_max,
                     )
                 }
@@ -221,6 +250,19 @@ impl Dopri5 {
         self.last_step = None;
         self.fsal_valid = true;
         Ok(())
+    }
+
+    /// The Runge–Kutta pair.
+    pub fn method(&self) -> Method {
+        self.method
+    }
+
+    /// The order Hairer's initial-step estimate assumes (`HINIT`'s `IORD`).
+    fn method_order(&self) -> u32 {
+        match self.method {
+            Method::Dopri5 => ERROR_ORDER + 1,
+            Method::Dop853 => dop853::ORDER,
+        }
     }
 
     /// Current time.
@@ -306,7 +348,7 @@ impl Dopri5 {
                 std::mem::swap(&mut self.y_prev, &mut self.y);
                 std::mem::swap(&mut self.y, &mut self.y_stage);
                 // FSAL: the last stage is the derivative at the new point.
-                self.k.swap(0, STAGES - 1);
+                self.k.swap(0, self.last);
                 self.t = t_new;
                 // A step shortened to hit t_stop says nothing against the
                 // longer step proposed before it: keep that proposal.
@@ -330,19 +372,34 @@ impl Dopri5 {
     /// The first non-finite stage derivative (at its stage time) or new
     /// state of the trial step `t → t_new` just attempted.
     fn non_finite_stage(&self, t: f64, h: f64, t_new: f64) -> Option<StepError> {
-        for (s, k) in self.k.iter().enumerate().skip(1) {
+        for (s, k) in self.k.iter().enumerate().take(self.last + 1).skip(1) {
             if let Some(component) = first_non_finite(k) {
-                let t_s = if s == STAGES - 1 { t_new } else { t + C[s] * h };
+                let c = match self.method {
+                    Method::Dopri5 => C[s],
+                    Method::Dop853 => dop853::C[s],
+                };
+                let t_s = if s == self.last { t_new } else { t + c * h };
                 return Some(StepError::NonFiniteDerivative { t: t_s, component });
             }
         }
         first_non_finite(&self.y_stage).map(|component| StepError::NonFiniteState { t: t_new, component })
     }
 
-    /// Computes stages 2..7 for a step of size `h` and returns the error
-    /// norm; the new solution is left in `y_stage`.
-    #[allow(clippy::needless_range_loop)] // stage and component indices mirror the tableau
+    /// Computes the stages after the first for a step of size `h` and
+    /// returns the error norm; the new solution is left in `y_stage`.
     fn attempt<F>(&mut self, rhs: &mut F, t: f64, h: f64, t_new: f64) -> f64
+    where
+        F: FnMut(f64, &[f64], &mut [f64]),
+    {
+        match self.method {
+            Method::Dopri5 => self.attempt5(rhs, t, h, t_new),
+            Method::Dop853 => self.attempt8(rhs, t, h, t_new),
+        }
+    }
+
+    /// Dormand–Prince 5(4): stages 2..7, the error `h·Σ e_s k_s`.
+    #[allow(clippy::needless_range_loop)] // stage and component indices mirror the tableau
+    fn attempt5<F>(&mut self, rhs: &mut F, t: f64, h: f64, t_new: f64) -> f64
     where
         F: FnMut(f64, &[f64], &mut [f64]),
     {
@@ -408,8 +465,8 @@ impl Dopri5 {
         let step = self.last_step?;
         let third = (step.t_new - step.t_old) / 3.0;
         let n = self.dim;
-        // After the swaps: k[STAGES-1] is f(t0, y0), k[0] is f(t1, y1).
-        let (y0, f0) = (&self.y_prev[..n], &self.k[STAGES - 1][..n]);
+        // After the swaps: k[last] is f(t0, y0), k[0] is f(t1, y1).
+        let (y0, f0) = (&self.y_prev[..n], &self.k[self.last][..n]);
         let (y1, f1) = (&self.y[..n], &self.k[0][..n]);
         let (near, far) = (&mut near[..n], &mut far[..n]);
         for i in 0..n {
@@ -420,27 +477,131 @@ impl Dopri5 {
     }
 
     /// The interpolant of the last accepted step, built on first use (steps
-    /// whose dense output nobody reads cost nothing extra). `None` before the
-    /// first step and right after a restart.
-    pub fn dense(&mut self) -> Option<&DenseOutput> {
+    /// whose dense output nobody reads cost nothing extra; for DOP853 the
+    /// first use evaluates its three extra stages with `rhs`, which must be
+    /// the flow of that step). `None` before the first step and right
+    /// after a restart.
+    pub fn dense<F>(&mut self, rhs: &mut F) -> Option<&DenseOutput>
+    where
+        F: FnMut(f64, &[f64], &mut [f64]),
+    {
         let step = self.last_step?;
         if !self.dense_valid {
-            // After the swaps: k[STAGES-1] is the old k1, k[0] the new f.
-            let k = &self.k;
-            self.dense.build(
-                step.t_old,
-                step.t_new,
-                &self.y_prev,
-                &self.y,
-                [&k[STAGES - 1], &k[1], &k[2], &k[3], &k[4], &k[5], &k[0]],
-            );
+            match self.method {
+                Method::Dopri5 => {
+                    // After the swaps: k[STAGES-1] is the old k1, k[0] the new f.
+                    let k = &self.k;
+                    self.dense.build(
+                        step.t_old,
+                        step.t_new,
+                        &self.y_prev,
+                        &self.y,
+                        [&k[STAGES - 1], &k[1], &k[2], &k[3], &k[4], &k[5], &k[0]],
+                    );
+                }
+                Method::Dop853 => self.build_dense8(rhs, step),
+            }
             self.dense_valid = true;
         }
         Some(&self.dense)
     }
 }
 
-/// `out = y + h·Σ_j a_j k_j` in one pass.
+impl Stepper {
+    /// DOP853: stages 2..13 (the 13th at the new solution) and Hairer's
+    /// error norm, which blends the fifth- and third-order estimates `e5`,
+    /// `e3` (weighted by `atol + rtol·max(|y|, |y_new|)`):
+    /// `|h|·‖e5‖² / sqrt((‖e5‖² + 0.01·‖e3‖²)·n)`.
+    fn attempt8<F>(&mut self, rhs: &mut F, t: f64, h: f64, t_new: f64) -> f64
+    where
+        F: FnMut(f64, &[f64], &mut [f64]),
+    {
+        use dop853::{A, C, E3, E5};
+        let n = self.dim;
+        // One fused pass per stage with its row of coefficients fixed at
+        // compile time, as for DP5.
+        macro_rules! stage {
+            ($($s:literal)*) => {$({
+                let (done, todo) = self.k.split_at_mut($s);
+                let a: [f64; $s] = std::array::from_fn(|j| A[$s][j]);
+                let k: [&[f64]; $s] = std::array::from_fn(|j| &done[j][..]);
+                combine(&self.y[..n], h, a, k, &mut self.y_stage[..n]);
+                let ts = if $s == 12 { t_new } else { t + C[$s] * h };
+                rhs(ts, &self.y_stage, &mut todo[0]);
+            })*};
+        }
+        stage!(1 2 3 4 5 6 7 8 9 10 11 12);
+        self.stats.rhs_evals += 12;
+        let k: [&[f64]; 12] = std::array::from_fn(|s| &self.k[s][..n]);
+        let (y, y_new, rtol, atol) = (&self.y[..n], &self.y_stage[..n], &self.rtol[..n], &self.atol[..n]);
+        let (mut sum5, mut sum3) = (0.0, 0.0);
+        for i in 0..n {
+            let (mut e5, mut e3) = (0.0, 0.0);
+            for s in 0..12 {
+                e5 += E5[s] * k[s][i];
+                e3 += E3[s] * k[s][i];
+            }
+            let sc = atol[i] + rtol[i] * y[i].abs().max(y_new[i].abs());
+            sum5 += (e5 / sc) * (e5 / sc);
+            sum3 += (e3 / sc) * (e3 / sc);
+        }
+        if sum5 == 0.0 && sum3 == 0.0 {
+            return 0.0;
+        }
+        h.abs() * sum5 / ((sum5 + 0.01 * sum3) * n.max(1) as f64).sqrt()
+    }
+
+    /// DOP853's dense output of `step`: its three extra stages, then the
+    /// seventh-order coefficients.
+    #[allow(clippy::needless_range_loop)] // stage and component indices mirror the tableau
+    fn build_dense8<F>(&mut self, rhs: &mut F, step: Step)
+    where
+        F: FnMut(f64, &[f64], &mut [f64]),
+    {
+        use dop853::{A, C, D, STAGES_DENSE};
+        let h = step.t_new - step.t_old;
+        let (n, last) = (self.dim, self.last);
+        // Stage j of the step: after the FSAL swap stage 0 is in k[last] and
+        // stage `last` (f at the new point) in k[0].
+        let stage = |j: usize| {
+            if j == 0 {
+                last
+            } else if j == last {
+                0
+            } else {
+                j
+            }
+        };
+        for s in last + 1..STAGES_DENSE {
+            let (done, todo) = self.k.split_at_mut(s);
+            for i in 0..n {
+                let mut acc = 0.0;
+                for (j, a) in A[s].iter().enumerate().take(s) {
+                    acc += a * done[stage(j)][i];
+                }
+                self.y_stage[i] = self.y_prev[i] + h * acc;
+            }
+            rhs(step.t_old + C[s] * h, &self.y_stage, &mut todo[0]);
+        }
+        self.stats.rhs_evals += (STAGES_DENSE - last - 1) as u64;
+        let k = &self.k;
+        let tail = |r: usize, i: usize| {
+            let mut acc = 0.0;
+            for (s, d) in D[r].iter().enumerate() {
+                acc += d * k[stage(s)][i];
+            }
+            h * acc
+        };
+        self.dense.build8(
+            (step.t_old, step.t_new),
+            (&self.y_prev, &self.y),
+            (&k[last], &k[0]),
+            tail,
+        );
+    }
+}
+
+/// `out = y + h·Σ_j a_j k_j` in one pass./// `out = y + h·Σ_j a_j k_j` in one pass.
 #[inline(always)]
 fn combine<const S: usize>(y: &[f64], h: f64, a: [f64; S], k: [&[f64]; S], out: &mut [f64]) {
     let n = out.len();

@@ -4,6 +4,10 @@
 //! Stage `s` is `k_s = f(t + C[s]·h, y + h·Σ_{j<s} A[s][j]·k_j)`. The seventh
 //! stage is evaluated at the new solution (`A[6] = B`), so its derivative is
 //! the first stage of the next step (FSAL).
+//!
+//! The eighth-order pair of `dop853.f` is in [`dop853`].
+
+pub mod dop853;
 
 /// Number of stages.
 pub const STAGES: usize = 7;
