@@ -14,6 +14,7 @@ use hybridsim::models::BouncingBall;
 #[path = "../tests/common/problems.rs"]
 #[allow(dead_code)] // shared with the tests, which use the rest
 mod problems;
+use hybridsim::engine::options::Method;
 use hybridsim::engine::stepper::Stepper;
 use hybridsim::{simulate, SimOptions, StepControl, Tolerance};
 use problems::{Flow, Ode, Single, SmoothRing};
@@ -62,8 +63,9 @@ impl HybridModel for Guarded {
     }
 }
 
-fn stepper_loop(y0: &[f64]) -> Vec<f64> {
-    let c = options().step;
+fn stepper_loop(y0: &[f64], method: Method) -> Vec<f64> {
+    let mut c = options().step;
+    c.method = method;
     let mut s = Stepper::new(N, &c, T_END).unwrap();
     let mut rhs = |t: f64, y: &[f64], dy: &mut [f64]| SmoothRing.rhs(t, y, dy);
     s.restart(&mut rhs, 0.0, y0).unwrap();
@@ -85,6 +87,39 @@ impl ode_solvers::System<f64, ode_solvers::SVector<f64, N>> for RingS {
     fn system(&self, t: f64, y: &ode_solvers::SVector<f64, N>, dy: &mut ode_solvers::SVector<f64, N>) {
         SmoothRing.rhs(t, y.as_slice(), dy.as_mut_slice());
     }
+}
+
+/// The ring with DOP853: its RHS evaluations alone, the bare stepper loop
+/// and the engine, for the efficiency of the eighth-order pair.
+fn smooth853(c: &mut Criterion) {
+    let y0 = SmoothRing::y0();
+    let mut opts = options();
+    opts.step.method = Method::Dop853;
+    let run = simulate(&Single(SmoothRing), Flow::Flow, 0.0, &y0, T_END, &opts).unwrap();
+    let rhs_evals = run.stats.rhs_evals;
+    eprintln!(
+        "smooth39 dop853: {} RHS evaluations, {} steps ({} rejected)",
+        rhs_evals, run.stats.steps_accepted, run.stats.steps_rejected
+    );
+    let mut g = c.benchmark_group("smooth39_dop853");
+    g.bench_function("rhs_only", |b| {
+        let mut dy = vec![0.0; N];
+        let mut y = y0.clone();
+        b.iter(|| {
+            for k in 0..rhs_evals {
+                y[0] = k as f64 * 1e-9;
+                SmoothRing.rhs(black_box(k as f64 * 1e-3), black_box(&y), &mut dy);
+                black_box(&dy);
+            }
+        })
+    });
+    g.bench_function("stepper_loop", |b| {
+        b.iter(|| black_box(stepper_loop(black_box(&y0), Method::Dop853)))
+    });
+    g.bench_function("engine_no_guards", |b| {
+        b.iter(|| black_box(simulate(&Single(SmoothRing), Flow::Flow, 0.0, black_box(&y0), T_END, &opts).unwrap()))
+    });
+    g.finish();
 }
 
 fn smooth(c: &mut Criterion) {
@@ -126,7 +161,9 @@ fn smooth(c: &mut Criterion) {
             }
         })
     });
-    g.bench_function("stepper_loop", |b| b.iter(|| black_box(stepper_loop(black_box(&y0)))));
+    g.bench_function("stepper_loop", |b| {
+        b.iter(|| black_box(stepper_loop(black_box(&y0), Method::Dopri5)))
+    });
     g.bench_function("engine_no_guards", |b| {
         b.iter(|| black_box(simulate(&Single(SmoothRing), Flow::Flow, 0.0, black_box(&y0), T_END, &opts).unwrap()))
     });
@@ -178,5 +215,5 @@ fn ball(c: &mut Criterion) {
     });
 }
 
-criterion_group!(benches, smooth, ball);
+criterion_group!(benches, smooth, smooth853, ball);
 criterion_main!(benches);

@@ -3,9 +3,12 @@
 //! time spent in the right-hand side (the same number of flow evaluations at
 //! states of the run, timed alone).
 //!
+//! Group `parking_methods`: DOP853 against DP5 at rtol 1e-6 to 1e-12.
+//!
 //! Run: `cargo bench --bench parking`.
 
 use criterion::{black_box, criterion_group, criterion_main, Criterion};
+use hybridsim::engine::options::Method;
 use hybridsim::io::scenario::{self, Scenario};
 use hybridsim::models::parking::config::{BoxSetup, ParkingSetup};
 use hybridsim::{simulate, HybridModel, Tolerance};
@@ -101,5 +104,39 @@ fn long(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, bench, long);
+/// DOP853 against DP5 on the same scenario across tolerances: the
+/// crossover below which the eighth-order pair wins.
+fn methods(c: &mut Criterion) {
+    let mut g = c.benchmark_group("parking_methods");
+    for rtol in [1e-6, 1e-7, 1e-8, 1e-9, 1e-10, 1e-12] {
+        for method in [Method::Dopri5, Method::Dop853] {
+            let mut s = load(rtol);
+            s.options.step.method = method;
+            let p: &ParkingSetup = s.setup().expect("a grid scenario");
+            let trace = simulate(&p.model, p.mode0.clone(), s.t0, &p.y0, s.t_end, &s.options).unwrap();
+            let last_switch = trace
+                .events
+                .iter()
+                .filter(|e| e.label.as_deref() == Some("switch"))
+                .map(|e| e.t)
+                .next_back()
+                .unwrap_or(f64::NAN);
+            eprintln!(
+                "parking {} rtol {rtol:e}: {} RHS evaluations, {} steps ({} rejected), last switch at {last_switch}",
+                method.name(),
+                trace.stats.rhs_evals,
+                trace.stats.steps_accepted,
+                trace.stats.steps_rejected
+            );
+            g.bench_function(format!("{}_rtol_{rtol:e}", method.name()), |b| {
+                b.iter(|| {
+                    black_box(simulate(&p.model, p.mode0.clone(), s.t0, black_box(&p.y0), s.t_end, &s.options).unwrap())
+                })
+            });
+        }
+    }
+    g.finish();
+}
+
+criterion_group!(benches, bench, long, methods);
 criterion_main!(benches);

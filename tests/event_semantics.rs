@@ -70,6 +70,22 @@ fn either_ball_does_not_refire_after_its_jump() {
     assert!(lowest >= -1e-9, "the ball went down to {lowest}");
 }
 
+#[test]
+fn both_balls_bounce_at_the_closed_form_times_with_dop853() {
+    let (h0, e) = (10.0, 0.5);
+    let mut opts = options(1e-10, 1e-12);
+    opts.step.method = hybridsim::engine::options::Method::Dop853;
+    for either in [true, false] {
+        let trace = simulate(&ball(e, either), 0, 0.0, &[h0, 0.0], 5.0, &opts).unwrap();
+        assert!(matches!(trace.outcome, Outcome::Zeno { .. }), "{:?}", trace.outcome);
+        assert!(trace.events.len() > 20, "{} impacts", trace.events.len());
+        for (k, ev) in trace.events.iter().enumerate() {
+            let exact = impact(h0, e, k);
+            assert!((ev.t - exact).abs() < 1e-8, "impact {k} at {} vs {exact}", ev.t);
+        }
+    }
+}
+
 /// The either-crossing ball and the jump-set ball from `h0` with
 /// restitution `e` bounce at the same times, up to 0.9 of the accumulation.
 fn same_bounces(e: f64, h0: f64) -> Result<(), String> {

@@ -408,3 +408,53 @@ fn switch_sequence_is_robust_to_the_tolerance_with_estimators_off_the_plant() {
         assert_robust("parking-exact.json", json!({"x0": x0, "estimator_init": init}));
     }
 }
+
+/// Events of a grid scenario with `edits`, by `method` at `rtol` (the
+/// scenario's atol scaled with it, as in the benches).
+fn events_by(file: &str, edits: &serde_json::Value, method: &str, rtol: f64) -> (Vec<Step>, Vec<f64>) {
+    let atol = match parking(file, json!({})).options.step.atol {
+        hybridsim::Tolerance::PerComponent(v) => json!(v.iter().map(|a| a * rtol / 1e-10).collect::<Vec<_>>()),
+        hybridsim::Tolerance::Scalar(a) => json!(a * rtol / 1e-10),
+        _ => unreachable!("a tolerance is scalar or per component"),
+    };
+    let mut e = edits.clone();
+    e["solver"] = json!({"method": method, "rtol": rtol, "atol": atol});
+    sequence(&run_parking(&parking(file, e)).1)
+}
+
+/// The two pairs are independent integrators of one model: at rtol 1e-10
+/// DOP853 gives the same events as DP5, at times within 1e-9, on each
+/// shipped grid scenario.
+#[test]
+fn dop853_and_dopri5_give_the_same_switches_on_the_shipped_scenarios() {
+    for file in ["parking-exact.json", "parking-practical.json", "parking-z-axis.json"] {
+        let (seq5, t5) = events_by(file, &json!({}), "dopri5", 1e-10);
+        let (seq8, t8) = events_by(file, &json!({}), "dop853", 1e-10);
+        assert_eq!(seq5, seq8, "{file}: the event sequences differ");
+        for (k, (a, b)) in t5.iter().zip(&t8).enumerate() {
+            assert!((a - b).abs() < 1e-9, "{file}, event {k}: {a} (dopri5) vs {b} (dop853)");
+        }
+    }
+}
+
+/// With estimators away from the plant some switches are less well
+/// conditioned: both pairs at rtol 1e-10 give the event sequence of DOP853
+/// at rtol 1e-13, at times within 1e-8 of it (DP5's errors measured up to
+/// 7e-10, DOP853's up to 2.2e-9: at one rtol the eighth-order pair is the
+/// less conservative).
+#[test]
+fn dop853_and_dopri5_agree_with_a_tight_reference_off_the_plant() {
+    let mut rng = SplitMix(29);
+    for _ in 0..3 {
+        let (x0, init) = rng.grid_start();
+        let edits = json!({"x0": x0, "estimator_init": init});
+        let (seq_ref, t_ref) = events_by("parking-exact.json", &edits, "dop853", 1e-13);
+        for method in ["dopri5", "dop853"] {
+            let (seq, t) = events_by("parking-exact.json", &edits, method, 1e-10);
+            assert_eq!(seq, seq_ref, "{method}: the event sequence differs");
+            for (k, (a, b)) in t.iter().zip(&t_ref).enumerate() {
+                assert!((a - b).abs() < 1e-8, "{method}, event {k}: {a} vs {b}");
+            }
+        }
+    }
+}
