@@ -109,7 +109,7 @@ fn out_dir_gets_summary_events_and_trajectory() {
     assert_eq!(events, summary["events"]);
     let csv = std::fs::read_to_string(dir.join("trajectory.csv")).unwrap();
     let mut lines = csv.lines();
-    assert_eq!(lines.next(), Some("t,j,kind,temperature"));
+    assert_eq!(lines.next(), Some("t,j,kind,mode,temperature"));
     let rows: Vec<&str> = lines.collect();
     assert!(rows.iter().any(|r| r.contains(",pre_jump,")) && rows.iter().any(|r| r.contains(",grid,")));
     // No temporary file is left behind.
@@ -568,4 +568,37 @@ fn a_full_stdout_is_exit_1_with_a_message() {
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("cannot write to standard output"), "{err}");
     assert!(!err.contains("panicked"), "{err}");
+}
+
+#[test]
+fn the_trajectory_csv_names_the_mode_of_every_sample() {
+    let dir = scratch("modes");
+    let out = run(&[
+        "run",
+        repo("models/automaton-thermostat.json").to_str().unwrap(),
+        "--out",
+        dir.to_str().unwrap(),
+    ]);
+    assert_eq!(out.status.code(), Some(0), "{}", String::from_utf8_lossy(&out.stderr));
+    let events: Value = serde_json::from_slice(&std::fs::read(dir.join("events.json")).unwrap()).unwrap();
+    let events = events.as_array().unwrap();
+    assert!(events.len() > 3);
+    let csv = std::fs::read_to_string(dir.join("trajectory.csv")).unwrap();
+    let mut lines = csv.lines();
+    assert_eq!(lines.next(), Some("t,j,kind,mode,T"));
+    let mut rows = 0;
+    for row in lines {
+        let f: Vec<&str> = row.split(',').collect();
+        let j: usize = f[1].parse().unwrap();
+        // Before the first jump the mode is the first event's `from`; after
+        // jump j it is event j's `to`.
+        let expected = if j == 0 {
+            &events[0]["from"]
+        } else {
+            &events[j - 1]["to"]
+        };
+        assert_eq!(f[3], expected.as_str().unwrap(), "row {row}");
+        rows += 1;
+    }
+    assert!(rows > 10);
 }

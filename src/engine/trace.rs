@@ -1,10 +1,10 @@
 //! What a run leaves behind: samples, the event log, statistics and the
-//! outcome. Everything serializes with serde; the trajectory also as CSV.
+//! outcome. Everything serializes with serde (the CSV of a trajectory is
+//! written by `io::csv`).
 
 use crate::engine::stepper::StepError;
 use serde::Serialize;
 use std::borrow::Cow;
-use std::io::{self, Write};
 
 /// Where a trajectory sample comes from.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
@@ -26,7 +26,8 @@ pub enum SampleKind {
 }
 
 impl SampleKind {
-    fn as_str(self) -> &'static str {
+    /// The name used in the CSV.
+    pub fn as_str(self) -> &'static str {
         match self {
             SampleKind::Start => "start",
             SampleKind::Step => "step",
@@ -83,27 +84,6 @@ impl Trajectory {
         self.j.push(j);
         self.kind.push(kind);
         self.y.extend_from_slice(y);
-    }
-
-    /// Writes `t,j,kind,<names...>` and one row per sample. Floats use
-    /// Rust's shortest round-trip form, so the CSV is exact and deterministic.
-    pub fn write_csv<W: Write>(&self, mut w: W, names: &[String]) -> io::Result<()> {
-        write!(w, "t,j,kind")?;
-        for i in 0..self.dim {
-            match names.get(i) {
-                Some(n) => write!(w, ",{n}")?,
-                None => write!(w, ",y{i}")?,
-            }
-        }
-        writeln!(w)?;
-        for k in 0..self.len() {
-            write!(w, "{:?},{},{}", self.t[k], self.j[k], self.kind[k].as_str())?;
-            for v in self.y_at(k) {
-                write!(w, ",{v:?}")?;
-            }
-            writeln!(w)?;
-        }
-        Ok(())
     }
 }
 

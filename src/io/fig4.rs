@@ -4,7 +4,7 @@
 
 use crate::engine::trace::Trace;
 use crate::io::figures::{Chart, PALETTE};
-use crate::io::report::{build, files as report_files, Report};
+use crate::io::report::{build, files as report_files, Content, Report};
 use crate::io::scenario::{self, Scenario, ScenarioError, ScenarioErrorKind};
 use crate::models::parking::config::BoxSetup;
 use crate::models::parking::control::Regulation;
@@ -224,14 +224,17 @@ impl Fig4 {
         let (fig_svg, fig_png) = Chart::render_panels(&panels, 2).map_err(io::Error::other)?;
         let (path_svg, path_png) = paths.render().map_err(io::Error::other)?;
         let summary = serde_json::to_string_pretty(&self.summary()).map_err(io::Error::other)? + "\n";
-        files.extend([
-            ("fig4.svg".to_string(), fig_svg.into_bytes()),
-            ("fig4.png".to_string(), fig_png),
-            ("paths.svg".to_string(), path_svg.into_bytes()),
-            ("paths.png".to_string(), path_png),
-            ("animation.svg".to_string(), self.animation().into_bytes()),
-            ("fig4.json".to_string(), summary.into_bytes()),
-        ]);
+        files.extend(
+            [
+                ("fig4.svg", fig_svg.into_bytes()),
+                ("fig4.png", fig_png),
+                ("paths.svg", path_svg.into_bytes()),
+                ("paths.png", path_png),
+                ("animation.svg", self.animation().into_bytes()),
+                ("fig4.json", summary.into_bytes()),
+            ]
+            .map(|(n, b)| (n.to_string(), Content::Bytes(b))),
+        );
         // Both runs and the figures appear together, or none of them.
         crate::io::publish::publish(dir, &files)
     }

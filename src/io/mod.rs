@@ -1,6 +1,7 @@
 //! Files in and out: scenario files, run reports, figures and the Fig. 4
 //! command. The command-line binary (`main.rs`) is a thin layer over this.
 
+pub mod csv;
 #[cfg(feature = "cli")]
 pub mod fig4;
 pub mod figures;

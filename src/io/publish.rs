@@ -16,14 +16,14 @@ use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 
 /// Files of an output directory: paths relative to it, and their bytes.
-pub type Files = Vec<(String, Vec<u8>)>;
+pub type Files<'a> = Vec<(String, crate::io::report::Content<'a>)>;
 
 /// The marker of an output directory this program wrote: only such a
 /// directory (or an empty one) is replaced.
 const MARKERS: [&str; 2] = ["summary.json", "fig4.json"];
 
 /// Publishes `files` as the directory `dir`, all or none.
-pub fn publish(dir: &Path, files: &Files) -> io::Result<()> {
+pub fn publish(dir: &Path, files: &Files<'_>) -> io::Result<()> {
     let name = dir
         .file_name()
         .and_then(|n| n.to_str())
@@ -64,8 +64,10 @@ pub fn publish(dir: &Path, files: &Files) -> io::Result<()> {
         if let Some(sub) = path.parent() {
             fs::create_dir_all(sub)?;
         }
-        let mut f = File::options().write(true).create_new(true).open(&path)?;
-        f.write_all(bytes)?;
+        let f = File::options().write(true).create_new(true).open(&path)?;
+        let mut w = io::BufWriter::with_capacity(1 << 20, f);
+        bytes.write_to(&mut w)?;
+        let f = w.into_inner().map_err(io::IntoInnerError::into_error)?;
         f.sync_all()?;
         guard.check();
     }

@@ -3,7 +3,7 @@
 //! human summary; and writing them atomically.
 
 use crate::engine::simulator::SetupError;
-use crate::engine::trace::{EventKind, EventRecord, Outcome, Stats, Trace};
+use crate::engine::trace::{EventKind, EventRecord, Outcome, Stats, Trace, Trajectory};
 use crate::io::figures::{Chart, Series, PALETTE};
 use crate::io::scenario::Scenario;
 use crate::models::registry::{ModelReport, ModelRun};
@@ -13,12 +13,18 @@ use std::fmt::Write as _;
 use std::io;
 
 /// Everything one run of a scenario produces, ready to print or write.
+/// The trajectory CSV is rendered only when it is written ([`files`]).
 #[derive(Debug, Clone)]
 pub struct Report {
     /// The JSON document of `--json` and `summary.json`.
     pub summary: Summary,
-    /// The trajectory (`trajectory.csv`).
-    pub csv: String,
+    /// The samples of the run (`trajectory.csv`).
+    pub trajectory: Trajectory,
+    /// The state names, the CSV's columns.
+    pub names: Vec<String>,
+    /// The mode at the start and after each jump, `(j after, mode)`, for
+    /// the CSV's `mode` column.
+    pub modes: Vec<(u64, Value)>,
     /// A few lines for a person.
     pub human: String,
     /// Figures by file stem, rendered to SVG and PNG by [`write_dir`].
@@ -164,7 +170,7 @@ pub fn run_scenario(scenario: &Scenario) -> Result<Report, SetupError> {
 
 /// Builds the report of a finished run.
 pub fn build(scenario: &Scenario, run: ModelRun) -> Report {
-    let ModelRun { trace, report } = run;
+    let ModelRun { mut trace, report } = run;
     let ModelReport {
         initial,
         fields,
@@ -178,10 +184,10 @@ pub fn build(scenario: &Scenario, run: ModelRun) -> Report {
         .into_iter()
         .collect();
     events.extend(trace.events.iter().map(EventEntry::of));
-    let mut csv = Vec::new();
-    // Writing into a Vec cannot fail.
-    let _ = trace.trajectory.write_csv(&mut csv, &names);
-    let csv = String::from_utf8(csv).unwrap_or_default();
+    // The mode before the first jump is that jump's `from`.
+    let mut modes: Vec<(u64, Value)> = Vec::with_capacity(trace.events.len() + 1);
+    modes.push((0, trace.events.first().map_or(&trace.mode_final, |e| &e.from).clone()));
+    modes.extend(trace.events.iter().map(|e| (e.j + 1, e.to.clone())));
     let mut human = human(scenario, &trace, &names);
     for line in model_human {
         let _ = writeln!(human, "{line}");
@@ -209,9 +215,34 @@ pub fn build(scenario: &Scenario, run: ModelRun) -> Report {
     };
     Report {
         summary,
-        csv,
+        trajectory: std::mem::take(&mut trace.trajectory),
+        names,
+        modes,
         human,
         charts,
+    }
+}
+
+/// A mode as the CSV's `mode` column shows it: a string as it is (an
+/// automaton's location), anything else as compact JSON.
+pub fn mode_label(mode: &Value) -> String {
+    match mode {
+        Value::String(s) => s.clone(),
+        other => other.to_string(),
+    }
+}
+
+impl Report {
+    /// Writes `trajectory.csv` into `w` ([`crate::io::csv`]).
+    pub fn write_csv(&self, w: &mut dyn io::Write) -> io::Result<()> {
+        let modes = &self.modes;
+        crate::io::csv::write_trajectory(w, &self.trajectory, &self.names, |j| {
+            let k = modes.partition_point(|(jm, _)| *jm <= j);
+            modes
+                .get(k.saturating_sub(1))
+                .map(|(_, m)| mode_label(m))
+                .unwrap_or_default()
+        })
     }
 }
 
@@ -299,22 +330,67 @@ fn human(scenario: &Scenario, trace: &Trace<Value>, names: &[String]) -> String 
 /// The files of a run's output directory: `summary.json`, `events.json`,
 /// `trajectory.csv` and the figures (`<stem>.svg`, `<stem>.png`, with the
 /// `figures` feature).
-pub fn files(report: &Report) -> io::Result<Vec<(String, Vec<u8>)>> {
-    let summary = serde_json::to_string_pretty(&report.summary).map_err(io::Error::other)? + "\n";
-    let events = serde_json::to_string_pretty(&report.summary.events).map_err(io::Error::other)? + "\n";
+pub fn files(report: &Report) -> io::Result<Vec<(String, Content<'_>)>> {
+    fn json<'a>(value: &'a dyn erased::Json) -> Content<'a> {
+        Content::Stream(Box::new(move |w: &mut dyn io::Write| {
+            value.write_pretty(w)?;
+            w.write_all(b"\n")
+        }))
+    }
     #[allow(unused_mut)] // without figures, nothing more is added
     let mut files = vec![
-        ("summary.json".to_string(), summary.into_bytes()),
-        ("events.json".to_string(), events.into_bytes()),
-        ("trajectory.csv".to_string(), report.csv.clone().into_bytes()),
+        ("summary.json".to_string(), json(&report.summary)),
+        ("events.json".to_string(), json(&report.summary.events)),
+        (
+            "trajectory.csv".to_string(),
+            Content::Stream(Box::new(|w: &mut dyn io::Write| report.write_csv(w))),
+        ),
     ];
     #[cfg(feature = "figures")]
     for (stem, chart) in &report.charts {
         let (svg, png) = chart.render().map_err(io::Error::other)?;
-        files.push((format!("{stem}.svg"), svg.into_bytes()));
-        files.push((format!("{stem}.png"), png));
+        files.push((format!("{stem}.svg"), Content::Bytes(svg.into_bytes())));
+        files.push((format!("{stem}.png"), Content::Bytes(png)));
     }
     Ok(files)
+}
+
+/// What goes into one output file: bytes, or a function that writes it
+/// into a buffered file (large files are never held as one string).
+pub enum Content<'a> {
+    /// The whole file.
+    Bytes(Vec<u8>),
+    /// Writes the file.
+    Stream(Box<WriteFn<'a>>),
+}
+
+/// A function that writes a file's content.
+pub type WriteFn<'a> = dyn Fn(&mut dyn io::Write) -> io::Result<()> + 'a;
+
+impl Content<'_> {
+    /// Writes the content into `w`.
+    pub fn write_to(&self, w: &mut dyn io::Write) -> io::Result<()> {
+        match self {
+            Content::Bytes(b) => w.write_all(b),
+            Content::Stream(f) => f(w),
+        }
+    }
+}
+
+/// Pretty JSON streamed into a writer, for any serializable value behind a
+/// reference of one type.
+mod erased {
+    use std::io;
+
+    pub trait Json {
+        fn write_pretty(&self, w: &mut dyn io::Write) -> io::Result<()>;
+    }
+
+    impl<T: serde::Serialize> Json for T {
+        fn write_pretty(&self, w: &mut dyn io::Write) -> io::Result<()> {
+            serde_json::to_writer_pretty(w, self).map_err(io::Error::other)
+        }
+    }
 }
 
 /// Writes the run's files as the directory `dir`, all or none

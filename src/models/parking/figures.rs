@@ -186,16 +186,40 @@ pub fn common<M: SupervisorState>(
 /// double range at long horizons).
 fn performance(model: &GridSupervisor, mode0: &SupervisorMode, trace: &Trace<SupervisorMode>) -> Chart {
     let tr = &trace.trajectory;
+    // Every candidate of a small grid; of a larger one (a figure of
+    // thousands of lines shows nothing), those σ took and p*, at most
+    // MAX_SERIES.
+    let n = model.candidates.len();
+    let shown: Vec<usize> = if n <= MAX_SERIES {
+        (0..n).collect()
+    } else {
+        let mut k: Vec<usize> = std::iter::once(mode0.index)
+            .chain(trace.events.iter().map(|e| e.to.index))
+            .chain(model.candidates.iter().position(|p| *p == model.params.p_true))
+            .collect();
+        k.sort_unstable();
+        k.dedup();
+        k.truncate(MAX_SERIES);
+        k
+    };
+    let title = if shown.len() == n {
+        "Performance signals, log10 π_p".to_string()
+    } else {
+        format!(
+            "Performance signals, log10 π_p: the {} candidates σ took (and p*) of {n}",
+            shown.len()
+        )
+    };
     Chart {
-        title: "Performance signals, log10 π_p".into(),
+        title,
         x_label: "t".into(),
         y_label: "log10 π_p".into(),
-        series: model
-            .candidates
+        series: shown
             .iter()
             .enumerate()
-            .map(|(k, p)| {
-                let star = *p == model.params.p_true;
+            .map(|(c, &k)| {
+                let p = model.candidates[k];
+                let star = p == model.params.p_true;
                 Series {
                     name: format!("p = ({}, {}){}", p[0], p[1], if star { " = p*" } else { "" }),
                     points: (0..tr.len())
@@ -206,7 +230,7 @@ fn performance(model: &GridSupervisor, mode0: &SupervisorMode, trace: &Trace<Sup
                             )
                         })
                         .collect(),
-                    color: PALETTE[k % PALETTE.len()],
+                    color: PALETTE[c % PALETTE.len()],
                     width: if star { 3 } else { 1 },
                 }
             })
@@ -217,6 +241,9 @@ fn performance(model: &GridSupervisor, mode0: &SupervisorMode, trace: &Trace<Sup
         ..Chart::default()
     }
 }
+
+/// Most series in one performance figure.
+const MAX_SERIES: usize = 12;
 
 /// σ's path through the box, in the p1–p2 plane.
 fn sigma_path(model: &BoxSupervisor, mode0: &BoxMode, trace: &Trace<BoxMode>) -> Chart {

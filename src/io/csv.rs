@@ -1,0 +1,73 @@
+//! The trajectory as CSV: `t,j,kind,mode,<state names>`, one row per
+//! sample, written straight into a buffered writer. Floats are the shortest
+//! strings that read back to the same `f64` (`ryu`), so the file is exact
+//! and deterministic.
+
+use crate::engine::trace::Trajectory;
+use std::io::{self, Write};
+
+/// Writes the header and every sample of `trajectory`; `mode_of(j)` is the
+/// label of the mode at jump count `j` (asked once per run of equal `j`).
+pub fn write_trajectory<W: Write + ?Sized>(
+    w: &mut W,
+    trajectory: &Trajectory,
+    names: &[String],
+    mut mode_of: impl FnMut(u64) -> String,
+) -> io::Result<()> {
+    w.write_all(b"t,j,kind,mode")?;
+    for i in 0..trajectory.dim {
+        match names.get(i) {
+            Some(n) => write!(w, ",{}", quoted(n))?,
+            None => write!(w, ",y{i}")?,
+        }
+    }
+    w.write_all(b"\n")?;
+    let mut floats = ryu::Buffer::new();
+    let mut ints = itoa::Buffer::new();
+    let mut label: Option<(u64, String)> = None;
+    for k in 0..trajectory.len() {
+        let j = trajectory.j[k];
+        if label.as_ref().is_none_or(|(lj, _)| *lj != j) {
+            label = Some((j, quoted(&mode_of(j))));
+        }
+        w.write_all(float(&mut floats, trajectory.t[k]).as_bytes())?;
+        w.write_all(b",")?;
+        w.write_all(ints.format(j).as_bytes())?;
+        w.write_all(b",")?;
+        w.write_all(trajectory.kind[k].as_str().as_bytes())?;
+        w.write_all(b",")?;
+        if let Some((_, l)) = &label {
+            w.write_all(l.as_bytes())?;
+        }
+        for &v in trajectory.y_at(k) {
+            w.write_all(b",")?;
+            w.write_all(float(&mut floats, v).as_bytes())?;
+        }
+        w.write_all(b"\n")?;
+    }
+    Ok(())
+}
+
+/// `ryu`'s shortest form; non-finite values as `NaN`, `inf`, `-inf` (which
+/// `ryu` leaves to the caller).
+fn float(buf: &mut ryu::Buffer, v: f64) -> &str {
+    if v.is_finite() {
+        buf.format_finite(v)
+    } else if v.is_nan() {
+        "NaN"
+    } else if v > 0.0 {
+        "inf"
+    } else {
+        "-inf"
+    }
+}
+
+/// A CSV field: as it is, or in double quotes (inner quotes doubled) when
+/// it holds a comma, a quote or a line break.
+pub fn quoted(s: &str) -> String {
+    if s.contains([',', '"', '\n', '\r']) {
+        format!("\"{}\"", s.replace('"', "\"\""))
+    } else {
+        s.to_string()
+    }
+}
