@@ -89,11 +89,29 @@ impl DenseOutput {
         self.y1.copy_from_slice(y1);
     }
 
+    /// A copy holding only the coefficient vectors the method uses (for
+    /// keeping every step's interpolant).
+    pub fn snapshot(&self) -> DenseOutput {
+        DenseOutput {
+            t0: self.t0,
+            t1: self.t1,
+            h: self.h,
+            r: std::array::from_fn(|j| if j < self.len { self.r[j].clone() } else { Vec::new() }),
+            len: self.len,
+            y1: self.y1.clone(),
+        }
+    }
+
     fn set_step(&mut self, t0: f64, t1: f64, len: usize) {
         self.t0 = t0;
         self.t1 = t1;
         self.h = t1 - t0;
         self.len = len;
+    }
+
+    /// The state's dimension.
+    pub fn dim(&self) -> usize {
+        self.y1.len()
     }
 
     /// Start of the step.

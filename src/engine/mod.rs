@@ -2,11 +2,12 @@
 //! that knows a particular model or a file format.
 //!
 //! Layers, each in its own module:
-//! [`tableau`] (Dormand–Prince 5(4) as data) → [`stepper`] (one accepted step
+//! [`tableau`] (the Dormand–Prince pairs as data) → [`stepper`] (one accepted step
 //! with PI control) → [`dense`] (the step's interpolant) → [`locator`] (guard
 //! events on an interpolant, refined by [`root`]) → [`simulator`] (modes,
 //! guards, jumps, time events, event iteration, Zeno and chattering
-//! detection) → [`trace`] (samples, events, statistics, outcome). Models
+//! detection) → [`sink`] (where samples go: kept, decimated, streamed or
+//! dropped) and [`trace`] (events, statistics, outcome). Models
 //! reach the engine only through the traits in [`model`]; [`options`] holds
 //! the settings and [`norm`] the error norm.
 
@@ -17,6 +18,7 @@ pub mod norm;
 pub mod options;
 pub mod root;
 pub mod simulator;
+pub mod sink;
 pub mod stepper;
 pub mod tableau;
 pub mod trace;

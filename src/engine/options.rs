@@ -266,6 +266,28 @@ pub struct OutputOptions {
     /// records, so that `refine` with many steps stops with an error instead
     /// of exhausting memory).
     pub max_samples: Option<u64>,
+    /// Times at which the dense output is sampled (kind `grid`), ascending,
+    /// within the run (default: none). Like SciPy's `t_eval`.
+    pub t_eval: Vec<f64>,
+    /// Whether events record the states `y(t⁻)` and `y(t⁺)` (default
+    /// `all`; `none` for large states, whose events then cost a few bytes).
+    pub event_states: EventStates,
+    /// Keep every step's interpolant, so that the trace answers
+    /// [`crate::Trace::at`] anywhere in the run (default false; costs
+    /// `8·(5 or 8)·dim` bytes per step).
+    pub dense: bool,
+}
+
+/// Which states an event records.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+#[non_exhaustive]
+pub enum EventStates {
+    /// `y(t⁻)` and `y(t⁺)`.
+    #[default]
+    All,
+    /// Neither.
+    None,
 }
 
 /// The memory a run may fill with recorded samples and events by default,
@@ -290,6 +312,9 @@ impl Default for OutputOptions {
             dt: None,
             refine: 0,
             max_samples: None,
+            t_eval: Vec::new(),
+            event_states: EventStates::All,
+            dense: false,
         }
     }
 }
@@ -309,12 +334,36 @@ impl OutputOptions {
                 value: self.refine as f64,
             });
         }
+        for (k, &t) in self.t_eval.iter().enumerate() {
+            if !t.is_finite() || (k > 0 && t <= self.t_eval[k - 1]) {
+                return Err(OptionsError::Invalid {
+                    field: "t_eval",
+                    expected: "finite times in increasing order",
+                    value: t,
+                });
+            }
+        }
         Ok(())
     }
 
-    /// Checks that the grid over a run of length `span` stays within
-    /// [`MAX_GRID_POINTS`].
-    pub fn validate_span(&self, span: f64) -> Result<(), OptionsError> {
+    /// Checks that the grid over the run `[t0, t_end]` stays within
+    /// [`MAX_GRID_POINTS`] and that `t_eval` lies in it.
+    pub fn validate_span(&self, t0: f64, t_end: f64) -> Result<(), OptionsError> {
+        let span = t_end - t0;
+        if let Some(&t) = self.t_eval.iter().find(|&&t| t < t0 || t > t_end) {
+            return Err(OptionsError::Invalid {
+                field: "t_eval",
+                expected: "times within the run [t0, t_end]",
+                value: t,
+            });
+        }
+        if self.t_eval.len() as f64 > MAX_GRID_POINTS {
+            return Err(OptionsError::Invalid {
+                field: "t_eval",
+                expected: "at most 10 000 000 times",
+                value: self.t_eval.len() as f64,
+            });
+        }
         match self.dt {
             Some(dt) if span / dt > MAX_GRID_POINTS => Err(OptionsError::Invalid {
                 field: "dt",

@@ -8,11 +8,14 @@
 
 use crate::engine::locator::{GuardEval, GuardSet, Locator, Search};
 use crate::engine::model::{Cause, Guard, HybridModel};
-use crate::engine::options::{OptionsError, SimOptions};
+use crate::engine::options::{EventStates, OptionsError, SimOptions};
 use crate::engine::root::{time_tolerance, TIME_RESOLUTION};
+use crate::engine::sink::Sink;
 use crate::engine::stepper::StepError;
 use crate::engine::stepper::Stepper;
-use crate::engine::trace::{EventKind, EventRecord, Outcome, SampleKind, SimError, Stats, Trace, Trajectory};
+use crate::engine::trace::{
+    DenseSegment, EventKind, EventRecord, Outcome, SampleKind, SimError, Stats, Trace, Trajectory,
+};
 use std::time::Instant;
 use thiserror::Error;
 
@@ -49,7 +52,8 @@ pub enum SetupError {
     },
 }
 
-/// Simulates `model` from mode `mode0` and state `y0` at `t0` until `t_end`.
+/// Simulates `model` from mode `mode0` and state `y0` at `t0` until `t_end`,
+/// keeping every sample in the returned trace's trajectory.
 ///
 /// Bad arguments are a [`SetupError`]; everything that happens during the
 /// run, failures included, is in the returned trace's [`Outcome`].
@@ -60,6 +64,25 @@ pub fn simulate<M: HybridModel>(
     y0: &[f64],
     t_end: f64,
     options: &SimOptions,
+) -> Result<Trace<M::Mode>, SetupError> {
+    let mut trajectory = Trajectory::new(model.dim());
+    let mut trace = simulate_with(model, mode0, t0, y0, t_end, options, &mut trajectory)?;
+    trace.trajectory = trajectory;
+    Ok(trace)
+}
+
+/// As [`simulate`], with the samples handed to `sink` as the run goes (to
+/// stream them, decimate them, keep some components or none: see
+/// [`crate::engine::sink`]). The returned trace's trajectory is empty; its
+/// events, statistics and outcome are as in [`simulate`].
+pub fn simulate_with<M: HybridModel>(
+    model: &M,
+    mode0: M::Mode,
+    t0: f64,
+    y0: &[f64],
+    t_end: f64,
+    options: &SimOptions,
+    sink: &mut dyn Sink<M::Mode>,
 ) -> Result<Trace<M::Mode>, SetupError> {
     let dim = model.dim();
     options.validate(dim)?;
@@ -72,7 +95,7 @@ pub fn simulate<M: HybridModel>(
     if !(t0.is_finite() && t_end.is_finite() && t_end > t0) {
         return Err(SetupError::Span { t0, t_end });
     }
-    options.output.validate_span(t_end - t0)?;
+    options.output.validate_span(t0, t_end)?;
     if let Some(component) = y0.iter().position(|v| !v.is_finite()) {
         return Err(SetupError::NonFiniteInitialState {
             component,
@@ -115,10 +138,12 @@ pub fn simulate<M: HybridModel>(
             .guard_atol
             .unwrap_or_else(|| step.atol.expand(dim).into_iter().fold(0.0, f64::max)),
         time_event: None,
-        trajectory: Trajectory::new(dim),
+        sink,
         events: Vec::new(),
         entry_guard_evals: 0,
         grid_k: 1,
+        eval_k: 0,
+        dense_segments: Vec::new(),
         instant: None,
         zeno: ZenoTracker::default(),
     };
@@ -148,6 +173,7 @@ struct ZenoTracker {
 }
 
 struct Run<'a, M: HybridModel> {
+    sink: &'a mut dyn Sink<M::Mode>,
     model: &'a M,
     options: &'a SimOptions,
     stepper: Stepper,
@@ -177,10 +203,13 @@ struct Run<'a, M: HybridModel> {
     max_samples: u64,
     max_jumps: u64,
     time_event: Option<f64>,
-    trajectory: Trajectory,
     events: Vec<EventRecord<M::Mode>>,
     entry_guard_evals: u64,
     grid_k: u64,
+    /// The next of `output.t_eval` to sample.
+    eval_k: usize,
+    /// The kept interpolants (`output.dense`).
+    dense_segments: Vec<DenseSegment>,
     instant: Option<JumpInstant>,
     zeno: ZenoTracker,
 }
@@ -212,6 +241,14 @@ impl<'a, M: HybridModel> Run<'a, M> {
     }
 
     /// The outcome of an error at the current point.
+    /// The outcome of a sink that failed to take a sample.
+    fn output_failed(&self, e: &std::io::Error) -> Outcome<M::Mode> {
+        self.fail(SimError::Output {
+            t: self.t(),
+            message: e.to_string(),
+        })
+    }
+
     fn fail(&self, error: SimError) -> Outcome<M::Mode> {
         Outcome::Error {
             t: self.t(),
@@ -222,11 +259,26 @@ impl<'a, M: HybridModel> Run<'a, M> {
 
     fn run(mut self) -> Trace<M::Mode> {
         let clock = Instant::now();
-        self.trajectory
-            .push(self.t(), self.j, SampleKind::Start, self.stepper.y());
-        let outcome = match self.drive() {
+        let started = self
+            .sink
+            .mode(0, &self.mode)
+            .and_then(|()| self.sink.sample(self.t(), self.j, SampleKind::Start, self.stepper.y()))
+            .and_then(|()| {
+                // `t_eval` times at t0 are the start itself.
+                while self.options.output.t_eval.get(self.eval_k) == Some(&self.t0) {
+                    self.eval_k += 1;
+                    self.sink.sample(self.t0, 0, SampleKind::Grid, self.stepper.y())?;
+                }
+                Ok(())
+            });
+        let outcome = match started.map_err(|e| self.output_failed(&e)).and_then(|()| self.drive()) {
             Ok(()) => Outcome::Completed { t: self.t() },
             Err(o) => o,
+        };
+        // A stream that cannot be flushed fails the run that wrote it.
+        let outcome = match (self.sink.finish(), outcome) {
+            (Err(e), Outcome::Completed { .. }) => self.output_failed(&e),
+            (_, o) => o,
         };
         let step_stats = self.stepper.stats();
         let loc_stats = self.locator.stats();
@@ -242,7 +294,8 @@ impl<'a, M: HybridModel> Run<'a, M> {
         Trace {
             t_final: self.t(),
             y_final: self.stepper.y().to_vec(),
-            trajectory: self.trajectory,
+            trajectory: Trajectory::new(0),
+            dense: std::mem::take(&mut self.dense_segments),
             events: self.events,
             stats,
             outcome,
@@ -263,8 +316,8 @@ impl<'a, M: HybridModel> Run<'a, M> {
             let model = self.model;
             let mode = &self.mode;
             let mut rhs = |t: f64, y: &[f64], dy: &mut [f64]| model.flow(mode, t, y, dy);
-            if self.trajectory.len() as u64 >= self.max_samples {
-                let samples = self.trajectory.len() as u64;
+            if self.sink.held() >= self.max_samples {
+                let samples = self.sink.held();
                 return Err(self.fail(SimError::SampleLimit { t: self.t(), samples }));
             }
             let step = match self.stepper.step(&mut rhs, t_stop) {
@@ -296,7 +349,7 @@ impl<'a, M: HybridModel> Run<'a, M> {
                     }));
                 }
                 Ok(Search::Event { t: t_event, guards }) => {
-                    self.emit_samples(step.t_old, t_event);
+                    self.emit_samples(step.t_old, t_event)?;
                     self.truncate_at(t_event);
                     self.fire(Cause::Guards(&guards))?;
                     self.settle()?;
@@ -304,10 +357,12 @@ impl<'a, M: HybridModel> Run<'a, M> {
                     self.resume()?;
                 }
                 Ok(_) => {
-                    self.emit_samples(step.t_old, step.t_new);
+                    self.emit_samples(step.t_old, step.t_new)?;
                     if self.options.output.steps {
-                        self.trajectory
-                            .push(step.t_new, self.j, SampleKind::Step, self.stepper.y());
+                        let (t, j) = (step.t_new, self.j);
+                        if let Err(e) = self.sink.sample(t, j, SampleKind::Step, self.stepper.y()) {
+                            return Err(self.output_failed(&e));
+                        }
                     }
                     if self.time_event == Some(step.t_new) {
                         self.fire(Cause::TimeEvent)?;
@@ -503,14 +558,21 @@ impl<'a, M: HybridModel> Run<'a, M> {
         let y_minus = self.stepper.y().to_vec();
         let to = self.model.jump(&self.mode, cause, t, self.stepper.y_mut());
         let y_plus = self.stepper.y().to_vec();
+        let keep_states = self.options.output.event_states == EventStates::All;
         if let Some(component) = y_plus.iter().position(|v| !v.is_finite()) {
             return Err(self.fail(SimError::NonFiniteReset { t, component }));
         }
         if let Err(message) = self.model.after_jump(&self.mode, &to, cause, t, &y_plus) {
             return Err(self.fail(SimError::Model { t, message }));
         }
-        self.trajectory.push(t, self.j, SampleKind::PreJump, &y_minus);
-        self.trajectory.push(t, self.j + 1, SampleKind::PostJump, &y_plus);
+        let written = self
+            .sink
+            .sample(t, self.j, SampleKind::PreJump, &y_minus)
+            .and_then(|()| self.sink.mode(self.j + 1, &to))
+            .and_then(|()| self.sink.sample(t, self.j + 1, SampleKind::PostJump, &y_plus));
+        if let Err(e) = written {
+            return Err(self.output_failed(&e));
+        }
         let label = self.model.label(&self.mode, &to, cause, t);
         self.events.push(EventRecord {
             t,
@@ -523,8 +585,8 @@ impl<'a, M: HybridModel> Run<'a, M> {
             guards: names,
             from: self.mode.clone(),
             to: to.clone(),
-            y_minus,
-            y_plus,
+            y_minus: if keep_states { y_minus } else { Vec::new() },
+            y_plus: if keep_states { y_plus } else { Vec::new() },
         });
         self.j += 1;
         let terminal = self.model.terminal(&self.mode, &to, cause, t);
@@ -586,23 +648,33 @@ impl<'a, M: HybridModel> Run<'a, M> {
     /// Emits, in time order, the output grid points in `(previous, t_upper]`
     /// and `refine` evenly spaced interior points of the used part
     /// `t_old → t_upper` of the last step, all from its dense output.
-    fn emit_samples(&mut self, t_old: f64, t_upper: f64) {
-        let refine = self.options.output.refine;
-        if self.options.output.dt.is_none() && refine == 0 {
-            return;
+    fn emit_samples(&mut self, t_old: f64, t_upper: f64) -> Result<(), Outcome<M::Mode>> {
+        let out = &self.options.output;
+        let refine = out.refine;
+        let eval_due = out.t_eval.get(self.eval_k).is_some_and(|&t| t <= t_upper);
+        if out.dt.is_none() && refine == 0 && !eval_due && !out.dense {
+            return Ok(());
         }
         let (model, mode) = (self.model, &self.mode);
         let mut rhs = |t: f64, y: &[f64], dy: &mut [f64]| model.flow(mode, t, y, dy);
         let Some(dense) = self.stepper.dense(&mut rhs) else {
-            return;
+            return Ok(());
         };
+        if out.dense {
+            self.dense_segments.push(DenseSegment {
+                j: self.j,
+                t_start: t_old,
+                t_end: t_upper,
+                interpolant: dense.snapshot(),
+            });
+        }
         let h = t_upper - t_old;
         let mut r = 1;
         loop {
             let t_r = (r <= refine)
                 .then(|| t_old + h * (r as f64 / (refine + 1) as f64))
                 .filter(|&t| t < t_upper);
-            let t_g = self.options.output.dt.and_then(|dt| {
+            let t_g = out.dt.and_then(|dt| {
                 let mut t_g = self.t0 + self.grid_k as f64 * dt;
                 // A grid point that rounds just past t_end is t_end.
                 if (t_g - self.t_end).abs() <= TIME_RESOLUTION * self.t_end.abs() {
@@ -610,23 +682,37 @@ impl<'a, M: HybridModel> Run<'a, M> {
                 }
                 (t_g <= t_upper && t_g <= self.t_end).then_some(t_g)
             });
-            let (t, kind) = match (t_r, t_g) {
-                (Some(a), Some(b)) if a < b => (a, SampleKind::Refine),
-                (_, Some(b)) => (b, SampleKind::Grid),
-                (Some(a), None) => (a, SampleKind::Refine),
-                (None, None) => return,
+            let t_e = out.t_eval.get(self.eval_k).copied().filter(|&t| t <= t_upper);
+            // The earliest of the three; a time that two of them share is
+            // one sample.
+            let Some(t) = [t_r, t_g, t_e].into_iter().flatten().reduce(f64::min) else {
+                return Ok(());
+            };
+            let kind = if t_g == Some(t) || t_e == Some(t) {
+                SampleKind::Grid
+            } else {
+                SampleKind::Refine
             };
             dense.eval(t, &mut self.y_dense);
-            self.trajectory.push(t, self.j, kind, &self.y_dense);
-            match kind {
-                SampleKind::Grid => {
-                    self.grid_k += 1;
-                    // A refine point at the same time is not repeated.
-                    if t_r == Some(t) {
-                        r += 1;
-                    }
-                }
-                _ => r += 1,
+            if let Err(e) = self.sink.sample(t, self.j, kind, &self.y_dense) {
+                let error = SimError::Output {
+                    t,
+                    message: e.to_string(),
+                };
+                return Err(Outcome::Error {
+                    t,
+                    message: error.to_string(),
+                    error,
+                });
+            }
+            if t_g == Some(t) {
+                self.grid_k += 1;
+            }
+            if t_e == Some(t) {
+                self.eval_k += 1;
+            }
+            if t_r == Some(t) {
+                r += 1;
             }
         }
     }

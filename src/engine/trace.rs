@@ -2,6 +2,7 @@
 //! outcome. Everything serializes with serde (the CSV of a trajectory is
 //! written by `io::csv`).
 
+use crate::engine::dense::DenseOutput;
 use crate::engine::stepper::StepError;
 use serde::Serialize;
 use std::borrow::Cow;
@@ -221,6 +222,14 @@ pub enum SimError {
         /// Samples recorded.
         samples: u64,
     },
+    /// The sink could not take a sample (a stream's write failed).
+    #[error("cannot write a sample at t = {t}: {message}")]
+    Output {
+        /// Time.
+        t: f64,
+        /// The sink's error.
+        message: String,
+    },
     /// The jump limit of the run was reached.
     #[error("jump limit of {jumps} jumps reached at t = {t}")]
     JumpLimit {
@@ -299,6 +308,20 @@ impl<M> Outcome<M> {
     }
 }
 
+/// One step's interpolant, kept with `output.dense`: valid on
+/// `[t_start, t_end]` (the part of the step the run used) at jump count `j`.
+#[derive(Debug, Clone)]
+pub struct DenseSegment {
+    /// Jump count of the flow.
+    pub j: u64,
+    /// Start of the segment.
+    pub t_start: f64,
+    /// End of the segment (an event time, or the step's end).
+    pub t_end: f64,
+    /// The step's dense output.
+    pub interpolant: DenseOutput,
+}
+
 /// Everything a run produced.
 #[derive(Debug, Clone, Serialize)]
 pub struct Trace<M> {
@@ -318,6 +341,10 @@ pub struct Trace<M> {
     pub y_final: Vec<f64>,
     /// Final mode.
     pub mode_final: M,
+    /// Every step's interpolant, in order, when `output.dense` was set
+    /// (else empty); read with [`Trace::at`].
+    #[serde(skip)]
+    pub dense: Vec<DenseSegment>,
 }
 
 impl<M> Trace<M> {
@@ -377,7 +404,37 @@ impl<M> Trace<M> {
             j_final: self.j_final,
             y_final: self.y_final,
             mode_final: f(self.mode_final),
+            dense: self.dense,
         }
+    }
+
+    /// `y(t)` from the kept interpolants (`output.dense`), the right limit
+    /// `y(t⁺)` at a jump instant (after the last jump there); `None`
+    /// outside the run or without dense output. See [`Trace::at_left`] and
+    /// [`Trace::at_hybrid`].
+    pub fn at(&self, t: f64) -> Option<Vec<f64>> {
+        // The last segment that starts at or before t.
+        let k = self.dense.partition_point(|s| s.t_start <= t);
+        let seg = self.dense[..k].iter().rev().find(|s| t <= s.t_end)?;
+        Some(eval_at(seg, t))
+    }
+
+    /// The left limit `y(t⁻)` (before the first jump at `t`); at the start
+    /// of the run, `y(t0)`.
+    pub fn at_left(&self, t: f64) -> Option<Vec<f64>> {
+        let k = self.dense.partition_point(|s| s.t_end < t);
+        let seg = self.dense.get(k).filter(|s| s.t_start <= t)?;
+        Some(eval_at(seg, t))
+    }
+
+    /// `y` at hybrid time `(t, j)`: on the flow after `j` jumps.
+    pub fn at_hybrid(&self, t: f64, j: u64) -> Option<Vec<f64>> {
+        let k = self.dense.partition_point(|s| (s.j, s.t_end) < (j, t));
+        let seg = self
+            .dense
+            .get(k)
+            .filter(|s| s.j == j && s.t_start <= t && t <= s.t_end)?;
+        Some(eval_at(seg, t))
     }
 
     /// The mode in force at hybrid time `(·, j)`: the mode after the last
@@ -391,4 +448,10 @@ impl<M> Trace<M> {
             k => &self.events[k - 1].to,
         }
     }
+}
+
+fn eval_at(seg: &DenseSegment, t: f64) -> Vec<f64> {
+    let mut y = vec![0.0; seg.interpolant.dim()];
+    seg.interpolant.eval(t, &mut y);
+    y
 }

@@ -71,3 +71,78 @@ pub fn quoted(s: &str) -> String {
         s.to_string()
     }
 }
+
+/// Streams a run's samples as CSV (the same bytes as
+/// [`write_trajectory`] gives for the kept trajectory), so that a run of any
+/// length needs memory for one row. A [`crate::engine::sink::Sink`]: hand
+/// it to [`crate::simulate_with`].
+pub struct CsvSink<W: Write> {
+    w: W,
+    floats: ryu::Buffer,
+    ints: itoa::Buffer,
+    /// The current mode's label, quoted for CSV.
+    label: String,
+    rows: u64,
+}
+
+impl<W: Write> CsvSink<W> {
+    /// Writes the header for a state with component `names` (`y<i>` where
+    /// a name is missing, for `dim` components).
+    pub fn new(mut w: W, names: &[String], dim: usize) -> io::Result<Self> {
+        w.write_all(b"t,j,kind,mode")?;
+        for i in 0..dim {
+            match names.get(i) {
+                Some(n) => write!(w, ",{}", quoted(n))?,
+                None => write!(w, ",y{i}")?,
+            }
+        }
+        w.write_all(b"\n")?;
+        Ok(CsvSink {
+            w,
+            floats: ryu::Buffer::new(),
+            ints: itoa::Buffer::new(),
+            label: String::new(),
+            rows: 0,
+        })
+    }
+
+    /// Rows written so far.
+    pub fn rows(&self) -> u64 {
+        self.rows
+    }
+
+    /// The writer back.
+    pub fn into_inner(self) -> W {
+        self.w
+    }
+}
+
+impl<M: serde::Serialize, W: Write> crate::engine::sink::Sink<M> for CsvSink<W> {
+    fn sample(&mut self, t: f64, j: u64, kind: crate::engine::trace::SampleKind, y: &[f64]) -> io::Result<()> {
+        let w = &mut self.w;
+        w.write_all(float(&mut self.floats, t).as_bytes())?;
+        w.write_all(b",")?;
+        w.write_all(self.ints.format(j).as_bytes())?;
+        w.write_all(b",")?;
+        w.write_all(kind.as_str().as_bytes())?;
+        w.write_all(b",")?;
+        w.write_all(self.label.as_bytes())?;
+        for &v in y {
+            w.write_all(b",")?;
+            w.write_all(float(&mut self.floats, v).as_bytes())?;
+        }
+        w.write_all(b"\n")?;
+        self.rows += 1;
+        Ok(())
+    }
+
+    fn mode(&mut self, _j: u64, mode: &M) -> io::Result<()> {
+        let value = serde_json::to_value(mode).map_err(io::Error::other)?;
+        self.label = quoted(&crate::io::report::mode_label(&value));
+        Ok(())
+    }
+
+    fn finish(&mut self) -> io::Result<()> {
+        self.w.flush()
+    }
+}

@@ -120,8 +120,9 @@ impl EventEntry {
             guards: Some(e.guards.clone()),
             from: Some(e.from.clone()),
             to: e.to.clone(),
-            y_minus: Some(e.y_minus.clone()),
-            y_plus: Some(e.y_plus.clone()),
+            // Absent when the run kept no event states (`event_states: none`).
+            y_minus: (!e.y_minus.is_empty()).then(|| e.y_minus.clone()),
+            y_plus: (!e.y_plus.is_empty()).then(|| e.y_plus.clone()),
         }
     }
 

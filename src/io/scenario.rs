@@ -259,7 +259,7 @@ pub fn parse(file: &Path, bytes: &[u8]) -> Result<Scenario, ScenarioError> {
             ("solver", options.step.validate(dim)),
             ("events", options.events.validate()),
             ("output", options.output.validate()),
-            ("output", options.output.validate_span(t_end - t0)),
+            ("output", options.output.validate_span(t0, t_end)),
         ];
         for (name, r) in sections {
             if let Err(e) = r {
