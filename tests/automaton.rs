@@ -17,7 +17,7 @@ fn shipped(file: &str) -> Scenario {
 
 fn event_times(s: &Scenario) -> (Vec<f64>, String) {
     let r = run_scenario(s).unwrap();
-    let times = r.summary.events.iter().map(|e| e.t).collect();
+    let times = r.summary.events.entries().map(|e| e.t).collect();
     (times, r.status().to_string())
 }
 

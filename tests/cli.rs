@@ -119,8 +119,8 @@ fn out_dir_gets_summary_events_and_trajectory() {
         .collect();
     assert_eq!(
         names.len(),
-        5,
-        "summary, events, trajectory and the states figure: {names:?}"
+        9,
+        "summary, events, trajectory and the states, modes and hybrid-time figures: {names:?}"
     );
 }
 
@@ -364,7 +364,7 @@ fn golden_run_of_the_exact_parking_scenario() {
 }
 
 #[test]
-fn parking_out_dir_gets_the_four_figures_as_svg_and_png() {
+fn parking_out_dir_gets_its_figures_as_svg_and_png() {
     let dir = scratch("parking-figures");
     let out = run(&[
         "run",
@@ -376,6 +376,7 @@ fn parking_out_dir_gets_the_four_figures_as_svg_and_png() {
     for (stem, title) in [
         ("states", "Plant state"),
         ("sigma", "Selected candidate"),
+        ("flag", "Regulation flag"),
         ("performance", "Performance signals"),
         ("path", "Path of the robot"),
     ] {

@@ -52,6 +52,10 @@ fn an_earlier_output_is_replaced_whole() {
         names(&out),
         [
             "events.json",
+            "hybrid_time.png",
+            "hybrid_time.svg",
+            "modes.png",
+            "modes.svg",
             "states.png",
             "states.svg",
             "summary.json",

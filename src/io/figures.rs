@@ -61,18 +61,19 @@ pub struct FigureError {
     pub message: String,
 }
 
-/// Colours for many series, distinct enough side by side.
-pub const PALETTE: [Rgb; 10] = [
-    Rgb(31, 119, 180),
-    Rgb(255, 127, 14),
-    Rgb(44, 160, 44),
-    Rgb(214, 39, 40),
-    Rgb(148, 103, 189),
-    Rgb(140, 86, 75),
-    Rgb(227, 119, 194),
-    Rgb(127, 127, 127),
-    Rgb(188, 189, 34),
-    Rgb(23, 190, 207),
+/// Paul Tol's "muted" qualitative scheme: nine colours that stay distinct
+/// for colour-blind readers too. Beyond nine series the renderer dashes a
+/// series whose colour an earlier one has, so 18 stay apart.
+pub const PALETTE: [Rgb; 9] = [
+    Rgb(0x33, 0x22, 0x88), // indigo
+    Rgb(0xCC, 0x66, 0x77), // rose
+    Rgb(0x11, 0x77, 0x33), // green
+    Rgb(0xDD, 0xCC, 0x77), // sand
+    Rgb(0x88, 0xCC, 0xEE), // cyan
+    Rgb(0x88, 0x22, 0x55), // wine
+    Rgb(0x44, 0xAA, 0x99), // teal
+    Rgb(0x99, 0x99, 0x33), // olive
+    Rgb(0xAA, 0x44, 0x99), // purple
 ];
 
 /// A step plot's points for a piecewise-constant signal that takes

@@ -74,6 +74,41 @@ impl Chart {
         Ok((svg, encode_png(&rgb, size).map_err(fail)?))
     }
 
+    /// The corner of the plot with the fewest data points near it, where
+    /// the legend hides the least.
+    fn emptiest_corner(&self, (x0, x1): (f64, f64), (y0, y1): (f64, f64)) -> SeriesLabelPosition {
+        let w = x1 - x0;
+        // Counts in the four corner boxes, 40 % of each axis, a sample of
+        // at most ~10⁴ points per series.
+        let mut counts = [0usize; 4];
+        for s in &self.series {
+            let stride = (s.points.len() / 10_000).max(1);
+            for &(x, y) in s.points.iter().step_by(stride) {
+                let y = if self.log_y && y > 0.0 { y.ln() } else { y };
+                let (lo, hi) = if self.log_y {
+                    (y0.max(f64::MIN_POSITIVE).ln(), y1.ln())
+                } else {
+                    (y0, y1)
+                };
+                let u = (x - x0) / w;
+                let v = (y - lo) / (hi - lo);
+                let (left, right, low, high) = (u < 0.4, u > 0.6, v < 0.4, v > 0.6);
+                counts[0] += usize::from(high && right);
+                counts[1] += usize::from(high && left);
+                counts[2] += usize::from(low && right);
+                counts[3] += usize::from(low && left);
+            }
+        }
+        let best = (0..4).min_by_key(|&k| counts[k]).unwrap_or(0);
+        [
+            SeriesLabelPosition::UpperRight,
+            SeriesLabelPosition::UpperLeft,
+            SeriesLabelPosition::LowerRight,
+            SeriesLabelPosition::LowerLeft,
+        ][best]
+            .clone()
+    }
+
     fn bounds(&self) -> Option<((f64, f64), (f64, f64))> {
         let dots = self.dots.iter().map(|d| &d.1);
         let pts = self
@@ -152,13 +187,22 @@ impl Chart {
                             .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], style));
                     }
                 }
-                for s in &self.series {
+                for (k, s) in self.series.iter().enumerate() {
                     let style = ShapeStyle::from(&color(s.color)).stroke_width(s.width);
-                    chart
-                        .draw_series(LineSeries::new(s.points.iter().copied(), style))
-                        .map_err(err)?
-                        .label(s.name.as_str())
-                        .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], style));
+                    let points = thin(&s.points, MAX_POINTS);
+                    // A colour an earlier series already has is drawn
+                    // dashed, so that more series than colours stay apart.
+                    let dashed = self.series[..k].iter().any(|o| o.color == s.color);
+                    let drawn = if dashed {
+                        chart.draw_series(DashedLineSeries::new(points.iter().copied(), 8, 5, style))
+                    } else {
+                        chart.draw_series(LineSeries::new(points.iter().copied(), style))
+                    };
+                    let legend = move |(x, y): (i32, i32)| {
+                        let end = if dashed { x + 8 } else { x + 20 };
+                        PathElement::new(vec![(x, y), (end, y)], style)
+                    };
+                    drawn.map_err(err)?.label(s.name.as_str()).legend(legend);
                 }
                 for &(a, b) in &self.arrows {
                     let style = ShapeStyle::from(&RGBColor(200, 30, 30)).stroke_width(2);
@@ -179,7 +223,7 @@ impl Chart {
                 }
                 chart
                     .configure_series_labels()
-                    .position(SeriesLabelPosition::UpperRight)
+                    .position(self.emptiest_corner((x0, x1), (y0, y1)))
                     .background_style(WHITE.mix(0.85))
                     .border_style(RGBColor(180, 180, 180))
                     .label_font(("sans-serif", 14))
@@ -194,6 +238,38 @@ impl Chart {
         }
         Ok(())
     }
+}
+
+/// Most points drawn of one series: about two per pixel column, more than
+/// a figure can show.
+const MAX_POINTS: usize = 4000;
+
+/// At most about `max` points of `points` that keep its envelope: in each
+/// of `max / 2` runs of consecutive points, the lowest and the highest, in
+/// order.
+fn thin(points: &[(f64, f64)], max: usize) -> std::borrow::Cow<'_, [(f64, f64)]> {
+    if points.len() <= max {
+        return std::borrow::Cow::Borrowed(points);
+    }
+    let run = points.len().div_ceil(max / 2);
+    let mut out = Vec::with_capacity(max + 2);
+    for chunk in points.chunks(run) {
+        let lo = chunk.iter().enumerate().min_by(|a, b| a.1 .1.total_cmp(&b.1 .1));
+        let hi = chunk.iter().enumerate().max_by(|a, b| a.1 .1.total_cmp(&b.1 .1));
+        if let (Some((i, &a)), Some((k, &b))) = (lo, hi) {
+            match i.cmp(&k) {
+                std::cmp::Ordering::Less => out.extend([a, b]),
+                std::cmp::Ordering::Greater => out.extend([b, a]),
+                std::cmp::Ordering::Equal => out.push(a),
+            }
+        }
+    }
+    if let (Some(&last), Some(&kept)) = (points.last(), out.last()) {
+        if last != kept {
+            out.push(last);
+        }
+    }
+    std::borrow::Cow::Owned(out)
 }
 
 /// Encodes an RGB buffer as PNG.

@@ -44,7 +44,7 @@ pub struct Summary {
     /// `chattering`, `error`.
     pub outcome: Outcome<Value>,
     /// The event log, as in `events.json`.
-    pub events: Vec<EventEntry>,
+    pub events: EventLog,
     /// The final point, with the model's own final fields.
     #[serde(rename = "final")]
     pub final_point: FinalPoint,
@@ -71,6 +71,42 @@ pub struct FinalPoint {
     /// `sigma`).
     #[serde(flatten)]
     pub model_fields: Map<String, Value>,
+}
+
+/// The event log: the run's events, serialized as [`EventEntry`]s one at
+/// a time (never copied whole), after an optional initial entry.
+#[derive(Debug, Clone, Default)]
+pub struct EventLog {
+    /// The `initial` entry of models that report their initial mode.
+    pub initial: Option<EventEntry>,
+    /// The run's events.
+    pub events: Vec<EventRecord<Value>>,
+}
+
+impl EventLog {
+    /// Number of entries.
+    pub fn len(&self) -> usize {
+        self.events.len() + usize::from(self.initial.is_some())
+    }
+
+    /// Whether there are none.
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// The entries, in order.
+    pub fn entries(&self) -> impl Iterator<Item = EventEntry> + '_ {
+        self.initial
+            .iter()
+            .cloned()
+            .chain(self.events.iter().map(EventEntry::of))
+    }
+}
+
+impl Serialize for EventLog {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        s.collect_seq(self.entries())
+    }
 }
 
 /// One entry of the event log (`events.json`).
@@ -180,11 +216,7 @@ pub fn build(scenario: &Scenario, run: ModelRun) -> Report {
         human: model_human,
     } = report;
     let names = scenario.model.state_names();
-    let mut events: Vec<EventEntry> = initial
-        .map(|m| EventEntry::initial(scenario.t0, m))
-        .into_iter()
-        .collect();
-    events.extend(trace.events.iter().map(EventEntry::of));
+    let initial = initial.map(|m| EventEntry::initial(scenario.t0, m));
     // The mode before the first jump is that jump's `from`.
     let mut modes: Vec<(u64, Value)> = Vec::with_capacity(trace.events.len() + 1);
     modes.push((0, trace.events.first().map_or(&trace.mode_final, |e| &e.from).clone()));
@@ -193,16 +225,34 @@ pub fn build(scenario: &Scenario, run: ModelRun) -> Report {
     for line in model_human {
         let _ = writeln!(human, "{line}");
     }
-    let charts = if charts.is_empty() {
-        vec![("states".into(), states_chart(scenario, &trace, &names))]
+    let stem = scenario
+        .file
+        .file_stem()
+        .map_or_else(|| scenario.model_name.to_string(), |s| s.to_string_lossy().into_owned());
+    let mut charts = if charts.is_empty() {
+        let mut c = vec![("states".into(), states_chart(&trace, &names))];
+        if let Some(m) = modes_chart(scenario.t0, &trace, &modes) {
+            c.push(("modes".into(), m));
+        }
+        if !trace.events.is_empty() {
+            c.push(("hybrid_time".into(), hybrid_time_chart(scenario.t0, &trace)));
+        }
+        c
     } else {
         charts
     };
+    // Titles name the scenario, so that a figure read on its own says what it shows.
+    for (_, c) in &mut charts {
+        c.title = format!("{stem}: {}", c.title);
+    }
     let summary = Summary {
         scenario: scenario.file.display().to_string(),
         model: scenario.model_name,
         description: scenario.description.clone(),
-        events,
+        events: EventLog {
+            initial,
+            events: std::mem::take(&mut trace.events),
+        },
         final_point: FinalPoint {
             t: trace.t_final,
             j: trace.j_final,
@@ -248,10 +298,10 @@ impl Report {
 }
 
 /// Every state component against `t`, with the jump instants marked.
-fn states_chart(scenario: &Scenario, trace: &Trace<Value>, names: &[String]) -> Chart {
+fn states_chart(trace: &Trace<Value>, names: &[String]) -> Chart {
     let tr = &trace.trajectory;
     Chart {
-        title: format!("{}: state against time", scenario.model_name),
+        title: "state against t".into(),
         x_label: "t".into(),
         y_label: "state".into(),
         series: (0..tr.dim)
@@ -264,6 +314,68 @@ fn states_chart(scenario: &Scenario, trace: &Trace<Value>, names: &[String]) -> 
             .collect(),
         markers: trace.events.iter().map(|e| e.t).collect(),
         marker_name: format!("jump ({})", trace.events.len()),
+        ..Chart::default()
+    }
+}
+
+/// The mode as a step trace (modes numbered in order of first appearance,
+/// the numbering in the axis label), when the run visits more than one.
+fn modes_chart(t0: f64, trace: &Trace<Value>, modes: &[(u64, Value)]) -> Option<Chart> {
+    let mut labels: Vec<String> = Vec::new();
+    let mut index = |m: &Value| {
+        let l = mode_label(m);
+        labels.iter().position(|x| *x == l).unwrap_or_else(|| {
+            labels.push(l);
+            labels.len() - 1
+        }) as f64
+    };
+    let mut times = vec![t0];
+    let mut values = vec![index(&modes.first()?.1)];
+    for (e, (_, m)) in trace.events.iter().zip(modes.iter().skip(1)) {
+        times.push(e.t);
+        values.push(index(m));
+    }
+    if labels.len() < 2 {
+        return None;
+    }
+    let mut key: Vec<String> = labels
+        .iter()
+        .enumerate()
+        .map(|(k, l)| format!("{k}: {l}"))
+        .take(6)
+        .collect();
+    if labels.len() > 6 {
+        key.push(format!("… ({} modes)", labels.len()));
+    }
+    Some(Chart {
+        title: "mode against t".into(),
+        x_label: "t".into(),
+        y_label: format!("mode ({})", key.join(", ")),
+        series: vec![Series {
+            name: "mode".into(),
+            points: crate::io::figures::steps(&times, &values, trace.t_final),
+            color: PALETTE[0],
+            width: 2,
+        }],
+        ..Chart::default()
+    })
+}
+
+/// The hybrid time domain: the jump count `j` against `t`, each jump a
+/// unit step (the `(t, j)` plane of a hybrid arc, as HyEQ draws it).
+fn hybrid_time_chart(t0: f64, trace: &Trace<Value>) -> Chart {
+    let times: Vec<f64> = std::iter::once(t0).chain(trace.events.iter().map(|e| e.t)).collect();
+    let js: Vec<f64> = (0..times.len()).map(|k| k as f64).collect();
+    Chart {
+        title: format!("hybrid time domain ({} jumps)", trace.events.len()),
+        x_label: "t".into(),
+        y_label: "j".into(),
+        series: vec![Series {
+            name: "j(t)".into(),
+            points: crate::io::figures::steps(&times, &js, trace.t_final),
+            color: PALETTE[5],
+            width: 2,
+        }],
         ..Chart::default()
     }
 }

@@ -132,16 +132,10 @@ pub fn common<M: SupervisorState>(
         s.push(e.to.s() as f64);
     }
     let sigma = Chart {
-        title: "Selected candidate σ = (σ1, σ2) and the regulation flag s".into(),
+        title: "Selected candidate σ = (σ1, σ2)".into(),
         x_label: "t".into(),
-        y_label: "value".into(),
+        y_label: "σ".into(),
         series: vec![
-            Series {
-                name: "s (1: regulate, 0: escape)".into(),
-                points: steps(&times, &s, t_end),
-                color: PALETTE[7],
-                width: 5,
-            },
             Series {
                 name: "σ1 (p1 of σ)".into(),
                 points: steps(&times, &p1, t_end),
@@ -155,6 +149,21 @@ pub fn common<M: SupervisorState>(
                 width: 2,
             },
         ],
+        markers: switches.clone(),
+        marker_name: "switch".into(),
+        ..Chart::default()
+    };
+    // The flag on its own axis: 0 and 1 beside σ's values would squash both.
+    let flag = Chart {
+        title: "Regulation flag s (1: regulate, 0: escape)".into(),
+        x_label: "t".into(),
+        y_label: "s".into(),
+        series: vec![Series {
+            name: "s".into(),
+            points: steps(&times, &s, t_end),
+            color: PALETTE[2],
+            width: 2,
+        }],
         markers: switches,
         marker_name: "switch".into(),
         ..Chart::default()
@@ -178,6 +187,7 @@ pub fn common<M: SupervisorState>(
     vec![
         ("states".into(), states),
         ("sigma".into(), sigma),
+        ("flag".into(), flag),
         ("path".into(), path),
     ]
 }
