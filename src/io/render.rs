@@ -177,7 +177,10 @@ impl Chart {
                     .draw()
                     .map_err(err)?;
                 let (ylo, yhi) = (y0, y1);
-                for (k, &t) in self.markers.iter().enumerate() {
+                // Thousands of marker lines fill the plot and the file: at
+                // most MAX_MARKERS, evenly chosen (the legend keeps the count).
+                let stride = self.markers.len().div_ceil(MAX_MARKERS).max(1);
+                for (k, &t) in self.markers.iter().enumerate().step_by(stride) {
                     let style = ShapeStyle::from(&RGBColor(148, 0, 211).mix(0.45)).stroke_width(1);
                     let s = chart
                         .draw_series(std::iter::once(PathElement::new(vec![(t, ylo), (t, yhi)], style)))
@@ -239,6 +242,9 @@ impl Chart {
         Ok(())
     }
 }
+
+/// Most marker lines drawn in one chart.
+const MAX_MARKERS: usize = 500;
 
 /// Most points drawn of one series: about two per pixel column, more than
 /// a figure can show.
