@@ -603,3 +603,30 @@ fn the_trajectory_csv_names_the_mode_of_every_sample() {
     }
     assert!(rows > 10);
 }
+
+#[test]
+fn output_components_select_the_csv_columns_by_name() {
+    let dir = scratch("components");
+    let mut doc: Value = serde_json::from_slice(&std::fs::read(repo("models/bouncing-ball.json")).unwrap()).unwrap();
+    doc["output"]["components"] = serde_json::json!(["velocity"]);
+    let file = dir.join("ball.json");
+    std::fs::write(&file, serde_json::to_vec(&doc).unwrap()).unwrap();
+    let out_dir = dir.join("out");
+    let out = run(&["run", file.to_str().unwrap(), "--out", out_dir.to_str().unwrap()]);
+    // The ball ends in Zeno behaviour: exit 3, the files written.
+    assert_eq!(out.status.code(), Some(3), "{}", String::from_utf8_lossy(&out.stderr));
+    let csv = std::fs::read_to_string(out_dir.join("trajectory.csv")).unwrap();
+    let mut lines = csv.lines();
+    assert_eq!(lines.next(), Some("t,j,kind,mode,velocity"));
+    assert!(lines.all(|l| l.split(',').count() == 5));
+    // An unknown name is bad input naming the field, with a suggestion.
+    doc["output"]["components"] = serde_json::json!(["height", "velocty"]);
+    std::fs::write(&file, serde_json::to_vec(&doc).unwrap()).unwrap();
+    let out = run(&["run", file.to_str().unwrap()]);
+    assert_eq!(out.status.code(), Some(2));
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        stderr.contains("output.components[1]") && stderr.contains("did you mean `velocity`"),
+        "{stderr}"
+    );
+}

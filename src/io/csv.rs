@@ -12,10 +12,23 @@ pub fn write_trajectory<W: Write + ?Sized>(
     w: &mut W,
     trajectory: &Trajectory,
     names: &[String],
+    mode_of: impl FnMut(u64) -> String,
+) -> io::Result<()> {
+    let all: Vec<usize> = (0..trajectory.dim).collect();
+    write_columns(w, trajectory, names, &all, mode_of)
+}
+
+/// As [`write_trajectory`], with the state components `columns` only, in
+/// that order.
+pub fn write_columns<W: Write + ?Sized>(
+    w: &mut W,
+    trajectory: &Trajectory,
+    names: &[String],
+    columns: &[usize],
     mut mode_of: impl FnMut(u64) -> String,
 ) -> io::Result<()> {
     w.write_all(b"t,j,kind,mode")?;
-    for i in 0..trajectory.dim {
+    for &i in columns {
         match names.get(i) {
             Some(n) => write!(w, ",{}", quoted(n))?,
             None => write!(w, ",y{i}")?,
@@ -39,9 +52,10 @@ pub fn write_trajectory<W: Write + ?Sized>(
         if let Some((_, l)) = &label {
             w.write_all(l.as_bytes())?;
         }
-        for &v in trajectory.y_at(k) {
+        let y = trajectory.y_at(k);
+        for &i in columns {
             w.write_all(b",")?;
-            w.write_all(float(&mut floats, v).as_bytes())?;
+            w.write_all(float(&mut floats, y[i]).as_bytes())?;
         }
         w.write_all(b"\n")?;
     }

@@ -25,6 +25,8 @@ pub struct Report {
     /// The mode at the start and after each jump, `(j after, mode)`, for
     /// the CSV's `mode` column.
     pub modes: Vec<(u64, Value)>,
+    /// The CSV's state columns (`output.components`; default all).
+    pub columns: Vec<usize>,
     /// A few lines for a person.
     pub human: String,
     /// Figures by file stem, rendered to SVG and PNG by [`write_dir`].
@@ -266,6 +268,10 @@ pub fn build(scenario: &Scenario, run: ModelRun) -> Report {
     };
     Report {
         summary,
+        columns: scenario
+            .components
+            .clone()
+            .unwrap_or_else(|| (0..trace.trajectory.dim).collect()),
         trajectory: std::mem::take(&mut trace.trajectory),
         names,
         modes,
@@ -287,7 +293,7 @@ impl Report {
     /// Writes `trajectory.csv` into `w` ([`crate::io::csv`]).
     pub fn write_csv(&self, w: &mut dyn io::Write) -> io::Result<()> {
         let modes = &self.modes;
-        crate::io::csv::write_trajectory(w, &self.trajectory, &self.names, |j| {
+        crate::io::csv::write_columns(w, &self.trajectory, &self.names, &self.columns, |j| {
             let k = modes.partition_point(|(jm, _)| *jm <= j);
             modes
                 .get(k.saturating_sub(1))

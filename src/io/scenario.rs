@@ -135,6 +135,9 @@ pub struct Scenario {
     pub model_name: &'static str,
     /// The model, loaded by its registry entry.
     pub model: Arc<dyn LoadedModel>,
+    /// `output.components`: the state components the trajectory CSV keeps,
+    /// by index (default: all).
+    pub components: Option<Vec<usize>>,
 }
 
 impl Scenario {
@@ -188,6 +191,14 @@ pub fn parse(file: &Path, bytes: &[u8]) -> Result<Scenario, ScenarioError> {
     let t_end: Option<f64> = keep!(take(&mut map, "t_end"));
     let step: StepControl = keep!(take(&mut map, "solver")).unwrap_or_default();
     let events: EventOptions = keep!(take(&mut map, "events")).unwrap_or_default();
+    // `output.components` names states, which only the model knows: taken
+    // out here, resolved once the model is loaded.
+    let components: Option<Vec<String>> = match map.get_mut("output") {
+        Some(Value::Object(o)) => {
+            keep!(take(o, "components").map_err(|e| FieldError::new(format!("output.{}", e.field), e.message)))
+        }
+        _ => None,
+    };
     let output: OutputOptions = keep!(take(&mut map, "output")).unwrap_or_default();
     if !t0.is_finite() {
         field_error(
@@ -253,6 +264,25 @@ pub fn parse(file: &Path, bytes: &[u8]) -> Result<Scenario, ScenarioError> {
             }
         },
     );
+    let mut selected = None;
+    if let (Some((_, model)), Some(wanted)) = (&model, &components) {
+        let names = model.state_names();
+        let mut idx = Vec::with_capacity(wanted.len());
+        for (k, w) in wanted.iter().enumerate() {
+            match names.iter().position(|n| n == w) {
+                Some(i) => idx.push(i),
+                None => errors.push((
+                    Some(format!("output.components[{k}]")),
+                    ScenarioErrorKind::Invalid(format!(
+                        "no state is named `{w}`{}; the states are {}",
+                        registry::did_you_mean(w, names.iter().map(String::as_str)),
+                        names.iter().take(12).cloned().collect::<Vec<_>>().join(", ")
+                    )),
+                )),
+            }
+        }
+        selected = Some(idx);
+    }
     if let Some((_, model)) = &model {
         let dim = model.dim();
         let sections = [
@@ -279,6 +309,7 @@ pub fn parse(file: &Path, bytes: &[u8]) -> Result<Scenario, ScenarioError> {
             options,
             model_name: entry.name(),
             model: Arc::from(model),
+            components: selected,
         }),
         _ => Err(ScenarioError::all(file, errors)),
     }
