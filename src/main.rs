@@ -64,9 +64,15 @@ macro_rules! say_err {
 /// the run quietly with 141 (128 + SIGPIPE, as a shell reports it); any
 /// other failure (a full disk, `> /dev/full`) with a message and 1.
 fn print_out(text: &str) -> Result<(), ExitCode> {
+    print_with(|w| w.write_all(text.as_bytes()))
+}
+
+/// Writes to a buffered stdout with `write`, then flushes; failures as in
+/// [`print_out`].
+fn print_with(write: impl FnOnce(&mut dyn std::io::Write) -> std::io::Result<()>) -> Result<(), ExitCode> {
     use std::io::Write as _;
-    let mut out = std::io::stdout().lock();
-    match out.write_all(text.as_bytes()).and_then(|()| out.flush()) {
+    let mut out = std::io::BufWriter::with_capacity(1 << 16, std::io::stdout().lock());
+    match write(&mut out).and_then(|()| out.flush()) {
         Ok(()) => Ok(()),
         Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => Err(ExitCode::from(141)),
         Err(e) => {
@@ -165,18 +171,16 @@ fn run(path: &std::path::Path, out: Option<&std::path::Path>, json: bool) -> Exi
             return ExitCode::from(1);
         }
     }
-    let text = if json {
-        match serde_json::to_string_pretty(&report.summary) {
-            Ok(s) => s + "\n",
-            Err(e) => {
-                say_err!("error: cannot serialize the summary: {e}");
-                return ExitCode::from(1);
-            }
-        }
+    let printed = if json {
+        // Streamed into a buffered stdout, never held as one string.
+        print_with(|w| {
+            serde_json::to_writer_pretty(&mut *w, &report.summary).map_err(std::io::Error::other)?;
+            w.write_all(b"\n")
+        })
     } else {
-        report.human.clone()
+        print_out(&report.human)
     };
-    if let Err(code) = print_out(&text) {
+    if let Err(code) = printed {
         return code;
     }
     ExitCode::from(report.exit_code() as u8)

@@ -630,3 +630,27 @@ fn output_components_select_the_csv_columns_by_name() {
         "{stderr}"
     );
 }
+
+#[test]
+fn event_states_keep_the_named_components_or_none() {
+    let dir = scratch("event-states");
+    let mut doc: Value = serde_json::from_slice(&std::fs::read(repo("models/bouncing-ball.json")).unwrap()).unwrap();
+    let file = dir.join("ball.json");
+    let events_of = |doc: &Value| {
+        std::fs::write(&file, serde_json::to_vec(doc).unwrap()).unwrap();
+        let out = run(&["run", file.to_str().unwrap(), "--json"]);
+        json_of(&out)["events"].as_array().unwrap().clone()
+    };
+    let all = events_of(&doc);
+    doc["output"]["event_states"] = serde_json::json!(["velocity"]);
+    let some = events_of(&doc);
+    doc["output"]["event_states"] = serde_json::json!("none");
+    let none = events_of(&doc);
+    assert!(all.len() > 10 && all.len() == some.len() && all.len() == none.len());
+    for ((a, s), n) in all.iter().zip(&some).zip(&none) {
+        assert_eq!(a["t"], s["t"]);
+        assert_eq!(s["y_minus"], serde_json::json!([a["y_minus"][1]]));
+        assert_eq!(s["y_plus"], serde_json::json!([a["y_plus"][1]]));
+        assert!(n.get("y_minus").is_none() && n.get("y_plus").is_none());
+    }
+}

@@ -279,7 +279,7 @@ pub struct OutputOptions {
 }
 
 /// Which states an event records.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Eq, Default, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 #[non_exhaustive]
 pub enum EventStates {
@@ -288,6 +288,9 @@ pub enum EventStates {
     All,
     /// Neither.
     None,
+    /// These components of both, in this order (scenario files name them:
+    /// `"event_states": ["x1", "theta"]`).
+    Components(Vec<usize>),
 }
 
 /// The memory a run may fill with recorded samples and events by default,

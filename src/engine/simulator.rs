@@ -558,7 +558,6 @@ impl<'a, M: HybridModel> Run<'a, M> {
         let y_minus = self.stepper.y().to_vec();
         let to = self.model.jump(&self.mode, cause, t, self.stepper.y_mut());
         let y_plus = self.stepper.y().to_vec();
-        let keep_states = self.options.output.event_states == EventStates::All;
         if let Some(component) = y_plus.iter().position(|v| !v.is_finite()) {
             return Err(self.fail(SimError::NonFiniteReset { t, component }));
         }
@@ -574,6 +573,14 @@ impl<'a, M: HybridModel> Run<'a, M> {
             return Err(self.output_failed(&e));
         }
         let label = self.model.label(&self.mode, &to, cause, t);
+        let (y_minus, y_plus) = match &self.options.output.event_states {
+            EventStates::All => (y_minus, y_plus),
+            EventStates::None => (Vec::new(), Vec::new()),
+            EventStates::Components(idx) => (
+                idx.iter().filter_map(|&i| y_minus.get(i).copied()).collect(),
+                idx.iter().filter_map(|&i| y_plus.get(i).copied()).collect(),
+            ),
+        };
         self.events.push(EventRecord {
             t,
             j: self.j,
@@ -585,8 +592,8 @@ impl<'a, M: HybridModel> Run<'a, M> {
             guards: names,
             from: self.mode.clone(),
             to: to.clone(),
-            y_minus: if keep_states { y_minus } else { Vec::new() },
-            y_plus: if keep_states { y_plus } else { Vec::new() },
+            y_minus,
+            y_plus,
         });
         self.j += 1;
         let terminal = self.model.terminal(&self.mode, &to, cause, t);

@@ -193,11 +193,19 @@ pub fn parse(file: &Path, bytes: &[u8]) -> Result<Scenario, ScenarioError> {
     let events: EventOptions = keep!(take(&mut map, "events")).unwrap_or_default();
     // `output.components` names states, which only the model knows: taken
     // out here, resolved once the model is loaded.
-    let components: Option<Vec<String>> = match map.get_mut("output") {
+    let (components, event_names): (Option<Vec<String>>, Option<Vec<String>>) = match map.get_mut("output") {
         Some(Value::Object(o)) => {
-            keep!(take(o, "components").map_err(|e| FieldError::new(format!("output.{}", e.field), e.message)))
+            let prefix = |e: FieldError| FieldError::new(format!("output.{}", e.field), e.message);
+            let components = keep!(take(o, "components").map_err(prefix));
+            // `event_states` as a list of names; "all" and "none" stay.
+            let names = if matches!(o.get("event_states"), Some(Value::Array(_))) {
+                keep!(take(o, "event_states").map_err(prefix))
+            } else {
+                None
+            };
+            (components, names)
         }
-        _ => None,
+        _ => (None, None),
     };
     let output: OutputOptions = keep!(take(&mut map, "output")).unwrap_or_default();
     if !t0.is_finite() {
@@ -265,23 +273,16 @@ pub fn parse(file: &Path, bytes: &[u8]) -> Result<Scenario, ScenarioError> {
         },
     );
     let mut selected = None;
-    if let (Some((_, model)), Some(wanted)) = (&model, &components) {
+    let mut options = options;
+    if let Some((_, model)) = &model {
         let names = model.state_names();
-        let mut idx = Vec::with_capacity(wanted.len());
-        for (k, w) in wanted.iter().enumerate() {
-            match names.iter().position(|n| n == w) {
-                Some(i) => idx.push(i),
-                None => errors.push((
-                    Some(format!("output.components[{k}]")),
-                    ScenarioErrorKind::Invalid(format!(
-                        "no state is named `{w}`{}; the states are {}",
-                        registry::did_you_mean(w, names.iter().map(String::as_str)),
-                        names.iter().take(12).cloned().collect::<Vec<_>>().join(", ")
-                    )),
-                )),
-            }
+        if let Some(wanted) = &components {
+            selected = Some(resolve_states(&names, wanted, "output.components", &mut errors));
         }
-        selected = Some(idx);
+        if let Some(wanted) = &event_names {
+            let idx = resolve_states(&names, wanted, "output.event_states", &mut errors);
+            options.output.event_states = crate::engine::options::EventStates::Components(idx);
+        }
     }
     if let Some((_, model)) = &model {
         let dim = model.dim();
@@ -313,6 +314,31 @@ pub fn parse(file: &Path, bytes: &[u8]) -> Result<Scenario, ScenarioError> {
         }),
         _ => Err(ScenarioError::all(file, errors)),
     }
+}
+
+/// The indices of the states named `wanted` among `names`; an unknown name
+/// is an error at `field[k]` with a suggestion.
+fn resolve_states(
+    names: &[String],
+    wanted: &[String],
+    field: &str,
+    errors: &mut Vec<(Option<String>, ScenarioErrorKind)>,
+) -> Vec<usize> {
+    let mut idx = Vec::with_capacity(wanted.len());
+    for (k, w) in wanted.iter().enumerate() {
+        match names.iter().position(|n| n == w) {
+            Some(i) => idx.push(i),
+            None => errors.push((
+                Some(format!("{field}[{k}]")),
+                ScenarioErrorKind::Invalid(format!(
+                    "no state is named `{w}`{}; the states are {}",
+                    registry::did_you_mean(w, names.iter().map(String::as_str)),
+                    names.iter().take(12).cloned().collect::<Vec<_>>().join(", ")
+                )),
+            )),
+        }
+    }
+    idx
 }
 
 /// Removes `key` from `map` and deserializes it; errors carry the field path.
