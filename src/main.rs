@@ -22,8 +22,17 @@ struct Cli {
 enum Command {
     /// Run a scenario file (JSON) and print a summary.
     Run {
-        /// The scenario, e.g. models/bouncing-ball.json.
+        /// The scenario, e.g. models/bouncing-ball.json (`-`: read it from
+        /// standard input).
         scenario: PathBuf,
+        /// Replace one field first: PATH is a dotted path (x0[0], lambda,
+        /// solver.rtol, candidates.box[0][1]) or a JSON pointer (/x0/0);
+        /// VALUE is JSON, or else taken as a string. Repeatable.
+        #[arg(long = "set", value_name = "PATH=VALUE")]
+        set: Vec<String>,
+        /// Check the scenario and exit (0 valid, 2 not); run nothing.
+        #[arg(long)]
+        validate: bool,
         /// Write summary.json, events.json and trajectory.csv into this directory.
         #[arg(long, value_name = "DIR")]
         out: Option<PathBuf>,
@@ -85,7 +94,13 @@ fn print_with(write: impl FnOnce(&mut dyn std::io::Write) -> std::io::Result<()>
 fn main() -> ExitCode {
     let cli = Cli::parse();
     match cli.command {
-        Command::Run { scenario, out, json } => run(&scenario, out.as_deref(), json),
+        Command::Run {
+            scenario,
+            set,
+            validate,
+            out,
+            json,
+        } => run(&scenario, &set, validate, out.as_deref(), json),
         Command::Fig4 {
             out,
             exact,
@@ -136,8 +151,23 @@ fn print_invalid(errors: Vec<serde_json::Value>) {
     let _ = print_out(&(serde_json::to_string_pretty(&doc).unwrap_or_default() + "\n"));
 }
 
-fn run(path: &std::path::Path, out: Option<&std::path::Path>, json: bool) -> ExitCode {
-    let scenario = match scenario::load(path) {
+fn run(path: &std::path::Path, set: &[String], validate: bool, out: Option<&std::path::Path>, json: bool) -> ExitCode {
+    let mut overrides = Vec::with_capacity(set.len());
+    for arg in set {
+        match hybridsim::io::overrides::parse(arg) {
+            Ok(o) => overrides.push(o),
+            Err(message) => {
+                say_err!("error: --set {message}");
+                if json {
+                    print_invalid(vec![
+                        serde_json::json!({"file": null, "field": arg, "message": message}),
+                    ]);
+                }
+                return ExitCode::from(2);
+            }
+        }
+    }
+    let scenario = match scenario::load_with(path, &overrides) {
         Ok(s) => s,
         Err(e) => {
             say_err!("error: {e}");
@@ -152,6 +182,19 @@ fn run(path: &std::path::Path, out: Option<&std::path::Path>, json: bool) -> Exi
             return ExitCode::from(2);
         }
     };
+    if validate {
+        let text = if json {
+            serde_json::json!({"outcome": {"status": "valid"}}).to_string() + "\n"
+        } else {
+            format!(
+                "{}: valid ({}, {} states)\n",
+                path.display(),
+                scenario.model_name,
+                scenario.model.dim()
+            )
+        };
+        return print_out(&text).err().unwrap_or(ExitCode::SUCCESS);
+    }
     let report = match run_scenario(&scenario) {
         Ok(r) => r,
         Err(e) => {

@@ -654,3 +654,125 @@ fn event_states_keep_the_named_components_or_none() {
         assert!(n.get("y_minus").is_none() && n.get("y_plus").is_none());
     }
 }
+
+/// The ball's impact times from the JSON summary.
+fn impacts(out: &Output) -> Vec<f64> {
+    json_of(out)["events"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|e| e["t"].as_f64().unwrap())
+        .collect()
+}
+
+#[test]
+fn set_replaces_fields_on_every_kind_of_path() {
+    let ball = repo("models/bouncing-ball.json");
+    let ball = ball.to_str().unwrap();
+    let g: f64 = 9.81;
+    // A top-level field, an array element, a nested field (created), and a
+    // JSON pointer: the impacts follow the closed form of the edited ball.
+    let out = run(&[
+        "run",
+        ball,
+        "--json",
+        "--set",
+        "restitution=0.5",
+        "--set",
+        "x0[0]=5",
+        "--set",
+        "solver.method=dop853",
+        "--set",
+        "/t_end/=3",
+    ]);
+    // `/t_end/` is the field "" of a number: an error naming the path.
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("/t_end/"));
+    let out = run(&[
+        "run",
+        ball,
+        "--json",
+        "--set",
+        "restitution=0.5",
+        "--set",
+        "x0[0]=5",
+        "--set",
+        "solver.method=dop853",
+        "--set",
+        "/t_end=3",
+    ]);
+    // From 5 m with e = 0.5 the impacts accumulate at 3 t1 = 3.03 > 3: the
+    // run completes at t_end = 3.
+    assert_eq!(out.status.code(), Some(0), "{}", String::from_utf8_lossy(&out.stderr));
+    let t1 = (2.0 * 5.0 / g).sqrt();
+    let t = impacts(&out);
+    let expected = (0..100)
+        .take_while(|&k| t1 + 2.0 * 0.5 * t1 * (1.0 - 0.5f64.powi(k)) / 0.5 <= 3.0)
+        .count();
+    assert_eq!(t.len(), expected, "impacts before t = 3");
+    for (k, tk) in t.iter().enumerate() {
+        let exact = t1 + 2.0 * 0.5 * t1 * (1.0 - 0.5f64.powi(k as i32)) / 0.5;
+        assert!((tk - exact).abs() < 1e-8, "impact {k}: {tk} vs {exact}");
+    }
+    // Nested arrays: a candidate of the box.
+    let out = run(&[
+        "run",
+        repo("models/fig4-exact.json").to_str().unwrap(),
+        "--validate",
+        "--json",
+        "--set",
+        "candidates.box[0][1]=1.8",
+    ]);
+    assert_eq!(out.status.code(), Some(0), "{}", String::from_utf8_lossy(&out.stderr));
+    assert_eq!(json_of(&out)["outcome"]["status"], "valid");
+}
+
+#[test]
+fn set_errors_name_the_path() {
+    let ball = repo("models/bouncing-ball.json");
+    for (arg, expected) in [
+        ("x0[7]=1", "x0[7]"),
+        ("restitution.a=1", "restitution.a"),
+        ("noequals", "PATH=VALUE"),
+        ("x0[a]=1", "not an array index"),
+        ("restitution=2", "restitution"),
+    ] {
+        let out = run(&["run", ball.to_str().unwrap(), "--set", arg]);
+        assert_eq!(out.status.code(), Some(2), "{arg}");
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert!(stderr.contains(expected), "{arg}: {stderr}");
+    }
+}
+
+#[test]
+fn validate_runs_nothing_and_a_scenario_can_come_from_stdin() {
+    use std::io::Write as _;
+    let out = run(&["run", repo("models/thermostat.json").to_str().unwrap(), "--validate"]);
+    assert_eq!(out.status.code(), Some(0));
+    assert!(String::from_utf8_lossy(&out.stdout).contains("valid"));
+    let out = run(&[
+        "run",
+        repo("models/thermostat.json").to_str().unwrap(),
+        "--validate",
+        "--set",
+        "t_end=-1",
+    ]);
+    assert_eq!(out.status.code(), Some(2));
+    let mut child = bin()
+        .args(["run", "-", "--json", "--set", "t_end=5"])
+        .stdin(std::process::Stdio::piped())
+        .stdout(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    child
+        .stdin
+        .take()
+        .unwrap()
+        .write_all(&std::fs::read(repo("models/thermostat.json")).unwrap())
+        .unwrap();
+    let out = child.wait_with_output().unwrap();
+    assert_eq!(out.status.code(), Some(0));
+    let doc = json_of(&out);
+    assert_eq!(doc["final"]["t"], 5.0);
+    assert_eq!(doc["scenario"], "<stdin>");
+}

@@ -5,6 +5,7 @@ pub mod csv;
 #[cfg(feature = "cli")]
 pub mod fig4;
 pub mod figures;
+pub mod overrides;
 #[cfg(feature = "cli")]
 pub mod publish;
 #[cfg(feature = "figures")]

@@ -9,6 +9,7 @@
 
 use crate::engine::options::{EventOptions, OptionsError, OutputOptions, SimOptions, StepControl};
 use crate::engine::simulator::SetupError;
+use crate::io::overrides::{self, Override};
 use crate::io::strict;
 use crate::models::registry::{self, FieldError, FieldErrors, LoadContext, LoadedModel, ModelRun};
 use serde::de::DeserializeOwned;
@@ -156,16 +157,38 @@ impl Scenario {
 
 /// Reads and validates a scenario file.
 pub fn load(path: &Path) -> Result<Scenario, ScenarioError> {
+    load_with(path, &[])
+}
+
+/// Reads a scenario file (`-`: standard input) and validates it with
+/// `--set` overrides applied.
+pub fn load_with(path: &Path, overrides: &[Override]) -> Result<Scenario, ScenarioError> {
+    if path == Path::new("-") {
+        let mut bytes = Vec::new();
+        std::io::Read::read_to_end(&mut std::io::stdin().lock(), &mut bytes)
+            .map_err(|e| ScenarioError::new(path, None, ScenarioErrorKind::Unreadable(e.to_string())))?;
+        return parse_with(Path::new("<stdin>"), &bytes, overrides);
+    }
     let bytes = std::fs::read(path)
         .map_err(|e| ScenarioError::new(path, None, ScenarioErrorKind::Unreadable(e.to_string())))?;
-    parse(path, &bytes)
+    parse_with(path, &bytes, overrides)
 }
 
 /// Validates a scenario given as bytes; `file` names it in errors. Never
 /// panics, whatever the bytes.
 pub fn parse(file: &Path, bytes: &[u8]) -> Result<Scenario, ScenarioError> {
+    parse_with(file, bytes, &[])
+}
+
+/// As [`parse`], with `--set` overrides applied to the document first
+/// ([`crate::io::overrides`]); an override that cannot apply is an error
+/// naming its path.
+pub fn parse_with(file: &Path, bytes: &[u8], overrides: &[Override]) -> Result<Scenario, ScenarioError> {
     let err = |field: Option<String>, kind: ScenarioErrorKind| ScenarioError::new(file, field, kind);
-    let value = strict::parse(bytes).map_err(|(field, message)| err(field, ScenarioErrorKind::Syntax(message)))?;
+    let mut value = strict::parse(bytes).map_err(|(field, message)| err(field, ScenarioErrorKind::Syntax(message)))?;
+    for o in overrides {
+        overrides::apply(&mut value, o).map_err(|m| err(Some(o.path.clone()), ScenarioErrorKind::Invalid(m)))?;
+    }
     let Value::Object(mut map) = value else {
         return Err(err(None, ScenarioErrorKind::NotAnObject));
     };
