@@ -672,35 +672,17 @@ fn set_replaces_fields_on_every_kind_of_path() {
     let g: f64 = 9.81;
     // A top-level field, an array element, a nested field (created), and a
     // JSON pointer: the impacts follow the closed form of the edited ball.
-    let out = run(&[
-        "run",
-        ball,
-        "--json",
-        "--set",
-        "restitution=0.5",
-        "--set",
-        "x0[0]=5",
-        "--set",
-        "solver.method=dop853",
-        "--set",
-        "/t_end/=3",
-    ]);
+    let edited = |t_end: &str| {
+        let set = ["restitution=0.5", "x0[0]=5", "solver.method=dop853", t_end];
+        let mut args = vec!["run", ball, "--json"];
+        args.extend(set.iter().flat_map(|s| ["--set", *s]));
+        run(&args)
+    };
     // `/t_end/` is the field "" of a number: an error naming the path.
+    let out = edited("/t_end/=3");
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("/t_end/"));
-    let out = run(&[
-        "run",
-        ball,
-        "--json",
-        "--set",
-        "restitution=0.5",
-        "--set",
-        "x0[0]=5",
-        "--set",
-        "solver.method=dop853",
-        "--set",
-        "/t_end=3",
-    ]);
+    let out = edited("/t_end=3");
     // From 5 m with e = 0.5 the impacts accumulate at 3 t1 = 3.03 > 3: the
     // run completes at t_end = 3.
     assert_eq!(out.status.code(), Some(0), "{}", String::from_utf8_lossy(&out.stderr));
