@@ -40,6 +40,35 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// Run a sweep: one base scenario with fields varied (lists, ranges,
+    /// random draws), in parallel; writes runs.jsonl (a line per run, in
+    /// run order, as they finish) and summary.json.
+    Sweep {
+        /// The sweep file (see `hybridsim::io::sweep`).
+        sweep: PathBuf,
+        /// Directory for runs.jsonl and summary.json.
+        #[arg(long, value_name = "DIR", default_value = "out/sweep")]
+        out: PathBuf,
+        /// Threads (default: all cores). The output does not depend on it.
+        #[arg(long, value_name = "N")]
+        jobs: Option<usize>,
+        /// Run only shard K of N (1-based): runs K−1, K−1+N, … — N array
+        /// jobs of a batch scheduler cover the sweep; `merge` joins them.
+        #[arg(long, value_name = "K/N")]
+        shard: Option<String>,
+        /// Skip the runs already in DIR/runs.jsonl and append the rest.
+        #[arg(long)]
+        resume: bool,
+    },
+    /// Join the runs.jsonl of sweep shards into one directory.
+    Merge {
+        /// The shards' output directories.
+        #[arg(required = true)]
+        dirs: Vec<PathBuf>,
+        /// Directory for the joined runs.jsonl and summary.json.
+        #[arg(long, value_name = "DIR")]
+        out: PathBuf,
+    },
     /// Reproduce Fig. 4 of Hespanha, Liberzon and Morse (1999): exact and
     /// practical regulation over the box of candidates, side by side, both
     /// paths, and an animation (SVG with SMIL).
@@ -101,6 +130,14 @@ fn main() -> ExitCode {
             out,
             json,
         } => run(&scenario, &set, validate, out.as_deref(), json),
+        Command::Sweep {
+            sweep,
+            out,
+            jobs,
+            shard,
+            resume,
+        } => sweep_cmd(&sweep, &out, jobs, shard.as_deref(), resume),
+        Command::Merge { dirs, out } => merge_cmd(&dirs, &out),
         Command::Fig4 {
             out,
             exact,
@@ -227,4 +264,148 @@ fn run(path: &std::path::Path, set: &[String], validate: bool, out: Option<&std:
         return code;
     }
     ExitCode::from(report.exit_code() as u8)
+}
+
+/// `K/N` with 1 ≤ K ≤ N.
+fn parse_shard(s: &str) -> Option<(usize, usize)> {
+    let (k, n) = s.split_once('/')?;
+    let (k, n) = (k.trim().parse().ok()?, n.trim().parse().ok()?);
+    (1 <= k && k <= n).then_some((k, n))
+}
+
+fn sweep_cmd(
+    path: &std::path::Path,
+    out: &std::path::Path,
+    jobs: Option<usize>,
+    shard: Option<&str>,
+    resume: bool,
+) -> ExitCode {
+    use hybridsim::io::sweep;
+    use std::io::Write as _;
+    let plan = match sweep::load(path) {
+        Ok(p) => p,
+        Err(e) => {
+            say_err!("error: {e}");
+            return ExitCode::from(2);
+        }
+    };
+    let shard = match shard.map(parse_shard) {
+        None => (1, 1),
+        Some(Some(s)) => s,
+        Some(None) => {
+            say_err!("error: --shard expects K/N with 1 ≤ K ≤ N, e.g. 2/8");
+            return ExitCode::from(2);
+        }
+    };
+    let jobs = jobs
+        .filter(|&j| j > 0)
+        .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
+    if let Err(e) = std::fs::create_dir_all(out) {
+        say_err!("error: cannot create {}: {e}", out.display());
+        return ExitCode::from(1);
+    }
+    let done = if resume {
+        match sweep::read_runs(out, true) {
+            Ok(r) => r,
+            Err(e) => {
+                say_err!("error: cannot read {}: {e}", out.join("runs.jsonl").display());
+                return ExitCode::from(1);
+            }
+        }
+    } else {
+        Vec::new()
+    };
+    let seen: std::collections::HashSet<u64> = done.iter().filter_map(|(r, _)| r["run"].as_u64()).collect();
+    let todo: Vec<usize> = (0..plan.len())
+        .filter(|&i| sweep::in_shard(i, shard) && !seen.contains(&(i as u64)))
+        .collect();
+    let file = std::fs::OpenOptions::new()
+        .create(true)
+        .write(true)
+        .append(resume)
+        .truncate(!resume)
+        .open(out.join("runs.jsonl"));
+    let mut file = match file {
+        Ok(f) => std::io::BufWriter::new(f),
+        Err(e) => {
+            say_err!("error: cannot write {}: {e}", out.join("runs.jsonl").display());
+            return ExitCode::from(1);
+        }
+    };
+    let mut tally = sweep::Tally::default();
+    for (r, _) in &done {
+        tally.add(r, 0.0);
+    }
+    let clock = std::time::Instant::now();
+    let total = todo.len();
+    let mut finished = 0usize;
+    let mut last_report = std::time::Instant::now();
+    let result = sweep::run(&plan, &todo, jobs, |rec| {
+        let value = serde_json::to_value(&rec).map_err(std::io::Error::other)?;
+        serde_json::to_writer(&mut file, &value).map_err(std::io::Error::other)?;
+        file.write_all(b"\n")?;
+        // A line per finished run reaches the disk, so a killed sweep loses
+        // nothing it finished.
+        file.flush()?;
+        tally.add(&value, rec.wall_s);
+        finished += 1;
+        if last_report.elapsed().as_secs_f64() >= 2.0 || finished == total {
+            last_report = std::time::Instant::now();
+            let rate = finished as f64 / clock.elapsed().as_secs_f64().max(1e-9);
+            let eta = (total - finished) as f64 / rate.max(1e-9);
+            say_err!("sweep: {finished}/{total} runs, {rate:.1} runs/s, about {eta:.0} s left");
+        }
+        Ok(())
+    });
+    if let Err(e) = result {
+        say_err!("error: {e}");
+        return ExitCode::from(1);
+    }
+    let runs = done.len() + total;
+    let summary = tally.summary(runs, clock.elapsed().as_secs_f64(), jobs);
+    let text = serde_json::to_string_pretty(&summary).unwrap_or_default() + "\n";
+    if let Err(e) = std::fs::write(out.join("summary.json"), &text) {
+        say_err!("error: cannot write {}: {e}", out.join("summary.json").display());
+        return ExitCode::from(1);
+    }
+    say_err!("sweep: {runs} runs in {}", out.display());
+    ExitCode::SUCCESS
+}
+
+fn merge_cmd(dirs: &[PathBuf], out: &std::path::Path) -> ExitCode {
+    use hybridsim::io::sweep;
+    let mut all = Vec::new();
+    for d in dirs {
+        match sweep::read_runs(d, false) {
+            Ok(r) => all.extend(r),
+            Err(e) => {
+                say_err!("error: cannot read {}: {e}", d.join("runs.jsonl").display());
+                return ExitCode::from(1);
+            }
+        }
+    }
+    all.sort_by_key(|(r, _)| r["run"].as_u64().unwrap_or(u64::MAX));
+    all.dedup_by_key(|(r, _)| r["run"].as_u64());
+    let mut tally = sweep::Tally::default();
+    let mut text = String::new();
+    for (r, line) in &all {
+        tally.add(r, 0.0);
+        text.push_str(line);
+    }
+    let summary = serde_json::to_string_pretty(&tally.summary(all.len(), 0.0, 0)).unwrap_or_default() + "\n";
+    let files: hybridsim::io::publish::Files<'_> = vec![
+        (
+            "runs.jsonl".into(),
+            hybridsim::io::report::Content::Bytes(text.into_bytes()),
+        ),
+        (
+            "summary.json".into(),
+            hybridsim::io::report::Content::Bytes(summary.into_bytes()),
+        ),
+    ];
+    if let Err(e) = hybridsim::io::publish::publish(out, &files) {
+        say_err!("error: cannot write {}: {e}", out.display());
+        return ExitCode::from(1);
+    }
+    ExitCode::SUCCESS
 }

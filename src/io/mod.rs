@@ -13,3 +13,5 @@ pub mod render;
 pub mod report;
 pub mod scenario;
 pub mod strict;
+#[cfg(feature = "sweep")]
+pub mod sweep;

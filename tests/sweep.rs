@@ -1,0 +1,192 @@
+//! Sweeps: the same bytes for any number of threads, shards that merge
+//! into the whole, a resumed sweep that completes a killed one, bad sweep
+//! files that name their field, and the library API.
+
+use serde_json::{json, Value};
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn bin() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_hybridsim"))
+}
+
+fn scratch(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("hybridsim-sweep-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+fn repo(path: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join(path)
+}
+
+/// A sweep of the shipped ball: 6 restitutions × 5 random heights.
+fn ball_sweep(dir: &Path) -> PathBuf {
+    let file = dir.join("ball-sweep.json");
+    let doc = json!({
+        "base": repo("models/bouncing-ball.json"),
+        "vary": [
+            {"path": "restitution", "linspace": [0.3, 0.8, 6]},
+            {"path": "x0[0]", "uniform": [1.0, 20.0], "n": 5}
+        ],
+        "seed": 11
+    });
+    std::fs::write(&file, serde_json::to_vec_pretty(&doc).unwrap()).unwrap();
+    file
+}
+
+fn sweep(file: &Path, out: &Path, extra: &[&str]) -> Output {
+    let mut cmd = bin();
+    cmd.args(["sweep", file.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+    cmd.args(extra);
+    cmd.output().unwrap()
+}
+
+fn runs(out: &Path) -> String {
+    std::fs::read_to_string(out.join("runs.jsonl")).unwrap()
+}
+
+#[test]
+fn a_sweep_gives_the_same_bytes_for_one_and_two_threads_and_every_record_is_right() {
+    let dir = scratch("jobs");
+    let file = ball_sweep(&dir);
+    let (one, two) = (dir.join("one"), dir.join("two"));
+    assert!(sweep(&file, &one, &["--jobs", "1"]).status.success());
+    assert!(sweep(&file, &two, &["--jobs", "2"]).status.success());
+    assert_eq!(runs(&one), runs(&two));
+    let records: Vec<Value> = runs(&one).lines().map(|l| serde_json::from_str(l).unwrap()).collect();
+    assert_eq!(records.len(), 30);
+    let g = 9.81;
+    for (i, r) in records.iter().enumerate() {
+        assert_eq!(r["run"], i);
+        // The product order: restitution slowest, height fastest.
+        let e = 0.3 + 0.1 * (i / 5) as f64;
+        assert!((r["set"]["restitution"].as_f64().unwrap() - e).abs() < 1e-12);
+        let h0 = r["set"]["x0[0]"].as_f64().unwrap();
+        assert!((1.0..=20.0).contains(&h0));
+        // Each run is the ball it says: the Zeno accumulation time, where
+        // it is reached within t_end = 20, against its closed form.
+        let t_acc = (2.0 * h0 / g).sqrt() * (1.0 + e) / (1.0 - e);
+        if r["status"] == "zeno" {
+            let msg = r["message"].as_str().unwrap();
+            let near: f64 = msg.rsplit("near t = ").next().unwrap().parse().unwrap();
+            assert!((near - t_acc).abs() < 1e-3 * t_acc, "run {i}: {near} vs {t_acc}");
+        } else {
+            assert_eq!(r["status"], "completed");
+            assert!(t_acc > 20.0 * 0.99, "run {i} completed but accumulates at {t_acc}");
+        }
+    }
+    let summary: Value = serde_json::from_str(&std::fs::read_to_string(one.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(summary["runs"], 30);
+    let counted: u64 = summary["by_status"]
+        .as_object()
+        .unwrap()
+        .values()
+        .map(|v| v.as_u64().unwrap())
+        .sum();
+    assert_eq!(counted, 30);
+}
+
+#[test]
+fn three_shards_in_separate_processes_merge_into_the_whole_sweep() {
+    let dir = scratch("shards");
+    let file = ball_sweep(&dir);
+    let whole = dir.join("whole");
+    assert!(sweep(&file, &whole, &[]).status.success());
+    let mut shard_dirs = Vec::new();
+    for k in 1..=3 {
+        let d = dir.join(format!("shard{k}"));
+        assert!(sweep(&file, &d, &["--shard", &format!("{k}/3"), "--jobs", "1"])
+            .status
+            .success());
+        shard_dirs.push(d);
+    }
+    let merged = dir.join("merged");
+    let mut cmd = bin();
+    cmd.arg("merge");
+    cmd.args(&shard_dirs);
+    cmd.args(["--out", merged.to_str().unwrap()]);
+    assert!(cmd.output().unwrap().status.success());
+    assert_eq!(runs(&merged), runs(&whole));
+}
+
+#[test]
+fn a_resumed_sweep_completes_a_killed_one_without_duplicates() {
+    let dir = scratch("resume");
+    let file = ball_sweep(&dir);
+    let whole = dir.join("whole");
+    assert!(sweep(&file, &whole, &[]).status.success());
+    let text = runs(&whole);
+    // A killed sweep leaves a prefix of its records, the last one perhaps
+    // cut short.
+    let killed = dir.join("killed");
+    std::fs::create_dir_all(&killed).unwrap();
+    let lines: Vec<&str> = text.split_inclusive('\n').collect();
+    let mut prefix: String = lines[..11].concat();
+    prefix.push_str(&lines[11][..lines[11].len() / 2]);
+    std::fs::write(killed.join("runs.jsonl"), prefix).unwrap();
+    let out = sweep(&file, &killed, &["--resume"]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert_eq!(runs(&killed), text);
+}
+
+#[test]
+fn bad_sweep_files_name_their_field() {
+    let dir = scratch("bad");
+    let base = repo("models/bouncing-ball.json");
+    let cases = [
+        (
+            json!({"base": base, "vary": [{"path": "x0[9]", "values": [1.0]}]}),
+            "vary[0].path",
+        ),
+        (
+            json!({"base": base, "vary": [{"path": "restitutoin", "values": [0.5]}]}),
+            "vary[0].path",
+        ),
+        (
+            json!({"base": base, "vary": [{"path": "restitution", "linspace": [0.1, 0.5, 0]}]}),
+            "vary[0].linspace",
+        ),
+        (
+            json!({"base": base, "vary": [{"path": "x0[0]", "uniform": [1, 2], "n": 0}]}),
+            "vary[0].n",
+        ),
+        (
+            json!({"base": base, "seed": 1.5, "vary": [{"path": "x0[0]", "values": [1]}]}),
+            "seed",
+        ),
+        (json!({"base": base, "vary": []}), "vary"),
+        (
+            json!({"base": base, "combine": "zip", "vary": [
+            {"path": "x0[0]", "values": [1, 2]}, {"path": "restitution", "values": [0.5]}]}),
+            "vary[1]",
+        ),
+        (json!({"vary": [{"path": "x0[0]", "values": [1]}]}), "base"),
+    ];
+    for (k, (doc, field)) in cases.iter().enumerate() {
+        let file = dir.join(format!("bad{k}.json"));
+        std::fs::write(&file, serde_json::to_vec(doc).unwrap()).unwrap();
+        let out = sweep(&file, &dir.join(format!("out{k}")), &[]);
+        assert_eq!(out.status.code(), Some(2), "case {k}");
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert!(stderr.contains(&format!("field `{field}`")), "case {k}: {stderr}");
+    }
+}
+
+#[test]
+fn the_library_runs_a_sweep_with_a_callback_in_run_order() {
+    use hybridsim::io::sweep;
+    let dir = scratch("library");
+    let file = ball_sweep(&dir);
+    let plan = sweep::load(&file).unwrap();
+    assert_eq!(plan.len(), 30);
+    let indices: Vec<usize> = (0..plan.len()).collect();
+    let mut seen = Vec::new();
+    sweep::run(&plan, &indices, 2, |rec| {
+        seen.push(rec.run);
+        Ok(())
+    })
+    .unwrap();
+    assert_eq!(seen, indices);
+}
