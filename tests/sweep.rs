@@ -190,3 +190,23 @@ fn the_library_runs_a_sweep_with_a_callback_in_run_order() {
     .unwrap();
     assert_eq!(seen, indices);
 }
+
+#[test]
+fn the_shipped_box_sweeps_plan_ten_thousand_starts_in_the_stated_box() {
+    use hybridsim::io::sweep;
+    for law in ["exact", "practical"] {
+        let plan = sweep::load(&repo(&format!("models/sweeps/box-starts-{law}.json"))).unwrap();
+        assert_eq!(plan.len(), 10_000);
+        let pi = std::f64::consts::PI;
+        for row in &plan.runs {
+            let x0: Vec<f64> = row[0].as_array().unwrap().iter().map(|v| v.as_f64().unwrap()).collect();
+            assert!(x0[0].abs() <= 2.0 && x0[1].abs() <= 2.0 && x0[2].abs() <= pi, "{x0:?}");
+        }
+        // The draws fill the box: each coordinate's mean is near the
+        // centre (standard error about 0.012 for x1, x2 and 0.018 for θ).
+        for c in 0..3 {
+            let mean: f64 = plan.runs.iter().map(|r| r[0][c].as_f64().unwrap()).sum::<f64>() / 1e4;
+            assert!(mean.abs() < 0.06, "{law}: mean of coordinate {c} is {mean}");
+        }
+    }
+}
