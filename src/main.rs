@@ -368,6 +368,16 @@ fn sweep_cmd(
         say_err!("error: cannot write {}: {e}", out.join("summary.json").display());
         return ExitCode::from(1);
     }
+    for (stem, chart) in tally.charts() {
+        let written = chart.render().map_err(std::io::Error::other).and_then(|(svg, png)| {
+            std::fs::write(out.join(format!("{stem}.svg")), svg)?;
+            std::fs::write(out.join(format!("{stem}.png")), png)
+        });
+        if let Err(e) = written {
+            say_err!("error: cannot write the figure {stem} into {}: {e}", out.display());
+            return ExitCode::from(1);
+        }
+    }
     say_err!("sweep: {runs} runs in {}", out.display());
     ExitCode::SUCCESS
 }
@@ -393,16 +403,23 @@ fn merge_cmd(dirs: &[PathBuf], out: &std::path::Path) -> ExitCode {
         text.push_str(line);
     }
     let summary = serde_json::to_string_pretty(&tally.summary(all.len(), 0.0, 0)).unwrap_or_default() + "\n";
-    let files: hybridsim::io::publish::Files<'_> = vec![
-        (
-            "runs.jsonl".into(),
-            hybridsim::io::report::Content::Bytes(text.into_bytes()),
-        ),
-        (
-            "summary.json".into(),
-            hybridsim::io::report::Content::Bytes(summary.into_bytes()),
-        ),
+    use hybridsim::io::report::Content;
+    let mut files: hybridsim::io::publish::Files<'_> = vec![
+        ("runs.jsonl".into(), Content::Bytes(text.into_bytes())),
+        ("summary.json".into(), Content::Bytes(summary.into_bytes())),
     ];
+    for (stem, chart) in tally.charts() {
+        match chart.render() {
+            Ok((svg, png)) => {
+                files.push((format!("{stem}.svg"), Content::Bytes(svg.into_bytes())));
+                files.push((format!("{stem}.png"), Content::Bytes(png)));
+            }
+            Err(e) => {
+                say_err!("error: {e}");
+                return ExitCode::from(1);
+            }
+        }
+    }
     if let Err(e) = hybridsim::io::publish::publish(out, &files) {
         say_err!("error: cannot write {}: {e}", out.display());
         return ExitCode::from(1);

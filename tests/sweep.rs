@@ -77,6 +77,19 @@ fn a_sweep_gives_the_same_bytes_for_one_and_two_threads_and_every_record_is_righ
             assert!(t_acc > 20.0 * 0.99, "run {i} completed but accumulates at {t_acc}");
         }
     }
+    // The figures: the histogram of jump counts (the ball reports no
+    // switches) and the scatter against the first varied field.
+    for stem in ["sweep_counts", "sweep_scatter"] {
+        let svg = std::fs::read_to_string(one.join(format!("{stem}.svg"))).unwrap();
+        assert!(svg.starts_with("<svg"), "{stem}.svg");
+        assert_eq!(
+            &std::fs::read(one.join(format!("{stem}.png"))).unwrap()[..4],
+            b"\x89PNG"
+        );
+    }
+    assert!(std::fs::read_to_string(one.join("sweep_scatter.svg"))
+        .unwrap()
+        .contains("restitution"));
     let summary: Value = serde_json::from_str(&std::fs::read_to_string(one.join("summary.json")).unwrap()).unwrap();
     assert_eq!(summary["runs"], 30);
     let counted: u64 = summary["by_status"]

@@ -49,6 +49,8 @@ pub struct Chart {
     pub log_y: bool,
     /// Same scale on both axes (for paths in the plane).
     pub equal_aspect: bool,
+    /// Draw the series' points as dots, not lines (a scatter plot).
+    pub scatter: bool,
 }
 
 /// A chart that cannot be drawn.

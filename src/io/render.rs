@@ -163,13 +163,22 @@ impl Chart {
             ($chart:expr) => {{
                 let mut chart = $chart;
                 let log_y = self.log_y;
-                let y_fmt = move |v: &f64| if log_y { format!("{v:.0e}") } else { tick(*v) };
+                // A tick that is zero up to rounding (−2.2e-16) reads 0.
+                let (x_span, y_span) = (x1 - x0, y1 - y0);
+                let y_fmt = move |v: &f64| {
+                    if log_y {
+                        format!("{v:.0e}")
+                    } else {
+                        tick(if v.abs() < 1e-9 * y_span { 0.0 } else { *v })
+                    }
+                };
+                let x_fmt = move |v: &f64| tick(if v.abs() < 1e-9 * x_span { 0.0 } else { *v });
                 chart
                     .configure_mesh()
                     .x_desc(self.x_label.as_str())
                     .y_desc(self.y_label.as_str())
                     .y_label_formatter(&y_fmt)
-                    .x_label_formatter(&|v: &f64| tick(*v))
+                    .x_label_formatter(&x_fmt)
                     .label_style(("sans-serif", 15))
                     .axis_desc_style(("sans-serif", 17))
                     .bold_line_style(RGBColor(225, 225, 225))
@@ -192,10 +201,24 @@ impl Chart {
                 }
                 for (k, s) in self.series.iter().enumerate() {
                     let style = ShapeStyle::from(&color(s.color)).stroke_width(s.width);
-                    let points = thin(&s.points, MAX_POINTS);
+                    // A scatter shows every point; a line only its envelope.
+                    let points = if self.scatter {
+                        std::borrow::Cow::Borrowed(&s.points[..])
+                    } else {
+                        thin(&s.points, MAX_POINTS)
+                    };
                     // A colour an earlier series already has is drawn
                     // dashed, so that more series than colours stay apart.
                     let dashed = self.series[..k].iter().any(|o| o.color == s.color);
+                    if self.scatter {
+                        let dot = style.filled();
+                        chart
+                            .draw_series(points.iter().map(|&p| Circle::new(p, 2, dot)))
+                            .map_err(err)?
+                            .label(s.name.as_str())
+                            .legend(move |(x, y)| Circle::new((x + 10, y), 4, dot));
+                        continue;
+                    }
                     let drawn = if dashed {
                         chart.draw_series(DashedLineSeries::new(points.iter().copied(), 8, 5, style))
                     } else {

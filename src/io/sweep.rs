@@ -492,6 +492,11 @@ pub struct Tally {
     pub last_switch_t: Vec<f64>,
     /// Summed simulation time of the runs, in seconds.
     pub sim_s: f64,
+    /// Per run: the first varied value (its first component for an
+    /// array), the last switch time (else the jump count), and the status.
+    pub points: Vec<(f64, f64, String)>,
+    /// The first varied path, the figures' abscissa.
+    pub x_name: Option<String>,
 }
 
 impl Tally {
@@ -509,6 +514,86 @@ impl Tally {
             self.last_switch_t.push(t);
         }
         self.sim_s += wall_s;
+        if let Some((name, v)) = rec["set"].as_object().and_then(|m| m.iter().next()) {
+            self.x_name.get_or_insert_with(|| name.clone());
+            let x = v.as_f64().or_else(|| v.get(0).and_then(Value::as_f64));
+            let y = rec["fields"]["last_switch_t"]
+                .as_f64()
+                .or_else(|| rec["jumps"].as_f64());
+            if let (Some(x), Some(y)) = (x, y) {
+                self.points
+                    .push((x, y, rec["status"].as_str().unwrap_or("unknown").to_string()));
+            }
+        }
+    }
+
+    /// The sweep's figures: a histogram of switch counts (else jump counts)
+    /// and the last switch time (else the jump count) against the first
+    /// varied field, coloured by outcome.
+    pub fn charts(&self) -> Vec<(String, crate::io::figures::Chart)> {
+        use crate::io::figures::{steps, Chart, Series, PALETTE};
+        let (counts, what) = if self.switches.is_empty() {
+            (&self.jumps, "jumps")
+        } else {
+            (&self.switches, "switches")
+        };
+        let mut out = Vec::new();
+        if let Some(&max) = counts.iter().max_by(|a, b| a.total_cmp(b)) {
+            let bins = max as usize + 1;
+            let mut hist = vec![0.0; bins];
+            for &c in counts {
+                hist[(c as usize).min(bins - 1)] += 1.0;
+            }
+            let edges: Vec<f64> = (0..bins).map(|k| k as f64 - 0.5).collect();
+            out.push((
+                "sweep_counts".to_string(),
+                Chart {
+                    title: format!("{what} per run ({} runs)", counts.len()),
+                    x_label: what.into(),
+                    y_label: "runs".into(),
+                    series: vec![Series {
+                        name: "runs".into(),
+                        points: steps(&edges, &hist, bins as f64 - 0.5),
+                        color: PALETTE[0],
+                        width: 2,
+                    }],
+                    ..Chart::default()
+                },
+            ));
+        }
+        if !self.points.is_empty() {
+            let y_name = if self.last_switch_t.is_empty() {
+                "jumps"
+            } else {
+                "last switch time"
+            };
+            let mut statuses: Vec<&str> = self.points.iter().map(|p| p.2.as_str()).collect();
+            statuses.sort_unstable();
+            statuses.dedup();
+            let series = statuses
+                .iter()
+                .enumerate()
+                .map(|(k, st)| Series {
+                    name: st.to_string(),
+                    points: self.points.iter().filter(|p| p.2 == *st).map(|p| (p.0, p.1)).collect(),
+                    color: PALETTE[k % PALETTE.len()],
+                    width: 1,
+                })
+                .collect();
+            let x = self.x_name.clone().unwrap_or_default();
+            out.push((
+                "sweep_scatter".to_string(),
+                Chart {
+                    title: format!("{y_name} against {x}, by outcome"),
+                    x_label: x,
+                    y_label: y_name.into(),
+                    series,
+                    scatter: true,
+                    ..Chart::default()
+                },
+            ));
+        }
+        out
     }
 
     /// `summary.json`: counts by outcome, quantiles, and the timing.
