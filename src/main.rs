@@ -340,6 +340,14 @@ fn sweep_cmd(
     let total = todo.len();
     let mut finished = 0usize;
     let mut last_report = std::time::Instant::now();
+    // A bar with ETA on a terminal; a line every 2 s otherwise (a log file).
+    let bar = std::io::IsTerminal::is_terminal(&std::io::stderr()).then(|| {
+        let bar = indicatif::ProgressBar::new(total as u64);
+        if let Ok(style) = indicatif::ProgressStyle::with_template("{bar:40} {pos}/{len} runs, {per_sec}, {eta} left") {
+            bar.set_style(style);
+        }
+        bar
+    });
     let result = sweep::run(&plan, &todo, jobs, |rec| {
         let value = serde_json::to_value(&rec).map_err(std::io::Error::other)?;
         serde_json::to_writer(&mut file, &value).map_err(std::io::Error::other)?;
@@ -349,7 +357,9 @@ fn sweep_cmd(
         file.flush()?;
         tally.add(&value, rec.wall_s);
         finished += 1;
-        if last_report.elapsed().as_secs_f64() >= 2.0 || finished == total {
+        if let Some(bar) = &bar {
+            bar.inc(1);
+        } else if last_report.elapsed().as_secs_f64() >= 2.0 || finished == total {
             last_report = std::time::Instant::now();
             let rate = finished as f64 / clock.elapsed().as_secs_f64().max(1e-9);
             let eta = (total - finished) as f64 / rate.max(1e-9);
@@ -357,6 +367,9 @@ fn sweep_cmd(
         }
         Ok(())
     });
+    if let Some(bar) = bar {
+        bar.finish_and_clear();
+    }
     if let Err(e) = result {
         say_err!("error: {e}");
         return ExitCode::from(1);
