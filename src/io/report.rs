@@ -209,6 +209,15 @@ pub fn run_scenario(scenario: &Scenario) -> Result<Report, SetupError> {
 
 /// Builds the report of a finished run.
 pub fn build(scenario: &Scenario, run: ModelRun) -> Report {
+    build_with(scenario, run, true)
+}
+
+/// As [`build`], with no figures (for sweeps, which draw none per run).
+pub fn build_without_figures(scenario: &Scenario, run: ModelRun) -> Report {
+    build_with(scenario, run, false)
+}
+
+fn build_with(scenario: &Scenario, run: ModelRun, figures: bool) -> Report {
     let ModelRun { mut trace, report } = run;
     let ModelReport {
         initial,
@@ -231,7 +240,9 @@ pub fn build(scenario: &Scenario, run: ModelRun) -> Report {
         .file
         .file_stem()
         .map_or_else(|| scenario.model_name.to_string(), |s| s.to_string_lossy().into_owned());
-    let mut charts = if charts.is_empty() {
+    let mut charts = if !figures {
+        Vec::new()
+    } else if charts.is_empty() {
         let mut c = vec![("states".into(), states_chart(&trace, &names))];
         if let Some(m) = modes_chart(scenario.t0, &trace, &modes) {
             c.push(("modes".into(), m));

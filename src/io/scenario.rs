@@ -153,6 +153,11 @@ impl Scenario {
     pub fn run(&self) -> Result<ModelRun, SetupError> {
         self.model.run(self.t0, self.t_end, &self.options)
     }
+
+    /// Simulates the scenario without building the model's figures.
+    pub fn run_without_figures(&self) -> Result<ModelRun, SetupError> {
+        self.model.run_without_figures(self.t0, self.t_end, &self.options)
+    }
 }
 
 /// Reads and validates a scenario file.

@@ -387,11 +387,11 @@ impl Plan {
             Ok(s) => s,
             Err(e) => return invalid(first_error(&e)),
         };
-        let run = match scenario.run() {
+        let run = match scenario.run_without_figures() {
             Ok(r) => r,
             Err(e) => return invalid(e.to_string()),
         };
-        let report = crate::io::report::build(&scenario, run);
+        let report = crate::io::report::build_without_figures(&scenario, run);
         record(i, set, &report.summary)
     }
 }

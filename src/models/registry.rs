@@ -181,6 +181,12 @@ pub trait LoadedModel: Any + fmt::Debug + Send + Sync {
 
     /// Simulates from `t0` to `t_end`.
     fn run(&self, t0: f64, t_end: f64, options: &SimOptions) -> Result<ModelRun, SetupError>;
+
+    /// As [`LoadedModel::run`], without the figures (for sweeps, which
+    /// draw none per run). By default the same as `run`.
+    fn run_without_figures(&self, t0: f64, t_end: f64, options: &SimOptions) -> Result<ModelRun, SetupError> {
+        self.run(t0, t_end, options)
+    }
 }
 
 /// A finished run: the trace, with modes as JSON, and the model's additions

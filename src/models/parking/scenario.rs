@@ -78,19 +78,11 @@ impl LoadedModel for ParkingSetup {
     }
 
     fn run(&self, t0: f64, t_end: f64, options: &SimOptions) -> Result<ModelRun, SetupError> {
-        let trace = simulate(&self.model, self.mode0.clone(), t0, &self.y0, t_end, options)?;
-        let mut report = supervisor_report(
-            &self.mode0,
-            &trace,
-            CandidateSet::Candidates(self.model.candidates.clone()),
-            self.model.params.p_true,
-            &self.warnings,
-        );
-        report.charts = charts(&self.model, &self.mode0, &trace, t0);
-        Ok(ModelRun {
-            trace: registry::erase_modes(trace),
-            report,
-        })
+        self.run_grid(t0, t_end, options, true)
+    }
+
+    fn run_without_figures(&self, t0: f64, t_end: f64, options: &SimOptions) -> Result<ModelRun, SetupError> {
+        self.run_grid(t0, t_end, options, false)
     }
 }
 
@@ -105,6 +97,42 @@ impl LoadedModel for BoxSetup {
 
     fn run(&self, t0: f64, t_end: f64, options: &SimOptions) -> Result<ModelRun, SetupError> {
         Ok(run_box(self, t0, t_end, options)?.0)
+    }
+
+    fn run_without_figures(&self, t0: f64, t_end: f64, options: &SimOptions) -> Result<ModelRun, SetupError> {
+        let trace = simulate(&self.model, self.mode0.clone(), t0, &self.y0, t_end, options)?;
+        let report = supervisor_report(
+            &self.mode0,
+            &trace,
+            CandidateSet::Box(self.model.bounds),
+            self.model.params.p_true,
+            &self.warnings,
+        );
+        Ok(ModelRun {
+            trace: registry::erase_modes(trace),
+            report,
+        })
+    }
+}
+
+impl ParkingSetup {
+    /// Runs the grid supervisor; its figures only when `figures`.
+    fn run_grid(&self, t0: f64, t_end: f64, options: &SimOptions, figures: bool) -> Result<ModelRun, SetupError> {
+        let trace = simulate(&self.model, self.mode0.clone(), t0, &self.y0, t_end, options)?;
+        let mut report = supervisor_report(
+            &self.mode0,
+            &trace,
+            CandidateSet::Candidates(self.model.candidates.clone()),
+            self.model.params.p_true,
+            &self.warnings,
+        );
+        if figures {
+            report.charts = charts(&self.model, &self.mode0, &trace, t0);
+        }
+        Ok(ModelRun {
+            trace: registry::erase_modes(trace),
+            report,
+        })
     }
 }
 
