@@ -282,13 +282,21 @@ fn sweep_cmd(
 ) -> ExitCode {
     use hybridsim::io::sweep;
     use std::io::Write as _;
-    let plan = match sweep::load(path) {
+    let mut plan = match sweep::load(path) {
         Ok(p) => p,
         Err(e) => {
             say_err!("error: {e}");
             return ExitCode::from(2);
         }
     };
+    if plan.keep_trajectory {
+        let dir = out.join("trajectories");
+        if let Err(e) = std::fs::create_dir_all(&dir) {
+            say_err!("error: cannot create {}: {e}", dir.display());
+            return ExitCode::from(1);
+        }
+        plan.trajectories = Some(dir);
+    }
     let shard = match shard.map(parse_shard) {
         None => (1, 1),
         Some(Some(s)) => s,

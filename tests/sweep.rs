@@ -223,3 +223,42 @@ fn the_shipped_box_sweeps_plan_ten_thousand_starts_in_the_stated_box() {
         }
     }
 }
+
+#[test]
+fn trajectories_are_kept_only_when_asked() {
+    let dir = scratch("keep");
+    let doc = |keep: bool| {
+        json!({
+            "base": repo("models/bouncing-ball.json"),
+            "vary": [{"path": "restitution", "values": [0.4, 0.5, 0.6]}],
+            "keep": {"trajectory": keep}
+        })
+    };
+    for keep in [false, true] {
+        let file = dir.join(format!("keep-{keep}.json"));
+        std::fs::write(&file, serde_json::to_vec(&doc(keep)).unwrap()).unwrap();
+        let out = dir.join(format!("out-{keep}"));
+        assert!(sweep(&file, &out, &[]).status.success());
+        assert_eq!(out.join("trajectories").exists(), keep);
+        if keep {
+            for (i, line) in runs(&out).lines().enumerate() {
+                let rec: Value = serde_json::from_str(line).unwrap();
+                let csv = std::fs::read_to_string(out.join(format!("trajectories/run-{i}.csv"))).unwrap();
+                // Each jump appears as its two limits; the record counts jumps.
+                let post = csv.lines().filter(|l| l.contains(",post_jump,")).count();
+                assert_eq!(post as u64, rec["jumps"].as_u64().unwrap(), "run {i}");
+            }
+        }
+    }
+    let bad = dir.join("bad.json");
+    std::fs::write(
+        &bad,
+        serde_json::to_vec(&json!({"base": repo("models/bouncing-ball.json"),
+        "vary": [{"path": "restitution", "values": [0.5]}], "keep": {"trajectory": "yes"}}))
+        .unwrap(),
+    )
+    .unwrap();
+    let out = sweep(&bad, &dir.join("out-bad"), &[]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("field `keep.trajectory`"));
+}

@@ -23,7 +23,8 @@
 //! (`10^a` to `10^b`), or `uniform` `[low, high]` with `n` draws (numbers,
 //! or arrays of numbers drawn per component) from the sweep's `seed`.
 //! `combine` is `product` (every combination, the last entry fastest) or
-//! `zip` (the k-th value of each, all of one length).
+//! `zip` (the k-th value of each, all of one length). `"keep":
+//! {"trajectory": true}` also writes each run's trajectory CSV.
 
 use crate::io::overrides::{self, Override, Step};
 use crate::io::report::Summary;
@@ -55,6 +56,12 @@ pub struct Plan {
     pub paths: Vec<String>,
     /// For each run, the value of each varied path.
     pub runs: Vec<Vec<Value>>,
+    /// `"keep": {"trajectory": true}`: each run's trajectory CSV is written
+    /// into this directory as `run-<index>.csv` (set by the caller; the
+    /// CLI uses `DIR/trajectories`). Default: no trajectory is kept.
+    pub trajectories: Option<PathBuf>,
+    /// Whether the sweep file asked for the trajectories.
+    pub keep_trajectory: bool,
 }
 
 /// Reads and plans a sweep file.
@@ -116,8 +123,31 @@ pub fn plan(path: &Path, doc: Value) -> Result<Plan, SweepError> {
     let Some(Value::Array(vary)) = map.remove("vary") else {
         return Err(fail("vary", "missing or not a list: the fields to vary".into()));
     };
+    let keep_trajectory = match map.remove("keep") {
+        None => false,
+        Some(Value::Object(mut keep)) => {
+            let t = match keep.remove("trajectory") {
+                None => false,
+                Some(Value::Bool(b)) => b,
+                Some(v) => return Err(fail("keep.trajectory", format!("expected true or false, found {v}"))),
+            };
+            if let Some(k) = keep.keys().next() {
+                return Err(fail(&format!("keep.{k}"), "unknown field; expected trajectory".into()));
+            }
+            t
+        }
+        Some(v) => {
+            return Err(fail(
+                "keep",
+                format!("expected an object such as {{\"trajectory\": true}}, found {v}"),
+            ))
+        }
+    };
     if let Some(k) = map.keys().next() {
-        return Err(fail(k, "unknown field; expected base, vary, combine, seed".into()));
+        return Err(fail(
+            k,
+            "unknown field; expected base, vary, combine, seed, keep".into(),
+        ));
     }
     let mut rng = SplitMix64(seed);
     let mut paths = Vec::new();
@@ -204,6 +234,8 @@ pub fn plan(path: &Path, doc: Value) -> Result<Plan, SweepError> {
         base,
         paths,
         runs,
+        trajectories: None,
+        keep_trajectory,
     };
     // A path that does not fit the base (an index past an array, a field
     // of a number) or a field the scenario does not know is the sweep
@@ -392,7 +424,20 @@ impl Plan {
             Err(e) => return invalid(e.to_string()),
         };
         let report = crate::io::report::build_without_figures(&scenario, run);
-        record(i, set, &report.summary)
+        let mut rec = record(i, set, &report.summary);
+        if let Some(dir) = &self.trajectories {
+            let path = dir.join(format!("run-{i}.csv"));
+            let written = std::fs::File::create(&path).and_then(|f| {
+                let mut w = std::io::BufWriter::new(f);
+                report.write_csv(&mut w)?;
+                std::io::Write::flush(&mut w)
+            });
+            if let Err(e) = written {
+                rec.status = "error".into();
+                rec.message = Some(format!("cannot write {}: {e}", path.display()));
+            }
+        }
+        rec
     }
 }
 
