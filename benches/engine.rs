@@ -89,6 +89,18 @@ impl ode_solvers::System<f64, ode_solvers::SVector<f64, N>> for RingS {
     }
 }
 
+/// `n` evaluations of the ring's RHS at varying points: the cost of the
+/// right-hand side alone, against which the engine's efficiency is given.
+fn rhs_only(y0: &[f64], n: u64) {
+    let mut dy = vec![0.0; N];
+    let mut y = y0.to_vec();
+    for k in 0..n {
+        y[0] = k as f64 * 1e-9;
+        SmoothRing.rhs(black_box(k as f64 * 1e-3), black_box(&y), &mut dy);
+        black_box(&dy);
+    }
+}
+
 /// The ring with DOP853: its RHS evaluations alone, the bare stepper loop
 /// and the engine, for the efficiency of the eighth-order pair.
 fn smooth853(c: &mut Criterion) {
@@ -102,17 +114,7 @@ fn smooth853(c: &mut Criterion) {
         rhs_evals, run.stats.steps_accepted, run.stats.steps_rejected
     );
     let mut g = c.benchmark_group("smooth39_dop853");
-    g.bench_function("rhs_only", |b| {
-        let mut dy = vec![0.0; N];
-        let mut y = y0.clone();
-        b.iter(|| {
-            for k in 0..rhs_evals {
-                y[0] = k as f64 * 1e-9;
-                SmoothRing.rhs(black_box(k as f64 * 1e-3), black_box(&y), &mut dy);
-                black_box(&dy);
-            }
-        })
-    });
+    g.bench_function("rhs_only", |b| b.iter(|| rhs_only(&y0, rhs_evals)));
     g.bench_function("stepper_loop", |b| {
         b.iter(|| black_box(stepper_loop(black_box(&y0), Method::Dop853)))
     });
@@ -150,17 +152,7 @@ fn smooth(c: &mut Criterion) {
     );
 
     let mut g = c.benchmark_group("smooth39");
-    g.bench_function("rhs_only", |b| {
-        let mut dy = vec![0.0; N];
-        let mut y = y0.clone();
-        b.iter(|| {
-            for k in 0..rhs_evals {
-                y[0] = k as f64 * 1e-9;
-                SmoothRing.rhs(black_box(k as f64 * 1e-3), black_box(&y), &mut dy);
-                black_box(&dy);
-            }
-        })
-    });
+    g.bench_function("rhs_only", |b| b.iter(|| rhs_only(&y0, rhs_evals)));
     g.bench_function("stepper_loop", |b| {
         b.iter(|| black_box(stepper_loop(black_box(&y0), Method::Dopri5)))
     });

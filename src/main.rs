@@ -389,15 +389,14 @@ fn sweep_cmd(
         say_err!("error: cannot write {}: {e}", out.join("summary.json").display());
         return ExitCode::from(1);
     }
-    for (stem, chart) in tally.charts() {
-        let written = chart.render().map_err(std::io::Error::other).and_then(|(svg, png)| {
-            std::fs::write(out.join(format!("{stem}.svg")), svg)?;
-            std::fs::write(out.join(format!("{stem}.png")), png)
-        });
-        if let Err(e) = written {
-            say_err!("error: cannot write the figure {stem} into {}: {e}", out.display());
-            return ExitCode::from(1);
-        }
+    let written = sweep_figures(&tally).and_then(|figures| {
+        figures
+            .into_iter()
+            .try_for_each(|(name, bytes)| std::fs::write(out.join(name), bytes))
+    });
+    if let Err(e) = written {
+        say_err!("error: cannot write the figures into {}: {e}", out.display());
+        return ExitCode::from(1);
     }
     say_err!("sweep: {runs} runs in {}", out.display());
     ExitCode::SUCCESS
@@ -429,16 +428,11 @@ fn merge_cmd(dirs: &[PathBuf], out: &std::path::Path) -> ExitCode {
         ("runs.jsonl".into(), Content::Bytes(text.into_bytes())),
         ("summary.json".into(), Content::Bytes(summary.into_bytes())),
     ];
-    for (stem, chart) in tally.charts() {
-        match chart.render() {
-            Ok((svg, png)) => {
-                files.push((format!("{stem}.svg"), Content::Bytes(svg.into_bytes())));
-                files.push((format!("{stem}.png"), Content::Bytes(png)));
-            }
-            Err(e) => {
-                say_err!("error: {e}");
-                return ExitCode::from(1);
-            }
+    match sweep_figures(&tally) {
+        Ok(figures) => files.extend(figures.into_iter().map(|(name, bytes)| (name, Content::Bytes(bytes)))),
+        Err(e) => {
+            say_err!("error: {e}");
+            return ExitCode::from(1);
         }
     }
     if let Err(e) = hybridsim::io::publish::publish(out, &files) {
@@ -446,4 +440,15 @@ fn merge_cmd(dirs: &[PathBuf], out: &std::path::Path) -> ExitCode {
         return ExitCode::from(1);
     }
     ExitCode::SUCCESS
+}
+
+/// A sweep's figures as `(file name, bytes)`, SVG and PNG each.
+fn sweep_figures(tally: &hybridsim::io::sweep::Tally) -> std::io::Result<Vec<(String, Vec<u8>)>> {
+    let mut files = Vec::new();
+    for (stem, chart) in tally.charts() {
+        let (svg, png) = chart.render().map_err(std::io::Error::other)?;
+        files.push((format!("{stem}.svg"), svg.into_bytes()));
+        files.push((format!("{stem}.png"), png));
+    }
+    Ok(files)
 }

@@ -80,36 +80,44 @@ fn harmonic_oscillator_is_accurate_at_rtol_1e_12() {
     assert!(e < GLOBAL_FACTOR, "weighted global error {e}");
 }
 
-#[test]
-fn global_error_has_observed_order_five() {
-    // Constant steps h = T/N (h0 = h_max = h; a tolerance of 1 accepts every
-    // step), so that the global error is C·h^5 and its log-log slope against
-    // h is the order of the propagated solution.
+/// `(ln h, ln err)` of the global error at t = 10 on the oscillator with
+/// constant steps h = T/N (h0 = h_max = h; a tolerance of 1 accepts every
+/// step), for each N, with the pair `base` (a control of tolerance 1): the
+/// error is C·h^p and the log-log slope against h the order p.
+fn fixed_step_errors(base: StepControl, ns: &[u32]) -> Vec<(f64, f64)> {
     let ode = HarmonicOscillator { omega: 2.0 };
     let t_end = 10.0;
     let ex = ode.exact(&[1.0, 0.0], t_end);
-    let points: Vec<(f64, f64)> = [80u32, 160, 320, 640]
-        .iter()
+    ns.iter()
         .map(|&n| {
             let h = t_end / n as f64;
             let c = StepControl {
                 h0: Some(h),
                 h_max: Some(h),
-                ..control(1.0, 1.0)
+                ..base.clone()
             };
             let (y, steps) = integrate(&ode, &[1.0, 0.0], t_end, &c);
             assert!(steps.abs_diff(n as u64) <= 1, "{steps} steps for N = {n}");
             let err = (y[0] - ex[0]).hypot(y[1] - ex[1]);
             (h.ln(), err.ln())
         })
-        .collect();
-    // Least-squares slope of ln(err) against ln(h).
+        .collect()
+}
+
+/// Least-squares slope of `ln y` against `ln x`.
+fn slope(points: &[(f64, f64)]) -> f64 {
     let m = points.len() as f64;
     let (sx, sy) = points.iter().fold((0.0, 0.0), |(a, b), p| (a + p.0, b + p.1));
     let (mx, my) = (sx / m, sy / m);
     let num: f64 = points.iter().map(|p| (p.0 - mx) * (p.1 - my)).sum();
     let den: f64 = points.iter().map(|p| (p.0 - mx).powi(2)).sum();
-    let slope = num / den;
+    num / den
+}
+
+#[test]
+fn global_error_has_observed_order_five() {
+    let points = fixed_step_errors(control(1.0, 1.0), &[80, 160, 320, 640]);
+    let slope = slope(&points);
     assert!((slope - 5.0).abs() < 0.3, "observed order {slope}, points {points:?}");
 }
 
@@ -271,38 +279,10 @@ fn control853(rtol: f64, atol: f64) -> StepControl {
     }
 }
 
-/// Least-squares slope of `ln y` against `ln x`.
-fn slope(points: &[(f64, f64)]) -> f64 {
-    let m = points.len() as f64;
-    let (sx, sy) = points.iter().fold((0.0, 0.0), |(a, b), p| (a + p.0, b + p.1));
-    let (mx, my) = (sx / m, sy / m);
-    let num: f64 = points.iter().map(|p| (p.0 - mx) * (p.1 - my)).sum();
-    let den: f64 = points.iter().map(|p| (p.0 - mx).powi(2)).sum();
-    num / den
-}
-
 #[test]
 fn dop853_global_error_has_observed_order_eight() {
-    // Constant steps as for DP5; coarse enough that C·h^8 stays far above
-    // rounding.
-    let ode = HarmonicOscillator { omega: 2.0 };
-    let t_end = 10.0;
-    let ex = ode.exact(&[1.0, 0.0], t_end);
-    let points: Vec<(f64, f64)> = [20u32, 28, 40, 56]
-        .iter()
-        .map(|&n| {
-            let h = t_end / n as f64;
-            let c = StepControl {
-                h0: Some(h),
-                h_max: Some(h),
-                ..control853(1.0, 1.0)
-            };
-            let (y, steps) = integrate(&ode, &[1.0, 0.0], t_end, &c);
-            assert!(steps.abs_diff(n as u64) <= 1, "{steps} steps for N = {n}");
-            let err = (y[0] - ex[0]).hypot(y[1] - ex[1]);
-            (h.ln(), err.ln())
-        })
-        .collect();
+    // Coarse enough that C·h^8 stays far above rounding.
+    let points = fixed_step_errors(control853(1.0, 1.0), &[20, 28, 40, 56]);
     let p = slope(&points);
     assert!((p - 8.0).abs() < 0.3, "observed order {p}, points {points:?}");
 }

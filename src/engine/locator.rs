@@ -282,9 +282,13 @@ impl Locator {
         if ng == 0 {
             return Ok(Search::None);
         }
+        // The end row of a screen that did not pass is the step end's sample.
+        let mut end_known = false;
         if self.screen_hopeful {
-            if self.screen(set, &mut eval) {
-                return Ok(Search::None);
+            match self.screen(set, &mut eval) {
+                Screen::Clear => return Ok(Search::None),
+                Screen::NotClear => end_known = true,
+                Screen::Unavailable => {}
             }
             // A screen that failed is likely to fail on the next step too
             // (a guard near its boundary): sample until all guards are clear.
@@ -301,10 +305,15 @@ impl Locator {
         self.samples.resize((m + 1) * ng, 0.0);
         self.scratch.resize(ng, 0.0);
         self.samples[..ng].copy_from_slice(&set.value);
+        if end_known {
+            self.samples[m * ng..].copy_from_slice(&self.controls[2 * ng..3 * ng]);
+        }
         for k in 1..=m {
             let row = &mut self.samples[k * ng..(k + 1) * ng];
-            eval.eval(self.taus[k], row);
-            self.stats.guard_evals += 1;
+            if !(end_known && k == m) {
+                eval.eval(self.taus[k], row);
+                self.stats.guard_evals += 1;
+            }
             if let Some(i) = row.iter().position(|g| !g.is_finite()) {
                 return Err(NonFiniteGuard {
                     t: self.taus[k],
@@ -418,11 +427,11 @@ impl Locator {
     /// output is neither built nor read. Guards with an unknown side, or
     /// non-finite control values (a tangent point need not be a state the
     /// flow reaches), fall back to sampling.
-    fn screen<G: GuardEval>(&mut self, set: &mut GuardSet, eval: &mut G) -> bool {
+    fn screen<G: GuardEval>(&mut self, set: &mut GuardSet, eval: &mut G) -> Screen {
         let ng = set.len();
         self.controls.resize(3 * ng, 0.0);
         if set.side.contains(&Side::Unknown) || !eval.tangent_controls(&mut self.controls) {
-            return false;
+            return Screen::Unavailable;
         }
         self.stats.guard_evals += 3;
         let (b1, rest) = self.controls.split_at(ng);
@@ -433,15 +442,15 @@ impl Locator {
             // Non-finite values (or a sum that overflows) go to sampling,
             // which reports a non-finite guard where the flow reaches one.
             if !(g0[i] + b1[i] + b2[i] + g1[i]).is_finite() {
-                return false;
+                return Screen::NotClear;
             }
             let (lo, hi) = range4(g0[i], b1[i], b2[i], g1[i]);
             if !clear_of(lo, hi, side[i], atol[i]) {
-                return false;
+                return Screen::NotClear;
             }
         }
         set.value.copy_from_slice(g1);
-        true
+        Screen::Clear
     }
 
     /// For guard `i` on the interval `[τ_{k−1}, τ_k]` where it stays on
@@ -727,6 +736,17 @@ const BUMP_WIDTH: f64 = 1e-6;
 
 /// At most this many guard evaluations per bump search.
 const BUMP_EVALUATIONS: usize = 12;
+
+/// What the tangent screen found.
+enum Screen {
+    /// Every guard stays clear: the step holds no event.
+    Clear,
+    /// Some guard may come near its boundary; the end row of the controls
+    /// holds the guards at the step's end.
+    NotClear,
+    /// No tangents (or a guard with an unknown side): nothing evaluated.
+    Unavailable,
+}
 
 /// A guard's earliest interval of change: `(t, g)` at both ends, the old
 /// side at `lo`, `target` at `hi`.

@@ -240,15 +240,20 @@ impl<'a, M: HybridModel> Run<'a, M> {
         }
     }
 
-    /// The outcome of an error at the current point.
-    /// The outcome of a sink that failed to take a sample.
-    fn output_failed(&self, e: &std::io::Error) -> Outcome<M::Mode> {
-        self.fail(SimError::Output {
-            t: self.t(),
+    /// The outcome of a sink that failed to take the sample at `t`.
+    fn output_failed(&self, t: f64, e: &std::io::Error) -> Outcome<M::Mode> {
+        let error = SimError::Output {
+            t,
             message: e.to_string(),
-        })
+        };
+        Outcome::Error {
+            t,
+            message: error.to_string(),
+            error,
+        }
     }
 
+    /// The outcome of an error at the current point.
     fn fail(&self, error: SimError) -> Outcome<M::Mode> {
         Outcome::Error {
             t: self.t(),
@@ -271,13 +276,16 @@ impl<'a, M: HybridModel> Run<'a, M> {
                 }
                 Ok(())
             });
-        let outcome = match started.map_err(|e| self.output_failed(&e)).and_then(|()| self.drive()) {
+        let outcome = match started
+            .map_err(|e| self.output_failed(self.t(), &e))
+            .and_then(|()| self.drive())
+        {
             Ok(()) => Outcome::Completed { t: self.t() },
             Err(o) => o,
         };
         // A stream that cannot be flushed fails the run that wrote it.
         let outcome = match (self.sink.finish(), outcome) {
-            (Err(e), Outcome::Completed { .. }) => self.output_failed(&e),
+            (Err(e), Outcome::Completed { .. }) => self.output_failed(self.t(), &e),
             (_, o) => o,
         };
         let step_stats = self.stepper.stats();
@@ -361,7 +369,7 @@ impl<'a, M: HybridModel> Run<'a, M> {
                     if self.options.output.steps {
                         let (t, j) = (step.t_new, self.j);
                         if let Err(e) = self.sink.sample(t, j, SampleKind::Step, self.stepper.y()) {
-                            return Err(self.output_failed(&e));
+                            return Err(self.output_failed(t, &e));
                         }
                     }
                     if self.time_event == Some(step.t_new) {
@@ -570,7 +578,7 @@ impl<'a, M: HybridModel> Run<'a, M> {
             .and_then(|()| self.sink.mode(self.j + 1, &to))
             .and_then(|()| self.sink.sample(t, self.j + 1, SampleKind::PostJump, &y_plus));
         if let Err(e) = written {
-            return Err(self.output_failed(&e));
+            return Err(self.output_failed(t, &e));
         }
         let label = self.model.label(&self.mode, &to, cause, t);
         let (y_minus, y_plus) = match &self.options.output.event_states {
@@ -702,15 +710,7 @@ impl<'a, M: HybridModel> Run<'a, M> {
             };
             dense.eval(t, &mut self.y_dense);
             if let Err(e) = self.sink.sample(t, self.j, kind, &self.y_dense) {
-                let error = SimError::Output {
-                    t,
-                    message: e.to_string(),
-                };
-                return Err(Outcome::Error {
-                    t,
-                    message: error.to_string(),
-                    error,
-                });
+                return Err(self.output_failed(t, &e));
             }
             if t_g == Some(t) {
                 self.grid_k += 1;

@@ -46,6 +46,21 @@ impl<M> Sink<M> for Trajectory {
     }
 }
 
+/// The methods of a wrapping sink other than `sample`: passed to `inner`.
+macro_rules! forward_to_inner {
+    () => {
+        fn mode(&mut self, j: u64, mode: &M) -> io::Result<()> {
+            self.inner.mode(j, mode)
+        }
+        fn finish(&mut self) -> io::Result<()> {
+            self.inner.finish()
+        }
+        fn held(&self) -> u64 {
+            self.inner.held()
+        }
+    };
+}
+
 /// Drops every sample, counting them.
 #[derive(Debug, Clone, Copy, Default)]
 pub struct Discard {
@@ -92,15 +107,7 @@ impl<M, S: Sink<M>> Sink<M> for Every<S> {
         }
         self.inner.sample(t, j, kind, y)
     }
-    fn mode(&mut self, j: u64, mode: &M) -> io::Result<()> {
-        self.inner.mode(j, mode)
-    }
-    fn finish(&mut self) -> io::Result<()> {
-        self.inner.finish()
-    }
-    fn held(&self) -> u64 {
-        self.inner.held()
-    }
+    forward_to_inner!();
 }
 
 /// Passes on the components `indices` of each state only (in that order).
@@ -130,15 +137,7 @@ impl<M, S: Sink<M>> Sink<M> for Components<S> {
         }
         self.inner.sample(t, j, kind, &self.buf)
     }
-    fn mode(&mut self, j: u64, mode: &M) -> io::Result<()> {
-        self.inner.mode(j, mode)
-    }
-    fn finish(&mut self) -> io::Result<()> {
-        self.inner.finish()
-    }
-    fn held(&self) -> u64 {
-        self.inner.held()
-    }
+    forward_to_inner!();
 }
 
 /// Both sinks receive every sample.

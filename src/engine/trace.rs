@@ -442,11 +442,7 @@ impl<M> Trace<M> {
     /// in) before the first jump. With `j = trajectory.j[k]` it is the mode
     /// of sample `k`.
     pub fn mode_at<'a>(&'a self, mode0: &'a M, j: u64) -> &'a M {
-        // The event log is in jump order.
-        match self.events.partition_point(|e| e.j < j) {
-            0 => mode0,
-            k => &self.events[k - 1].to,
-        }
+        mode_at(&self.events, mode0, j)
     }
 }
 
@@ -454,4 +450,13 @@ fn eval_at(seg: &DenseSegment, t: f64) -> Vec<f64> {
     let mut y = vec![0.0; seg.interpolant.dim()];
     seg.interpolant.eval(t, &mut y);
     y
+}
+
+/// The mode in force at jump count `j` after the events `events` (in jump
+/// order) from `mode0`: see [`Trace::mode_at`].
+pub fn mode_at<'a, M>(events: &'a [EventRecord<M>], mode0: &'a M, j: u64) -> &'a M {
+    match events.partition_point(|e| e.j < j) {
+        0 => mode0,
+        k => &events[k - 1].to,
+    }
 }

@@ -27,37 +27,16 @@ pub fn write_columns<W: Write + ?Sized>(
     columns: &[usize],
     mut mode_of: impl FnMut(u64) -> String,
 ) -> io::Result<()> {
-    w.write_all(b"t,j,kind,mode")?;
-    for &i in columns {
-        match names.get(i) {
-            Some(n) => write!(w, ",{}", quoted(n))?,
-            None => write!(w, ",y{i}")?,
-        }
-    }
-    w.write_all(b"\n")?;
-    let mut floats = ryu::Buffer::new();
-    let mut ints = itoa::Buffer::new();
-    let mut label: Option<(u64, String)> = None;
+    let mut csv = CsvSink::with_columns(w, names, columns)?;
+    let mut label_j = None;
     for k in 0..trajectory.len() {
         let j = trajectory.j[k];
-        if label.as_ref().is_none_or(|(lj, _)| *lj != j) {
-            label = Some((j, quoted(&mode_of(j))));
-        }
-        w.write_all(float(&mut floats, trajectory.t[k]).as_bytes())?;
-        w.write_all(b",")?;
-        w.write_all(ints.format(j).as_bytes())?;
-        w.write_all(b",")?;
-        w.write_all(trajectory.kind[k].as_str().as_bytes())?;
-        w.write_all(b",")?;
-        if let Some((_, l)) = &label {
-            w.write_all(l.as_bytes())?;
+        if label_j != Some(j) {
+            label_j = Some(j);
+            csv.label = quoted(&mode_of(j));
         }
         let y = trajectory.y_at(k);
-        for &i in columns {
-            w.write_all(b",")?;
-            w.write_all(float(&mut floats, y[i]).as_bytes())?;
-        }
-        w.write_all(b"\n")?;
+        csv.row(trajectory.t[k], j, trajectory.kind[k], columns.iter().map(|&i| y[i]))?;
     }
     Ok(())
 }
@@ -102,9 +81,15 @@ pub struct CsvSink<W: Write> {
 impl<W: Write> CsvSink<W> {
     /// Writes the header for a state with component `names` (`y<i>` where
     /// a name is missing, for `dim` components).
-    pub fn new(mut w: W, names: &[String], dim: usize) -> io::Result<Self> {
+    pub fn new(w: W, names: &[String], dim: usize) -> io::Result<Self> {
+        let all: Vec<usize> = (0..dim).collect();
+        Self::with_columns(w, names, &all)
+    }
+
+    /// Writes the header of the components `columns` (by index into `names`).
+    fn with_columns(mut w: W, names: &[String], columns: &[usize]) -> io::Result<Self> {
         w.write_all(b"t,j,kind,mode")?;
-        for i in 0..dim {
+        for &i in columns {
             match names.get(i) {
                 Some(n) => write!(w, ",{}", quoted(n))?,
                 None => write!(w, ",y{i}")?,
@@ -120,6 +105,31 @@ impl<W: Write> CsvSink<W> {
         })
     }
 
+    /// One row: `t, j, kind`, the current mode's label, then `values`.
+    fn row(
+        &mut self,
+        t: f64,
+        j: u64,
+        kind: crate::engine::trace::SampleKind,
+        values: impl IntoIterator<Item = f64>,
+    ) -> io::Result<()> {
+        let w = &mut self.w;
+        w.write_all(float(&mut self.floats, t).as_bytes())?;
+        w.write_all(b",")?;
+        w.write_all(self.ints.format(j).as_bytes())?;
+        w.write_all(b",")?;
+        w.write_all(kind.as_str().as_bytes())?;
+        w.write_all(b",")?;
+        w.write_all(self.label.as_bytes())?;
+        for v in values {
+            w.write_all(b",")?;
+            w.write_all(float(&mut self.floats, v).as_bytes())?;
+        }
+        w.write_all(b"\n")?;
+        self.rows += 1;
+        Ok(())
+    }
+
     /// Rows written so far.
     pub fn rows(&self) -> u64 {
         self.rows
@@ -133,21 +143,7 @@ impl<W: Write> CsvSink<W> {
 
 impl<M: serde::Serialize, W: Write> crate::engine::sink::Sink<M> for CsvSink<W> {
     fn sample(&mut self, t: f64, j: u64, kind: crate::engine::trace::SampleKind, y: &[f64]) -> io::Result<()> {
-        let w = &mut self.w;
-        w.write_all(float(&mut self.floats, t).as_bytes())?;
-        w.write_all(b",")?;
-        w.write_all(self.ints.format(j).as_bytes())?;
-        w.write_all(b",")?;
-        w.write_all(kind.as_str().as_bytes())?;
-        w.write_all(b",")?;
-        w.write_all(self.label.as_bytes())?;
-        for &v in y {
-            w.write_all(b",")?;
-            w.write_all(float(&mut self.floats, v).as_bytes())?;
-        }
-        w.write_all(b"\n")?;
-        self.rows += 1;
-        Ok(())
+        self.row(t, j, kind, y.iter().copied())
     }
 
     fn mode(&mut self, _j: u64, mode: &M) -> io::Result<()> {

@@ -41,7 +41,8 @@ pub fn parse(arg: &str) -> Result<Override, String> {
     })
 }
 
-fn parse_path(path: &str) -> Result<Vec<Step>, String> {
+/// The steps of a path (a JSON pointer or a dotted path).
+pub fn parse_path(path: &str) -> Result<Vec<Step>, String> {
     if path.is_empty() {
         return Err("the path is empty".into());
     }

@@ -22,9 +22,6 @@ pub struct Report {
     pub trajectory: Trajectory,
     /// The state names, the CSV's columns.
     pub names: Vec<String>,
-    /// The mode at the start and after each jump, `(j after, mode)`, for
-    /// the CSV's `mode` column.
-    pub modes: Vec<(u64, Value)>,
     /// The CSV's state columns (`output.components`; default all).
     pub columns: Vec<usize>,
     /// A few lines for a person.
@@ -228,10 +225,6 @@ fn build_with(scenario: &Scenario, run: ModelRun, figures: bool) -> Report {
     } = report;
     let names = scenario.model.state_names();
     let initial = initial.map(|m| EventEntry::initial(scenario.t0, m));
-    // The mode before the first jump is that jump's `from`.
-    let mut modes: Vec<(u64, Value)> = Vec::with_capacity(trace.events.len() + 1);
-    modes.push((0, trace.events.first().map_or(&trace.mode_final, |e| &e.from).clone()));
-    modes.extend(trace.events.iter().map(|e| (e.j + 1, e.to.clone())));
     let mut human = human(scenario, &trace, &names);
     for line in model_human {
         let _ = writeln!(human, "{line}");
@@ -244,7 +237,7 @@ fn build_with(scenario: &Scenario, run: ModelRun, figures: bool) -> Report {
         Vec::new()
     } else if charts.is_empty() {
         let mut c = vec![("states".into(), states_chart(&trace, &names))];
-        if let Some(m) = modes_chart(scenario.t0, &trace, &modes) {
+        if let Some(m) = modes_chart(scenario.t0, &trace) {
             c.push(("modes".into(), m));
         }
         if !trace.events.is_empty() {
@@ -285,7 +278,6 @@ fn build_with(scenario: &Scenario, run: ModelRun, figures: bool) -> Report {
             .unwrap_or_else(|| (0..trace.trajectory.dim).collect()),
         trajectory: std::mem::take(&mut trace.trajectory),
         names,
-        modes,
         human,
         charts,
     }
@@ -303,13 +295,11 @@ pub fn mode_label(mode: &Value) -> String {
 impl Report {
     /// Writes `trajectory.csv` into `w` ([`crate::io::csv`]).
     pub fn write_csv(&self, w: &mut dyn io::Write) -> io::Result<()> {
-        let modes = &self.modes;
+        let events = &self.summary.events.events;
+        // The mode before the first jump is that jump's `from`.
+        let mode0 = events.first().map_or(&self.summary.final_point.mode, |e| &e.from);
         crate::io::csv::write_columns(w, &self.trajectory, &self.names, &self.columns, |j| {
-            let k = modes.partition_point(|(jm, _)| *jm <= j);
-            modes
-                .get(k.saturating_sub(1))
-                .map(|(_, m)| mode_label(m))
-                .unwrap_or_default()
+            mode_label(crate::engine::trace::mode_at(events, mode0, j))
         })
     }
 }
@@ -337,7 +327,7 @@ fn states_chart(trace: &Trace<Value>, names: &[String]) -> Chart {
 
 /// The mode as a step trace (modes numbered in order of first appearance,
 /// the numbering in the axis label), when the run visits more than one.
-fn modes_chart(t0: f64, trace: &Trace<Value>, modes: &[(u64, Value)]) -> Option<Chart> {
+fn modes_chart(t0: f64, trace: &Trace<Value>) -> Option<Chart> {
     let mut labels: Vec<String> = Vec::new();
     let mut index = |m: &Value| {
         let l = mode_label(m);
@@ -346,11 +336,12 @@ fn modes_chart(t0: f64, trace: &Trace<Value>, modes: &[(u64, Value)]) -> Option<
             labels.len() - 1
         }) as f64
     };
+    // The mode before the first jump is that jump's `from`.
     let mut times = vec![t0];
-    let mut values = vec![index(&modes.first()?.1)];
-    for (e, (_, m)) in trace.events.iter().zip(modes.iter().skip(1)) {
+    let mut values = vec![index(&trace.events.first()?.from)];
+    for e in &trace.events {
         times.push(e.t);
-        values.push(index(m));
+        values.push(index(&e.to));
     }
     if labels.len() < 2 {
         return None;

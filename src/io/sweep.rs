@@ -54,6 +54,8 @@ pub struct Plan {
     pub base: Value,
     /// The varied paths, in the file's order.
     pub paths: Vec<String>,
+    /// Each varied path's steps, parsed once.
+    steps: Vec<Vec<Step>>,
     /// For each run, the value of each varied path.
     pub runs: Vec<Vec<Value>>,
     /// `"keep": {"trajectory": true}`: each run's trajectory CSV is written
@@ -151,6 +153,7 @@ pub fn plan(path: &Path, doc: Value) -> Result<Plan, SweepError> {
     }
     let mut rng = SplitMix64(seed);
     let mut paths = Vec::new();
+    let mut steps = Vec::new();
     let mut columns: Vec<Vec<Value>> = Vec::new();
     for (k, entry) in vary.into_iter().enumerate() {
         let at = |f: &str| format!("vary[{k}].{f}");
@@ -161,7 +164,7 @@ pub fn plan(path: &Path, doc: Value) -> Result<Plan, SweepError> {
             Some(Value::String(p)) => p,
             _ => return Err(fail(&at("path"), "missing or not a string".into())),
         };
-        overrides::parse(&format!("{path}=0")).map_err(|m| fail(&at("path"), m))?;
+        let path_steps = overrides::parse_path(&path).map_err(|m| fail(&at("path"), format!("`{path}`: {m}")))?;
         let n_of = |v: &Value, f: &str| -> Result<usize, SweepError> {
             match v.as_u64() {
                 Some(n) if n >= 1 => Ok(n as usize),
@@ -202,6 +205,7 @@ pub fn plan(path: &Path, doc: Value) -> Result<Plan, SweepError> {
             return Err(fail(&at(extra), "unknown field".into()));
         }
         paths.push(path);
+        steps.push(path_steps);
         columns.push(values);
     }
     if columns.is_empty() {
@@ -233,6 +237,7 @@ pub fn plan(path: &Path, doc: Value) -> Result<Plan, SweepError> {
         base_file,
         base,
         paths,
+        steps,
         runs,
         trajectories: None,
         keep_trajectory,
@@ -383,12 +388,11 @@ impl Plan {
 
     /// The overrides of run `i`.
     pub fn overrides(&self, i: usize) -> Vec<Override> {
-        self.paths
-            .iter()
+        (self.paths.iter().zip(&self.steps))
             .zip(&self.runs[i])
-            .map(|(p, v)| Override {
+            .map(|((p, s), v)| Override {
                 path: p.clone(),
-                steps: parse_steps(p),
+                steps: s.clone(),
                 value: v.clone(),
             })
             .collect()
@@ -439,12 +443,6 @@ impl Plan {
         }
         rec
     }
-}
-
-fn parse_steps(path: &str) -> Vec<Step> {
-    overrides::parse(&format!("{path}=0"))
-        .map(|o| o.steps)
-        .unwrap_or_default()
 }
 
 fn first_error(e: &ScenarioError) -> String {
