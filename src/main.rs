@@ -1,7 +1,7 @@
 //! The `hybridsim` command.
 
 use clap::{Parser, Subcommand};
-use hybridsim::io::report::{run_scenario, write_dir};
+use hybridsim::io::report::{run_into_dir, run_scenario, RunDirError};
 use hybridsim::io::scenario;
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -232,9 +232,13 @@ fn run(path: &std::path::Path, set: &[String], validate: bool, out: Option<&std:
         };
         return print_out(&text).err().unwrap_or(ExitCode::SUCCESS);
     }
-    let report = match run_scenario(&scenario) {
+    let report = match out {
+        None => run_scenario(&scenario).map_err(RunDirError::from),
+        Some(dir) => run_into_dir(&scenario, dir),
+    };
+    let report = match report {
         Ok(r) => r,
-        Err(e) => {
+        Err(RunDirError::Setup(e)) => {
             say_err!("error: {}: {e}", path.display());
             if json {
                 let file = path.display().to_string();
@@ -244,13 +248,12 @@ fn run(path: &std::path::Path, set: &[String], validate: bool, out: Option<&std:
             }
             return ExitCode::from(2);
         }
-    };
-    if let Some(dir) = out {
-        if let Err(e) = write_dir(dir, &report) {
-            say_err!("error: cannot write the results into {}: {e}", dir.display());
+        Err(RunDirError::Output(e)) => {
+            let dir = out.map_or_else(String::new, |d| d.display().to_string());
+            say_err!("error: cannot write the results into {dir}: {e}");
             return ExitCode::from(1);
         }
-    }
+    };
     let printed = if json {
         // Streamed into a buffered stdout, never held as one string.
         print_with(|w| {

@@ -133,10 +133,11 @@ fn a_file_size_limit_mid_write_leaves_the_earlier_output_whole() {
 #[test]
 #[cfg(target_os = "linux")]
 fn sigint_at_any_moment_leaves_the_output_whole_or_absent_and_no_temporary() {
-    // A run whose output takes a while to write (2e6 trajectory samples),
-    // interrupted at different moments: while simulating (no temporary
-    // exists yet), while writing (the temporary is removed, exit 130), or
-    // after (the output is complete).
+    // A run whose output takes a while to write (2e6 trajectory samples,
+    // streamed to the temporary directory as the run goes), interrupted at
+    // different moments: while simulating and streaming, while writing the
+    // other files (either way the temporary is removed, exit 130), or after
+    // (the output is complete).
     let root = scratch("sigint");
     let doc = serde_json::json!({
         "model": "thermostat", "rate": 0.5, "ambient": 10.0, "heater": 30.0, "low": 18.0, "high": 22.0,

@@ -272,6 +272,12 @@ pub struct OutputOptions {
     /// Whether events record the states `y(t⁻)` and `y(t⁺)` (default
     /// `all`; `none` for large states, whose events then cost a few bytes).
     pub event_states: EventStates,
+    /// Keep the samples in the returned trace's trajectory (default true).
+    /// `false`: they go only to the sink of [`crate::simulate_with`] (with
+    /// `--out`, to `trajectory.csv` as the run goes), so that a run of any
+    /// length needs memory only for its events; figures drawn from samples
+    /// are then left out.
+    pub in_memory: bool,
     /// Keep every step's interpolant, so that the trace answers
     /// [`crate::Trace::at`] anywhere in the run (default false; costs
     /// `8·(5 or 8)·dim` bytes per step).
@@ -317,6 +323,7 @@ impl Default for OutputOptions {
             max_samples: None,
             t_eval: Vec::new(),
             event_states: EventStates::All,
+            in_memory: true,
             dense: false,
         }
     }

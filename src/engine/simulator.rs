@@ -53,7 +53,8 @@ pub enum SetupError {
 }
 
 /// Simulates `model` from mode `mode0` and state `y0` at `t0` until `t_end`,
-/// keeping every sample in the returned trace's trajectory.
+/// keeping every sample in the returned trace's trajectory (none with
+/// `output.in_memory: false`).
 ///
 /// Bad arguments are a [`SetupError`]; everything that happens during the
 /// run, failures included, is in the returned trace's [`Outcome`].
@@ -65,6 +66,17 @@ pub fn simulate<M: HybridModel>(
     t_end: f64,
     options: &SimOptions,
 ) -> Result<Trace<M::Mode>, SetupError> {
+    if !options.output.in_memory {
+        return simulate_with(
+            model,
+            mode0,
+            t0,
+            y0,
+            t_end,
+            options,
+            &mut crate::engine::sink::Discard::default(),
+        );
+    }
     let mut trajectory = Trajectory::new(model.dim());
     let mut trace = simulate_with(model, mode0, t0, y0, t_end, options, &mut trajectory)?;
     trace.trajectory = trajectory;

@@ -46,6 +46,22 @@ impl<M> Sink<M> for Trajectory {
     }
 }
 
+/// A sink lent to a wrapper ([`Tee`], [`Every`], …) stays the caller's.
+impl<M, S: Sink<M> + ?Sized> Sink<M> for &mut S {
+    fn sample(&mut self, t: f64, j: u64, kind: SampleKind, y: &[f64]) -> io::Result<()> {
+        (**self).sample(t, j, kind, y)
+    }
+    fn mode(&mut self, j: u64, mode: &M) -> io::Result<()> {
+        (**self).mode(j, mode)
+    }
+    fn finish(&mut self) -> io::Result<()> {
+        (**self).finish()
+    }
+    fn held(&self) -> u64 {
+        (**self).held()
+    }
+}
+
 /// The methods of a wrapping sink other than `sample`: passed to `inner`.
 macro_rules! forward_to_inner {
     () => {

@@ -156,3 +156,197 @@ impl<M: serde::Serialize, W: Write> crate::engine::sink::Sink<M> for CsvSink<W> 
         self.w.flush()
     }
 }
+
+/// Samples handed from the run to the CSV thread at a time (about 1 MB of
+/// state values, whatever the dimension).
+const BATCH_VALUES: usize = 1 << 17;
+/// Batches in flight: the run waits when the writer is this far behind, so
+/// memory stays bounded by `DEPTH + 2` batches.
+const DEPTH: usize = 4;
+
+/// A run of samples on their way to the CSV thread.
+#[derive(Default)]
+struct Batch {
+    t: Vec<f64>,
+    j: Vec<u64>,
+    kind: Vec<crate::engine::trace::SampleKind>,
+    /// The selected components of each sample, one after another.
+    values: Vec<f64>,
+    /// `(row in this batch, quoted label)`: the mode changes at that row.
+    labels: Vec<(usize, String)>,
+}
+
+impl Batch {
+    fn clear(&mut self) {
+        self.t.clear();
+        self.j.clear();
+        self.kind.clear();
+        self.values.clear();
+        self.labels.clear();
+    }
+}
+
+/// Writes the rows `rows` of `batch`, following its mode changes.
+fn write_rows<W: Write>(
+    sink: &mut CsvSink<W>,
+    batch: &Batch,
+    rows: std::ops::Range<usize>,
+    width: usize,
+) -> io::Result<()> {
+    let mut labels = batch.labels.iter().peekable();
+    for row in rows {
+        while let Some((_, label)) = labels.next_if(|(at, _)| *at <= row) {
+            sink.label.clone_from(label);
+        }
+        let values = &batch.values[row * width..(row + 1) * width];
+        sink.row(batch.t[row], batch.j[row], batch.kind[row], values.iter().copied())?;
+    }
+    Ok(())
+}
+
+/// A CSV stream whose formatting and writing run on a thread of their own:
+/// the run copies each sample into a batch and goes on, so on a machine
+/// with a second core the file costs the run little more than that copy
+/// (formatting the floats is slower than simulating a large model). Gives
+/// the same bytes as [`CsvSink`] and [`write_trajectory`].
+///
+/// A write error ends the thread; the next hand-over of a batch returns it,
+/// which stops the run with [`crate::SimError::Output`]. The thread flushes
+/// the writer at the end; call [`CsvThread::into_inner`] after the run to
+/// wait for it and learn whether every write succeeded.
+pub struct CsvThread<W: Write + Send + 'static> {
+    tx: Option<std::sync::mpsc::SyncSender<Batch>>,
+    spare: std::sync::mpsc::Receiver<Batch>,
+    batch: Batch,
+    columns: Vec<usize>,
+    worker: Option<std::thread::JoinHandle<io::Result<W>>>,
+    done: Option<io::Result<W>>,
+    stop: Option<Box<dyn Fn() -> bool + Send>>,
+}
+
+impl<W: Write + Send + 'static> CsvThread<W> {
+    /// Writes the header of the components `columns` (indices into the
+    /// state; `names` their names) and starts the writer thread.
+    pub fn new(w: W, names: &[String], columns: &[usize]) -> io::Result<Self> {
+        let mut sink = CsvSink::with_columns(w, names, columns)?;
+        let (tx, rx) = std::sync::mpsc::sync_channel::<Batch>(DEPTH);
+        let (back, spare) = std::sync::mpsc::channel::<Batch>();
+        let width = columns.len();
+        let worker = std::thread::Builder::new()
+            .name("hybridsim-csv".into())
+            .spawn(move || {
+                for mut batch in rx {
+                    write_rows(&mut sink, &batch, 0..batch.t.len(), width)?;
+                    batch.clear();
+                    // The run may have finished and dropped its end.
+                    let _ = back.send(batch);
+                }
+                let mut w = sink.into_inner();
+                w.flush()?;
+                Ok(w)
+            })?;
+        Ok(CsvThread {
+            tx: Some(tx),
+            spare,
+            batch: Batch::default(),
+            columns: columns.to_vec(),
+            worker: Some(worker),
+            done: None,
+            stop: None,
+        })
+    }
+
+    /// Makes the stream fail (and so the run stop) at the next batch after
+    /// `stop` returns true: the command line stops a run on SIGINT this way.
+    pub fn stop_when(mut self, stop: impl Fn() -> bool + Send + 'static) -> Self {
+        self.stop = Some(Box::new(stop));
+        self
+    }
+
+    /// Hands the current batch to the thread.
+    fn send(&mut self) -> io::Result<()> {
+        if let Some(stop) = &self.stop {
+            if stop() {
+                return Err(io::Error::new(io::ErrorKind::Interrupted, "interrupted"));
+            }
+        }
+        let next = self.spare.try_recv().unwrap_or_default();
+        let batch = std::mem::replace(&mut self.batch, next);
+        let sent = self.tx.as_ref().map(|tx| tx.send(batch).is_ok());
+        if sent == Some(true) {
+            Ok(())
+        } else {
+            // The thread ended early: a write failed.
+            Err(self
+                .join()
+                .err()
+                .unwrap_or_else(|| io::Error::other("the CSV writer stopped")))
+        }
+    }
+
+    /// Ends the thread and keeps its result.
+    fn join(&mut self) -> io::Result<()> {
+        self.tx = None;
+        if let Some(worker) = self.worker.take() {
+            self.done = Some(
+                worker
+                    .join()
+                    .unwrap_or_else(|_| Err(io::Error::other("the CSV writer panicked"))),
+            );
+        }
+        match &self.done {
+            Some(Err(e)) => Err(io::Error::new(e.kind(), e.to_string())),
+            _ => Ok(()),
+        }
+    }
+
+    /// The writer back, flushed, after [`crate::engine::sink::Sink::finish`]
+    /// (or the first write error).
+    pub fn into_inner(mut self) -> io::Result<W> {
+        self.join()?;
+        self.done
+            .take()
+            .unwrap_or_else(|| Err(io::Error::other("the CSV writer did not finish")))
+    }
+}
+
+impl<W: Write + Send + 'static> crate::engine::sink::Sink<serde_json::Value> for CsvThread<W> {
+    fn sample(&mut self, t: f64, j: u64, kind: crate::engine::trace::SampleKind, y: &[f64]) -> io::Result<()> {
+        let b = &mut self.batch;
+        b.t.push(t);
+        b.j.push(j);
+        b.kind.push(kind);
+        b.values
+            .extend(self.columns.iter().map(|&i| y.get(i).copied().unwrap_or(f64::NAN)));
+        if b.values.len() >= BATCH_VALUES || b.t.len() >= BATCH_VALUES {
+            self.send()?;
+        }
+        Ok(())
+    }
+
+    fn mode(&mut self, _j: u64, mode: &serde_json::Value) -> io::Result<()> {
+        let row = self.batch.t.len();
+        self.batch
+            .labels
+            .push((row, quoted(&crate::io::report::mode_label(mode))));
+        Ok(())
+    }
+
+    /// Hands over the last batch and lets the thread finish on its own
+    /// (its last writes and flush overlap what the caller does next);
+    /// [`CsvThread::into_inner`] waits for it and returns its error, if any.
+    fn finish(&mut self) -> io::Result<()> {
+        if !self.batch.t.is_empty() || !self.batch.labels.is_empty() {
+            self.send()?;
+        }
+        self.tx = None;
+        Ok(())
+    }
+}
+
+impl<W: Write + Send + 'static> Drop for CsvThread<W> {
+    fn drop(&mut self) {
+        // A run that ended without `finish` (an error) still ends the thread.
+        let _ = self.join();
+    }
+}

@@ -80,8 +80,14 @@ fn box_setup(s: &Scenario, want: &str) -> Result<BoxSetup, ScenarioError> {
 pub fn run(exact: Scenario, practical: Scenario) -> Result<Fig4, ScenarioError> {
     let one = |s: Scenario, want: &str, radius: Option<f64>| -> Result<(Run, f64), ScenarioError> {
         let setup = box_setup(&s, want)?;
-        let (run, trace) = run_box(&setup, s.t0, s.t_end, &s.options)
-            .map_err(|e| ScenarioError::new(&s.file, None, ScenarioErrorKind::Setup(Box::new(e))))?;
+        let (run, trace) = run_box(
+            &setup,
+            s.t0,
+            s.t_end,
+            &s.options,
+            &mut crate::engine::sink::Discard::default(),
+        )
+        .map_err(|e| ScenarioError::new(&s.file, None, ScenarioErrorKind::Setup(Box::new(e))))?;
         let report = build(&s, run);
         let r_star = match setup.model.params.law {
             Regulation::Practical { r_star } => r_star,

@@ -93,3 +93,55 @@ pub fn steps(times: &[f64], values: &[f64], t_end: f64) -> Vec<(f64, f64)> {
     }
     pts
 }
+
+/// Most points drawn of one line: about two per pixel column, more than a
+/// figure can show.
+pub const MAX_POINTS: usize = 4000;
+
+/// At most about `max` points of `points` that keep its envelope
+/// ([`thin_by`]); `points` itself when it has no more.
+pub fn thin(points: &[(f64, f64)], max: usize) -> std::borrow::Cow<'_, [(f64, f64)]> {
+    if points.len() <= max {
+        std::borrow::Cow::Borrowed(points)
+    } else {
+        std::borrow::Cow::Owned(thin_by(points.len(), max, |k| points[k]))
+    }
+}
+
+/// At most about `max` of the `n` points `point(0)`, …, `point(n − 1)` that
+/// keep their envelope: in each of `max / 2` runs of consecutive points,
+/// the lowest and the highest, in order, and the last point. The points
+/// are read one at a time, so a line of millions of samples is never held
+/// whole.
+pub fn thin_by(n: usize, max: usize, point: impl Fn(usize) -> (f64, f64)) -> Vec<(f64, f64)> {
+    if n <= max {
+        return (0..n).map(point).collect();
+    }
+    let run = n.div_ceil((max / 2).max(1));
+    let mut out = Vec::with_capacity(max + 2);
+    let mut start = 0;
+    while start < n {
+        let end = (start + run).min(n);
+        let (mut lo, mut hi) = ((start, point(start)), (start, point(start)));
+        for k in start + 1..end {
+            let p = point(k);
+            if p.1.total_cmp(&lo.1 .1).is_lt() {
+                lo = (k, p);
+            }
+            if p.1.total_cmp(&hi.1 .1).is_gt() {
+                hi = (k, p);
+            }
+        }
+        match lo.0.cmp(&hi.0) {
+            std::cmp::Ordering::Less => out.extend([lo.1, hi.1]),
+            std::cmp::Ordering::Greater => out.extend([hi.1, lo.1]),
+            std::cmp::Ordering::Equal => out.push(lo.1),
+        }
+        start = end;
+    }
+    let last = point(n - 1);
+    if out.last() != Some(&last) {
+        out.push(last);
+    }
+    out
+}

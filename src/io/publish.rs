@@ -24,75 +24,191 @@ const MARKERS: [&str; 2] = ["summary.json", "fig4.json"];
 
 /// Publishes `files` as the directory `dir`, all or none.
 pub fn publish(dir: &Path, files: &Files<'_>) -> io::Result<()> {
-    let name = dir
-        .file_name()
-        .and_then(|n| n.to_str())
-        .ok_or_else(|| io::Error::new(io::ErrorKind::InvalidInput, "the output path has no directory name"))?
-        .to_string();
-    let parent = match dir.parent() {
-        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
-        _ => PathBuf::from("."),
-    };
-    if dir.exists() {
-        if !dir.is_dir() {
-            return Err(io::Error::new(
-                io::ErrorKind::AlreadyExists,
-                format!("{} exists and is not a directory", dir.display()),
-            ));
-        }
-        let ours = MARKERS.iter().any(|m| dir.join(m).is_file());
-        let empty = fs::read_dir(dir)?.next().is_none();
-        if !(ours || empty) {
-            return Err(io::Error::new(
-                io::ErrorKind::AlreadyExists,
-                format!(
-                    "{} exists and holds no earlier output of hybridsim (no summary.json): it is left alone; choose a new directory",
-                    dir.display()
-                ),
-            ));
-        }
-    }
-    fs::create_dir_all(&parent)?;
-    remove_stale(&parent, &name);
-    let pid = std::process::id();
-    let tmp = tempfile::Builder::new()
-        .prefix(&format!(".{name}.hybridsim-tmp-{pid}-"))
-        .tempdir_in(&parent)?;
-    let guard = SignalGuard::install(tmp.path());
+    let staging = Staging::new(dir)?;
     for (rel, bytes) in files {
-        let path = tmp.path().join(rel);
+        staging.write(rel, bytes)?;
+    }
+    staging.commit()
+}
+
+/// An output directory being written: files go into a temporary directory
+/// beside `dir`, which [`Staging::commit`] renames into place. Dropped
+/// without a commit, the temporary directory is removed.
+pub struct Staging {
+    dir: PathBuf,
+    parent: PathBuf,
+    name: String,
+    // Dropped before `guard`, so that a signal's exit comes after the
+    // temporary directory is gone.
+    tmp: tempfile::TempDir,
+    guard: SignalGuard,
+}
+
+impl Staging {
+    /// Checks that `dir` may be replaced (absent, empty or an earlier output
+    /// of hybridsim) and creates the temporary directory.
+    pub fn new(dir: &Path) -> io::Result<Self> {
+        let name = dir
+            .file_name()
+            .and_then(|n| n.to_str())
+            .ok_or_else(|| io::Error::new(io::ErrorKind::InvalidInput, "the output path has no directory name"))?
+            .to_string();
+        let parent = match dir.parent() {
+            Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
+            _ => PathBuf::from("."),
+        };
+        if dir.exists() {
+            if !dir.is_dir() {
+                return Err(io::Error::new(
+                    io::ErrorKind::AlreadyExists,
+                    format!("{} exists and is not a directory", dir.display()),
+                ));
+            }
+            let ours = MARKERS.iter().any(|m| dir.join(m).is_file());
+            let empty = fs::read_dir(dir)?.next().is_none();
+            if !(ours || empty) {
+                return Err(io::Error::new(
+                    io::ErrorKind::AlreadyExists,
+                    format!(
+                        "{} exists and holds no earlier output of hybridsim (no summary.json): it is left alone; choose a new directory",
+                        dir.display()
+                    ),
+                ));
+            }
+        }
+        fs::create_dir_all(&parent)?;
+        remove_stale(&parent, &name);
+        let pid = std::process::id();
+        let tmp = tempfile::Builder::new()
+            .prefix(&format!(".{name}.hybridsim-tmp-{pid}-"))
+            .tempdir_in(&parent)?;
+        let guard = SignalGuard::install(tmp.path());
+        Ok(Staging {
+            dir: dir.to_path_buf(),
+            parent,
+            name,
+            tmp,
+            guard,
+        })
+    }
+
+    /// Creates the file `rel` (a new file; parents made as needed) for a
+    /// writer of its own. Sync it ([`File::sync_all`]) before the commit.
+    pub fn create(&self, rel: &str) -> io::Result<File> {
+        let path = self.tmp.path().join(rel);
         if let Some(sub) = path.parent() {
             fs::create_dir_all(sub)?;
         }
-        let f = File::options().write(true).create_new(true).open(&path)?;
+        File::options().write(true).create_new(true).open(&path)
+    }
+
+    /// Writes and syncs the file `rel`.
+    pub fn write(&self, rel: &str, bytes: &crate::io::report::Content<'_>) -> io::Result<()> {
+        let f = self.create(rel)?;
         let mut w = io::BufWriter::with_capacity(1 << 20, f);
         bytes.write_to(&mut w)?;
         let f = w.into_inner().map_err(io::IntoInnerError::into_error)?;
         f.sync_all()?;
-        guard.check();
+        self.check();
+        Ok(())
     }
-    sync_dir(tmp.path());
-    if dir.exists() {
-        let old = tempfile::Builder::new()
-            .prefix(&format!(".{name}.hybridsim-old-{pid}-"))
-            .tempdir_in(&parent)?
-            .keep();
-        // `old` is an empty placeholder: the previous output takes its name.
-        fs::remove_dir(&old)?;
-        fs::rename(dir, &old)?;
-        if let Err(e) = fs::rename(tmp.path(), dir) {
-            let _ = fs::rename(&old, dir);
-            return Err(e);
+
+    /// Whether SIGINT or SIGTERM came since the staging began.
+    pub fn interrupted() -> bool {
+        INTERRUPTED.load(Ordering::SeqCst)
+    }
+
+    /// Ends the process (exit 130, the temporary directory removed) if a
+    /// signal came.
+    pub fn check(&self) {
+        self.guard.check();
+    }
+
+    /// Puts the directory in place of `dir` (an earlier output there is
+    /// replaced; if anything fails it is put back).
+    pub fn commit(self) -> io::Result<()> {
+        let Staging {
+            dir,
+            parent,
+            name,
+            tmp,
+            guard,
+        } = self;
+        sync_dir(tmp.path());
+        let pid = std::process::id();
+        if dir.exists() {
+            let old = tempfile::Builder::new()
+                .prefix(&format!(".{name}.hybridsim-old-{pid}-"))
+                .tempdir_in(&parent)?
+                .keep();
+            // `old` is an empty placeholder: the previous output takes its name.
+            fs::remove_dir(&old)?;
+            fs::rename(&dir, &old)?;
+            if let Err(e) = fs::rename(tmp.path(), &dir) {
+                let _ = fs::rename(&old, &dir);
+                return Err(e);
+            }
+            let _ = tmp.keep();
+            let _ = fs::remove_dir_all(&old);
+        } else {
+            fs::rename(tmp.path(), &dir)?;
+            let _ = tmp.keep();
         }
-        let _ = tmp.keep();
-        let _ = fs::remove_dir_all(&old);
-    } else {
-        fs::rename(tmp.path(), dir)?;
-        let _ = tmp.keep();
+        sync_dir(&parent);
+        drop(guard);
+        Ok(())
     }
-    sync_dir(&parent);
-    drop(guard);
-    Ok(())
+}
+
+/// A file whose `flush` also makes it durable (`fsync`), for a writer that
+/// ends in a thread of its own. On Linux it asks the kernel to start
+/// writing back every 16 MB as it goes (`sync_file_range`), so that the
+/// final sync of a large file waits for little.
+pub struct DurableFile {
+    file: File,
+    written: u64,
+    started: u64,
+}
+
+impl DurableFile {
+    /// Bytes between two write-back requests.
+    const WRITEBACK: u64 = 16 << 20;
+
+    /// Wraps `file`.
+    pub fn new(file: File) -> Self {
+        DurableFile {
+            file,
+            written: 0,
+            started: 0,
+        }
+    }
+}
+
+impl Write for DurableFile {
+    fn write(&mut self, buf: &[u8]) -> io::Result<usize> {
+        let n = self.file.write(buf)?;
+        self.written += n as u64;
+        #[cfg(target_os = "linux")]
+        if self.written - self.started >= Self::WRITEBACK {
+            use std::os::fd::AsRawFd;
+            // SAFETY: a valid descriptor and range; the call only schedules
+            // write-back, and its failure only loses that hint.
+            unsafe {
+                libc::sync_file_range(
+                    self.file.as_raw_fd(),
+                    self.started as libc::off64_t,
+                    (self.written - self.started) as libc::off64_t,
+                    libc::SYNC_FILE_RANGE_WRITE,
+                );
+            }
+            self.started = self.written;
+        }
+        Ok(n)
+    }
+
+    fn flush(&mut self) -> io::Result<()> {
+        self.file.sync_all()
+    }
 }
 
 /// Removes temporaries `.{name}.hybridsim-{tmp,old}-PID-…` in `parent` left by

@@ -205,7 +205,7 @@ impl Chart {
                     let points = if self.scatter {
                         std::borrow::Cow::Borrowed(&s.points[..])
                     } else {
-                        thin(&s.points, MAX_POINTS)
+                        crate::io::figures::thin(&s.points, crate::io::figures::MAX_POINTS)
                     };
                     // A colour an earlier series already has is drawn
                     // dashed, so that more series than colours stay apart.
@@ -268,38 +268,6 @@ impl Chart {
 
 /// Most marker lines drawn in one chart.
 const MAX_MARKERS: usize = 500;
-
-/// Most points drawn of one series: about two per pixel column, more than
-/// a figure can show.
-const MAX_POINTS: usize = 4000;
-
-/// At most about `max` points of `points` that keep its envelope: in each
-/// of `max / 2` runs of consecutive points, the lowest and the highest, in
-/// order.
-fn thin(points: &[(f64, f64)], max: usize) -> std::borrow::Cow<'_, [(f64, f64)]> {
-    if points.len() <= max {
-        return std::borrow::Cow::Borrowed(points);
-    }
-    let run = points.len().div_ceil(max / 2);
-    let mut out = Vec::with_capacity(max + 2);
-    for chunk in points.chunks(run) {
-        let lo = chunk.iter().enumerate().min_by(|a, b| a.1 .1.total_cmp(&b.1 .1));
-        let hi = chunk.iter().enumerate().max_by(|a, b| a.1 .1.total_cmp(&b.1 .1));
-        if let (Some((i, &a)), Some((k, &b))) = (lo, hi) {
-            match i.cmp(&k) {
-                std::cmp::Ordering::Less => out.extend([a, b]),
-                std::cmp::Ordering::Greater => out.extend([b, a]),
-                std::cmp::Ordering::Equal => out.push(a),
-            }
-        }
-    }
-    if let (Some(&last), Some(&kept)) = (points.last(), out.last()) {
-        if last != kept {
-            out.push(last);
-        }
-    }
-    std::borrow::Cow::Owned(out)
-}
 
 /// Encodes an RGB buffer as PNG.
 fn encode_png(rgb: &[u8], size: (u32, u32)) -> Result<Vec<u8>, String> {

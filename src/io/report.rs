@@ -4,7 +4,7 @@
 
 use crate::engine::simulator::SetupError;
 use crate::engine::trace::{EventKind, EventRecord, Outcome, Stats, Trace, Trajectory};
-use crate::io::figures::{Chart, Series, PALETTE};
+use crate::io::figures::{steps, thin, thin_by, Chart, Series, MAX_POINTS, PALETTE};
 use crate::io::scenario::Scenario;
 use crate::models::registry::{ModelReport, ModelRun};
 use serde::Serialize;
@@ -236,7 +236,12 @@ fn build_with(scenario: &Scenario, run: ModelRun, figures: bool) -> Report {
     let mut charts = if !figures {
         Vec::new()
     } else if charts.is_empty() {
-        let mut c = vec![("states".into(), states_chart(&trace, &names))];
+        // A run that kept no samples (`output.in_memory: false`) has only
+        // the figures of its events.
+        let mut c = Vec::new();
+        if !trace.trajectory.is_empty() {
+            c.push(("states".into(), states_chart(&trace, &names)));
+        }
         if let Some(m) = modes_chart(scenario.t0, &trace) {
             c.push(("modes".into(), m));
         }
@@ -314,7 +319,9 @@ fn states_chart(trace: &Trace<Value>, names: &[String]) -> Chart {
         series: (0..tr.dim)
             .map(|i| Series {
                 name: names.get(i).cloned().unwrap_or_else(|| format!("y{i}")),
-                points: (0..tr.len()).map(|k| (tr.t[k], tr.y_at(k)[i])).collect(),
+                // Thinned as built: the figure shows no more, and a long
+                // run's samples are not copied whole.
+                points: thin_by(tr.len(), MAX_POINTS, |k| (tr.t[k], tr.y_at(k)[i])),
                 color: PALETTE[i % PALETTE.len()],
                 width: 2,
             })
@@ -361,7 +368,7 @@ fn modes_chart(t0: f64, trace: &Trace<Value>) -> Option<Chart> {
         y_label: format!("mode ({})", key.join(", ")),
         series: vec![Series {
             name: "mode".into(),
-            points: crate::io::figures::steps(&times, &values, trace.t_final),
+            points: thin(&steps(&times, &values, trace.t_final), MAX_POINTS).into_owned(),
             color: PALETTE[0],
             width: 2,
         }],
@@ -380,7 +387,7 @@ fn hybrid_time_chart(t0: f64, trace: &Trace<Value>) -> Chart {
         y_label: "j".into(),
         series: vec![Series {
             name: "j(t)".into(),
-            points: crate::io::figures::steps(&times, &js, trace.t_final),
+            points: thin(&steps(&times, &js, trace.t_final), MAX_POINTS).into_owned(),
             color: PALETTE[5],
             width: 2,
         }],
@@ -452,6 +459,19 @@ fn human(scenario: &Scenario, trace: &Trace<Value>, names: &[String]) -> String 
 /// `trajectory.csv` and the figures (`<stem>.svg`, `<stem>.png`, with the
 /// `figures` feature).
 pub fn files(report: &Report) -> io::Result<Vec<(String, Content<'_>)>> {
+    let mut files = files_but_trajectory(report)?;
+    files.insert(
+        2,
+        (
+            "trajectory.csv".to_string(),
+            Content::Stream(Box::new(|w: &mut dyn io::Write| report.write_csv(w))),
+        ),
+    );
+    Ok(files)
+}
+
+/// As [`files`], without `trajectory.csv`.
+fn files_but_trajectory(report: &Report) -> io::Result<Vec<(String, Content<'_>)>> {
     fn json<'a>(value: &'a dyn erased::Json) -> Content<'a> {
         Content::Stream(Box::new(move |w: &mut dyn io::Write| {
             value.write_pretty(w)?;
@@ -462,10 +482,6 @@ pub fn files(report: &Report) -> io::Result<Vec<(String, Content<'_>)>> {
     let mut files = vec![
         ("summary.json".to_string(), json(&report.summary)),
         ("events.json".to_string(), json(&report.summary.events)),
-        (
-            "trajectory.csv".to_string(),
-            Content::Stream(Box::new(|w: &mut dyn io::Write| report.write_csv(w))),
-        ),
     ];
     #[cfg(feature = "figures")]
     for (stem, chart) in &report.charts {
@@ -519,4 +535,47 @@ mod erased {
 #[cfg(feature = "cli")]
 pub fn write_dir(dir: &std::path::Path, report: &Report) -> io::Result<()> {
     crate::io::publish::publish(dir, &files(report)?)
+}
+
+/// Why [`run_into_dir`] failed.
+#[cfg(feature = "cli")]
+#[derive(Debug, thiserror::Error)]
+pub enum RunDirError {
+    /// The run could not start (bad input).
+    #[error(transparent)]
+    Setup(#[from] SetupError),
+    /// The output directory could not be written.
+    #[error(transparent)]
+    Output(#[from] io::Error),
+}
+
+/// Runs `scenario` and writes its output directory `dir`, all or none
+/// ([`crate::io::publish::Staging`]): `trajectory.csv` is written by a
+/// thread of its own while the run goes ([`crate::io::csv::CsvThread`]),
+/// the other files after it.
+#[cfg(feature = "cli")]
+pub fn run_into_dir(scenario: &Scenario, dir: &std::path::Path) -> Result<Report, RunDirError> {
+    use crate::io::publish::Staging;
+    let staging = Staging::new(dir)?;
+    let file = staging.create("trajectory.csv")?;
+    let names = scenario.model.state_names();
+    let columns = scenario
+        .components
+        .clone()
+        .unwrap_or_else(|| (0..scenario.model.dim()).collect());
+    let w = io::BufWriter::with_capacity(1 << 20, crate::io::publish::DurableFile::new(file));
+    let mut csv = crate::io::csv::CsvThread::new(w, &names, &columns)?.stop_when(Staging::interrupted);
+    let run = scenario
+        .model
+        .run_streaming(scenario.t0, scenario.t_end, &scenario.options, &mut csv)?;
+    staging.check();
+    let report = build(scenario, run);
+    for (rel, content) in files_but_trajectory(&report)? {
+        staging.write(&rel, &content)?;
+    }
+    // The CSV thread has flushed and synced its file meanwhile. A failed
+    // write stopped the run: an output error, not the run's.
+    csv.into_inner()?;
+    staging.commit()?;
+    Ok(report)
 }

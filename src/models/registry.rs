@@ -12,8 +12,9 @@
 
 use crate::engine::model::HybridModel;
 use crate::engine::options::SimOptions;
-use crate::engine::simulator::{simulate, SetupError};
-use crate::engine::trace::Trace;
+use crate::engine::simulator::{simulate_with, SetupError};
+use crate::engine::sink::{Sink, Tee};
+use crate::engine::trace::{Trace, Trajectory};
 use crate::io::figures::Chart;
 use serde::Serialize;
 use serde_json::{Map, Value};
@@ -182,6 +183,34 @@ pub trait LoadedModel: Any + fmt::Debug + Send + Sync {
     /// Simulates from `t0` to `t_end`.
     fn run(&self, t0: f64, t_end: f64, options: &SimOptions) -> Result<ModelRun, SetupError>;
 
+    /// As [`LoadedModel::run`], handing every sample to `stream` as well,
+    /// with the modes as JSON (the command line streams `trajectory.csv`
+    /// this way while the run goes). Built-in models stream during the run
+    /// ([`simulate_streaming`]); by default the run's trajectory is replayed
+    /// into `stream` after it, which gives the same samples later.
+    fn run_streaming(
+        &self,
+        t0: f64,
+        t_end: f64,
+        options: &SimOptions,
+        stream: &mut dyn Sink<Value>,
+    ) -> Result<ModelRun, SetupError> {
+        let mut run = self.run(t0, t_end, options)?;
+        if let Err(e) = replay(&run.trace, stream) {
+            let t = run.trace.t_final;
+            let error = crate::engine::trace::SimError::Output {
+                t,
+                message: e.to_string(),
+            };
+            run.trace.outcome = crate::engine::trace::Outcome::Error {
+                t,
+                message: error.to_string(),
+                error,
+            };
+        }
+        Ok(run)
+    }
+
     /// As [`LoadedModel::run`], without the figures (for sweeps, which
     /// draw none per run). By default the same as `run`.
     fn run_without_figures(&self, t0: f64, t_end: f64, options: &SimOptions) -> Result<ModelRun, SetupError> {
@@ -237,8 +266,8 @@ pub fn names() -> Vec<&'static str> {
 }
 
 /// Simulates `model` and serializes the modes of its trace, for the report.
-/// Models whose report needs the typed trace call [`simulate`] themselves
-/// and [`erase_modes`] after.
+/// Models whose report needs the typed trace call [`crate::simulate`] (or
+/// [`simulate_streaming`]) themselves and [`erase_modes`] after.
 pub fn run_erased<M: HybridModel>(
     model: &M,
     mode0: M::Mode,
@@ -247,7 +276,87 @@ pub fn run_erased<M: HybridModel>(
     t_end: f64,
     options: &SimOptions,
 ) -> Result<Trace<Value>, SetupError> {
-    Ok(erase_modes(simulate(model, mode0, t0, y0, t_end, options)?))
+    run_erased_streaming(
+        model,
+        mode0,
+        t0,
+        y0,
+        t_end,
+        options,
+        &mut crate::engine::sink::Discard::default(),
+    )
+}
+
+/// As [`run_erased`], with every sample also handed to `stream` as the run
+/// goes: what [`LoadedModel::run_streaming`] of a model calls.
+pub fn run_erased_streaming<M: HybridModel>(
+    model: &M,
+    mode0: M::Mode,
+    t0: f64,
+    y0: &[f64],
+    t_end: f64,
+    options: &SimOptions,
+    stream: &mut dyn Sink<Value>,
+) -> Result<Trace<Value>, SetupError> {
+    Ok(erase_modes(simulate_streaming(
+        model, mode0, t0, y0, t_end, options, stream,
+    )?))
+}
+
+/// As [`crate::simulate`] (every sample kept in the trace, unless
+/// `output.in_memory` is false), with every
+/// sample also handed to `stream` as the run goes, its modes serialized to
+/// JSON when they change.
+pub fn simulate_streaming<M: HybridModel>(
+    model: &M,
+    mode0: M::Mode,
+    t0: f64,
+    y0: &[f64],
+    t_end: f64,
+    options: &SimOptions,
+    stream: &mut dyn Sink<Value>,
+) -> Result<Trace<M::Mode>, SetupError> {
+    if !options.output.in_memory {
+        return simulate_with(model, mode0, t0, y0, t_end, options, &mut ModesAsJson(stream));
+    }
+    let mut trajectory = Trajectory::new(model.dim());
+    let mut both = Tee(&mut trajectory, ModesAsJson(stream));
+    let mut trace = simulate_with(model, mode0, t0, y0, t_end, options, &mut both)?;
+    trace.trajectory = trajectory;
+    Ok(trace)
+}
+
+/// A `Sink<Value>` seen as a `Sink<M>`: each mode is serialized once, when
+/// it comes into force.
+struct ModesAsJson<'a>(&'a mut dyn Sink<Value>);
+
+impl<M: Serialize> Sink<M> for ModesAsJson<'_> {
+    fn sample(&mut self, t: f64, j: u64, kind: crate::engine::trace::SampleKind, y: &[f64]) -> std::io::Result<()> {
+        self.0.sample(t, j, kind, y)
+    }
+    fn mode(&mut self, j: u64, mode: &M) -> std::io::Result<()> {
+        self.0.mode(j, &serde_json::to_value(mode).unwrap_or(Value::Null))
+    }
+    fn finish(&mut self) -> std::io::Result<()> {
+        self.0.finish()
+    }
+    // Holds nothing of its own: `output.max_samples` counts the kept trajectory.
+}
+
+/// Hands a finished trace's samples and modes to `sink`, as a run would.
+pub fn replay(trace: &Trace<Value>, sink: &mut dyn Sink<Value>) -> std::io::Result<()> {
+    let tr = &trace.trajectory;
+    let mode0 = trace.events.first().map_or(&trace.mode_final, |e| &e.from);
+    let mut j_mode = None;
+    for k in 0..tr.len() {
+        let j = tr.j[k];
+        if j_mode != Some(j) {
+            j_mode = Some(j);
+            sink.mode(j, crate::engine::trace::mode_at(&trace.events, mode0, j))?;
+        }
+        sink.sample(tr.t[k], j, tr.kind[k], tr.y_at(k))?;
+    }
+    sink.finish()
 }
 
 /// The trace with every mode serialized to JSON.

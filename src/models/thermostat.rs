@@ -4,6 +4,7 @@
 use crate::engine::model::{Cause, Guard, HybridModel};
 use crate::engine::options::SimOptions;
 use crate::engine::simulator::SetupError;
+use crate::engine::sink::{Discard, Sink};
 use crate::models::registry::{self, FieldError, FieldErrors, LoadContext, LoadedModel, ModelRun};
 use serde::{Deserialize, Serialize};
 use serde_json::Value;
@@ -180,8 +181,18 @@ impl LoadedModel for ThermostatSetup {
     }
 
     fn run(&self, t0: f64, t_end: f64, options: &SimOptions) -> Result<ModelRun, SetupError> {
+        self.run_streaming(t0, t_end, options, &mut Discard::default())
+    }
+
+    fn run_streaming(
+        &self,
+        t0: f64,
+        t_end: f64,
+        options: &SimOptions,
+        stream: &mut dyn Sink<Value>,
+    ) -> Result<ModelRun, SetupError> {
         Ok(ModelRun {
-            trace: registry::run_erased(&self.model, self.mode0, t0, &self.x0, t_end, options)?,
+            trace: registry::run_erased_streaming(&self.model, self.mode0, t0, &self.x0, t_end, options, stream)?,
             report: Default::default(),
         })
     }

@@ -5,6 +5,7 @@ use super::spec::AutomatonFields;
 use super::Automaton;
 use crate::engine::options::SimOptions;
 use crate::engine::simulator::SetupError;
+use crate::engine::sink::{Discard, Sink};
 use crate::models::registry::{self, FieldErrors, LoadContext, LoadedModel, ModelRun, ScenarioModel};
 use serde_json::Value;
 
@@ -32,8 +33,18 @@ impl LoadedModel for Automaton {
     }
 
     fn run(&self, t0: f64, t_end: f64, options: &SimOptions) -> Result<ModelRun, SetupError> {
+        self.run_streaming(t0, t_end, options, &mut Discard::default())
+    }
+
+    fn run_streaming(
+        &self,
+        t0: f64,
+        t_end: f64,
+        options: &SimOptions,
+        stream: &mut dyn Sink<Value>,
+    ) -> Result<ModelRun, SetupError> {
         Ok(ModelRun {
-            trace: registry::run_erased(self, self.mode0(t0), t0, &self.init, t_end, options)?,
+            trace: registry::run_erased_streaming(self, self.mode0(t0), t0, &self.init, t_end, options, stream)?,
             report: Default::default(),
         })
     }

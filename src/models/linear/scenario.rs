@@ -4,7 +4,8 @@
 
 use super::{LinearFields, LinearMode, LinearSupervisor};
 use crate::engine::options::SimOptions;
-use crate::engine::simulator::{simulate, SetupError};
+use crate::engine::simulator::SetupError;
+use crate::engine::sink::{Discard, Sink};
 use crate::models::registry::{self, FieldErrors, LoadContext, LoadedModel, ModelReport, ModelRun, ScenarioModel};
 use serde::Serialize;
 use serde_json::Value;
@@ -64,7 +65,18 @@ impl LoadedModel for LinearSetup {
     }
 
     fn run(&self, t0: f64, t_end: f64, options: &SimOptions) -> Result<ModelRun, SetupError> {
-        let trace = simulate(&self.model, self.mode0.clone(), t0, &self.y0, t_end, options)?;
+        self.run_streaming(t0, t_end, options, &mut Discard::default())
+    }
+
+    fn run_streaming(
+        &self,
+        t0: f64,
+        t_end: f64,
+        options: &SimOptions,
+        stream: &mut dyn Sink<Value>,
+    ) -> Result<ModelRun, SetupError> {
+        let trace =
+            registry::simulate_streaming(&self.model, self.mode0.clone(), t0, &self.y0, t_end, options, stream)?;
         let x = &trace.y_final[..self.model.n()];
         let report = ModelReport {
             fields: registry::to_fields(&Switches {

@@ -38,7 +38,9 @@ pub fn charts(
     t0: f64,
 ) -> Vec<(String, Chart)> {
     let mut out = common(mode0, trace, t0, &law_name(model.params.law), model.params.p_true);
-    out.push(("performance".into(), performance(model, mode0, trace)));
+    if !trace.trajectory.is_empty() {
+        out.push(("performance".into(), performance(model, mode0, trace)));
+    }
     out
 }
 
@@ -47,7 +49,9 @@ pub fn charts(
 pub fn box_charts(model: &BoxSupervisor, mode0: &BoxMode, trace: &Trace<BoxMode>, t0: f64) -> Vec<(String, Chart)> {
     let mut out = common(mode0, trace, t0, &law_name(model.params.law), model.params.p_true);
     out.push(("sigma_path".into(), sigma_path(model, mode0, trace)));
-    out.push(("performance".into(), box_performance(model, mode0, trace)));
+    if !trace.trajectory.is_empty() {
+        out.push(("performance".into(), box_performance(model, mode0, trace)));
+    }
     out
 }
 
@@ -169,6 +173,11 @@ pub fn common<M: SupervisorState>(
         ..Chart::default()
     };
 
+    // A run that kept no samples (`output.in_memory: false`) has only the
+    // figures drawn from its events.
+    if tr.is_empty() {
+        return vec![("sigma".into(), sigma), ("flag".into(), flag)];
+    }
     let (series, arrows) = path_series(trace, "path", PALETTE[0]);
     let n = tr.len();
     let path = Chart {

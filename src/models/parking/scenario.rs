@@ -9,7 +9,8 @@ use super::figures::{box_charts, charts, switch_times};
 use super::shared::BoxMode;
 use super::SupervisorState;
 use crate::engine::options::SimOptions;
-use crate::engine::simulator::{simulate, SetupError};
+use crate::engine::simulator::SetupError;
+use crate::engine::sink::{Discard, Sink};
 use crate::engine::trace::Trace;
 use crate::models::registry::{self, FieldErrors, LoadContext, LoadedModel, ModelReport, ModelRun, ScenarioModel};
 use serde::Serialize;
@@ -78,11 +79,21 @@ impl LoadedModel for ParkingSetup {
     }
 
     fn run(&self, t0: f64, t_end: f64, options: &SimOptions) -> Result<ModelRun, SetupError> {
-        self.run_grid(t0, t_end, options, true)
+        self.run_grid(t0, t_end, options, true, &mut Discard::default())
     }
 
     fn run_without_figures(&self, t0: f64, t_end: f64, options: &SimOptions) -> Result<ModelRun, SetupError> {
-        self.run_grid(t0, t_end, options, false)
+        self.run_grid(t0, t_end, options, false, &mut Discard::default())
+    }
+
+    fn run_streaming(
+        &self,
+        t0: f64,
+        t_end: f64,
+        options: &SimOptions,
+        stream: &mut dyn Sink<Value>,
+    ) -> Result<ModelRun, SetupError> {
+        self.run_grid(t0, t_end, options, true, stream)
     }
 }
 
@@ -96,11 +107,29 @@ impl LoadedModel for BoxSetup {
     }
 
     fn run(&self, t0: f64, t_end: f64, options: &SimOptions) -> Result<ModelRun, SetupError> {
-        Ok(run_box(self, t0, t_end, options)?.0)
+        Ok(run_box(self, t0, t_end, options, &mut Discard::default())?.0)
+    }
+
+    fn run_streaming(
+        &self,
+        t0: f64,
+        t_end: f64,
+        options: &SimOptions,
+        stream: &mut dyn Sink<Value>,
+    ) -> Result<ModelRun, SetupError> {
+        Ok(run_box(self, t0, t_end, options, stream)?.0)
     }
 
     fn run_without_figures(&self, t0: f64, t_end: f64, options: &SimOptions) -> Result<ModelRun, SetupError> {
-        let trace = simulate(&self.model, self.mode0.clone(), t0, &self.y0, t_end, options)?;
+        let trace = registry::simulate_streaming(
+            &self.model,
+            self.mode0.clone(),
+            t0,
+            &self.y0,
+            t_end,
+            options,
+            &mut Discard::default(),
+        )?;
         let report = supervisor_report(
             &self.mode0,
             &trace,
@@ -117,8 +146,16 @@ impl LoadedModel for BoxSetup {
 
 impl ParkingSetup {
     /// Runs the grid supervisor; its figures only when `figures`.
-    fn run_grid(&self, t0: f64, t_end: f64, options: &SimOptions, figures: bool) -> Result<ModelRun, SetupError> {
-        let trace = simulate(&self.model, self.mode0.clone(), t0, &self.y0, t_end, options)?;
+    fn run_grid(
+        &self,
+        t0: f64,
+        t_end: f64,
+        options: &SimOptions,
+        figures: bool,
+        stream: &mut dyn Sink<Value>,
+    ) -> Result<ModelRun, SetupError> {
+        let trace =
+            registry::simulate_streaming(&self.model, self.mode0.clone(), t0, &self.y0, t_end, options, stream)?;
         let mut report = supervisor_report(
             &self.mode0,
             &trace,
@@ -136,14 +173,16 @@ impl ParkingSetup {
     }
 }
 
-/// Runs a box setup; returns the run for the report and the typed trace.
+/// Runs a box setup, with every sample also handed to `stream`; returns the
+/// run for the report and the typed trace.
 pub fn run_box(
     setup: &BoxSetup,
     t0: f64,
     t_end: f64,
     options: &SimOptions,
+    stream: &mut dyn Sink<Value>,
 ) -> Result<(ModelRun, Trace<BoxMode>), SetupError> {
-    let trace = simulate(&setup.model, setup.mode0.clone(), t0, &setup.y0, t_end, options)?;
+    let trace = registry::simulate_streaming(&setup.model, setup.mode0.clone(), t0, &setup.y0, t_end, options, stream)?;
     let mut report = supervisor_report(
         &setup.mode0,
         &trace,
