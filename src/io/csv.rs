@@ -157,9 +157,10 @@ impl<M: serde::Serialize, W: Write> crate::engine::sink::Sink<M> for CsvSink<W> 
     }
 }
 
-/// Samples handed from the run to the CSV thread at a time (about 1 MB of
-/// state values, whatever the dimension).
-const BATCH_VALUES: usize = 1 << 17;
+/// State values handed from the run to the CSV thread at a time (256 kB,
+/// whatever the dimension; larger batches bought no speed on the 60 × 60
+/// grid and cost 15 MB more on a 1-state run).
+const BATCH_VALUES: usize = 1 << 15;
 /// Batches in flight: the run waits when the writer is this far behind, so
 /// memory stays bounded by `DEPTH + 2` batches.
 const DEPTH: usize = 4;
