@@ -94,6 +94,34 @@ pub fn steps(times: &[f64], values: &[f64], t_end: f64) -> Vec<(f64, f64)> {
     pts
 }
 
+/// [`steps`] of the `n` values `value(k)` from `time(k)` on, thinned to at
+/// most about `max` points ([`thin_by`]) without building the whole step
+/// plot (a run of 10⁵ jumps has 2·10⁵ step points).
+pub fn thin_steps(
+    n: usize,
+    t_end: f64,
+    max: usize,
+    time: impl Fn(usize) -> f64,
+    value: impl Fn(usize) -> f64,
+) -> Vec<(f64, f64)> {
+    if n == 0 {
+        return Vec::new();
+    }
+    // The step plot's points: (t0, v0), then (t_k, v_{k−1}), (t_k, v_k) for
+    // k ≥ 1, then (t_end, v_{n−1}): 2n in all.
+    let point = |p: usize| {
+        if p == 0 {
+            (time(0), value(0))
+        } else if p == 2 * n - 1 {
+            (t_end, value(n - 1))
+        } else {
+            let k = p.div_ceil(2);
+            (time(k), value(if p % 2 == 1 { k - 1 } else { k }))
+        }
+    };
+    thin_by(2 * n, max, point)
+}
+
 /// Most points drawn of one line: about two per pixel column, more than a
 /// figure can show.
 pub const MAX_POINTS: usize = 4000;
@@ -144,4 +172,27 @@ pub fn thin_by(n: usize, max: usize, point: impl Fn(usize) -> (f64, f64)) -> Vec
         out.push(last);
     }
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn thinned_steps_are_the_thinned_step_plot() {
+        // Irregular times and values, many sizes around the thinning limit.
+        for n in [1usize, 2, 3, 7, 1999, 2000, 2001, 4001, 12_345] {
+            let times: Vec<f64> = (0..n)
+                .map(|k| k as f64 + 0.3 * ((k * 7919) % 13) as f64 / 13.0)
+                .collect();
+            let values: Vec<f64> = (0..n).map(|k| ((k * 104_729) % 17) as f64 - 8.0).collect();
+            let t_end = times[n - 1] + 2.5;
+            for max in [8usize, 100, 4000] {
+                let whole = steps(&times, &values, t_end);
+                let expected = thin(&whole, max).into_owned();
+                let got = thin_steps(n, t_end, max, |k| times[k], |k| values[k]);
+                assert_eq!(got, expected, "n = {n}, max = {max}");
+            }
+        }
+    }
 }

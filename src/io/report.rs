@@ -4,7 +4,7 @@
 
 use crate::engine::simulator::SetupError;
 use crate::engine::trace::{EventKind, EventRecord, Outcome, Stats, Trace, Trajectory};
-use crate::io::figures::{steps, thin, thin_by, Chart, Series, MAX_POINTS, PALETTE};
+use crate::io::figures::{thin_by, thin_steps, Chart, Series, MAX_POINTS, PALETTE};
 use crate::io::scenario::Scenario;
 use crate::models::registry::{ModelReport, ModelRun};
 use serde::Serialize;
@@ -344,12 +344,11 @@ fn modes_chart(t0: f64, trace: &Trace<Value>) -> Option<Chart> {
         }) as f64
     };
     // The mode before the first jump is that jump's `from`.
-    let mut times = vec![t0];
     let mut values = vec![index(&trace.events.first()?.from)];
     for e in &trace.events {
-        times.push(e.t);
         values.push(index(&e.to));
     }
+    let time = |k: usize| if k == 0 { t0 } else { trace.events[k - 1].t };
     if labels.len() < 2 {
         return None;
     }
@@ -368,7 +367,7 @@ fn modes_chart(t0: f64, trace: &Trace<Value>) -> Option<Chart> {
         y_label: format!("mode ({})", key.join(", ")),
         series: vec![Series {
             name: "mode".into(),
-            points: thin(&steps(&times, &values, trace.t_final), MAX_POINTS).into_owned(),
+            points: thin_steps(values.len(), trace.t_final, MAX_POINTS, time, |k| values[k]),
             color: PALETTE[0],
             width: 2,
         }],
@@ -379,15 +378,15 @@ fn modes_chart(t0: f64, trace: &Trace<Value>) -> Option<Chart> {
 /// The hybrid time domain: the jump count `j` against `t`, each jump a
 /// unit step (the `(t, j)` plane of a hybrid arc, as HyEQ draws it).
 fn hybrid_time_chart(t0: f64, trace: &Trace<Value>) -> Chart {
-    let times: Vec<f64> = std::iter::once(t0).chain(trace.events.iter().map(|e| e.t)).collect();
-    let js: Vec<f64> = (0..times.len()).map(|k| k as f64).collect();
+    let time = |k: usize| if k == 0 { t0 } else { trace.events[k - 1].t };
+    let n = trace.events.len() + 1;
     Chart {
         title: format!("hybrid time domain ({} jumps)", trace.events.len()),
         x_label: "t".into(),
         y_label: "j".into(),
         series: vec![Series {
             name: "j(t)".into(),
-            points: thin(&steps(&times, &js, trace.t_final), MAX_POINTS).into_owned(),
+            points: thin_steps(n, trace.t_final, MAX_POINTS, time, |k| k as f64),
             color: PALETTE[5],
             width: 2,
         }],
