@@ -485,3 +485,59 @@ fn identity_10_holds_in_the_log_form_to_t_3000() {
     assert!(checked > 1000);
     assert!(worst <= 1e-6, "ln|e_p*| off e^(−t) e(0) by {worst:e}");
 }
+
+/// `(t, log10 |σ − p*|)` at every switch of a box run of fig4-exact-away.json
+/// to `t_end`, with λ = `lambda`, at `rtol` (atol 100 times smaller).
+fn box_switch_offsets(lambda: f64, t_end: f64, rtol: f64) -> Vec<(f64, f64)> {
+    let (s, b) = box_scenario(
+        "fig4-exact-away.json",
+        json!({"lambda": lambda, "t_end": t_end, "output": {"steps": false},
+               "solver": {"rtol": rtol, "atol": rtol / 100.0, "max_steps": 20_000_000}}),
+    );
+    let trace = simulate(&b.model, b.mode0.clone(), s.t0, &b.y0, s.t_end, &s.options).unwrap();
+    assert_eq!(trace.outcome.status(), "completed", "λ = {lambda}: {:?}", trace.outcome);
+    trace
+        .events
+        .iter()
+        .filter(|e| e.label.as_deref() == Some("switch"))
+        .filter_map(|e| e.to.offset.log10_norm().map(|l| (e.t, l)))
+        .collect()
+}
+
+#[test]
+fn box_exact_switching_never_stops_its_times_grow_by_the_factor_2_min_1_lambda_over_lambda() {
+    // docs/model.md, "Switching over a box never stops": after a switch at
+    // t_k, |σ − p*| = |p̂(t_k) − p*| ~ e^{−μ t_k} with μ = min(1, λ), while
+    // min π ~ e^{−λt}; the hysteresis test next holds when
+    // e^{λt − 2μ t_k} reaches a slowly varying level, so t_{k+1}/t_k → 2μ/λ
+    // (> 1 for λ < 2: infinitely many switches, none accumulating).
+    for (lambda, mu) in [(0.5, 0.5), (1.0, 1.0), (1.5, 1.0)] {
+        let sw = box_switch_offsets(lambda, 3000.0, 1e-10);
+        let late: Vec<_> = sw.iter().filter(|(t, _)| *t > 100.0).collect();
+        assert!(late.len() >= 4, "λ = {lambda}: switches after t = 100: {late:?}");
+        assert!(
+            late.last().unwrap().0 > 1000.0,
+            "λ = {lambda}: switching stopped: {late:?}"
+        );
+        let n = late.len();
+        let ratio = late[n - 1].0 / late[n - 2].0;
+        let predicted = 2.0 * mu / lambda;
+        assert!(
+            (ratio / predicted - 1.0).abs() < 0.03,
+            "λ = {lambda}: t_(k+1)/t_k = {ratio}, predicted {predicted}: {late:?}"
+        );
+        // |σ − p*| decays at the rate μ between the last two switches.
+        let rate = -(late[n - 1].1 - late[n - 2].1) * std::f64::consts::LN_10 / (late[n - 1].0 - late[n - 2].0);
+        assert!(
+            (rate / mu - 1.0).abs() < 0.02,
+            "λ = {lambda}: rate {rate}, predicted {mu}"
+        );
+    }
+    // Not an artefact of the tolerance: the same switches at rtol 1e-12.
+    let a = box_switch_offsets(1.0, 3000.0, 1e-10);
+    let b = box_switch_offsets(1.0, 3000.0, 1e-12);
+    assert_eq!(a.len(), b.len());
+    for (x, y) in a.iter().zip(&b) {
+        assert!((x.0 - y.0).abs() <= 1e-3 * x.0.max(1.0), "{x:?} vs {y:?}");
+    }
+}

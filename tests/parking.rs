@@ -458,3 +458,33 @@ fn dop853_and_dopri5_agree_with_a_tight_reference_off_the_plant() {
         }
     }
 }
+
+#[test]
+fn a_grid_started_from_the_shared_estimator_of_a_box_starts_each_candidate_at_identity_31() {
+    // The 8 shared states of fig4-exact-away.json, given to a 3×3 grid.
+    let v = [0.5, 0.2, -0.1, 0.3, 0.1, -0.4, 0.2, 0.1];
+    let shared = parking("parking-exact.json", json!({"estimator_init": v}));
+    let (setup, from_shared) = run_parking(&shared);
+    // By hand, (31) at each candidate: x_p = x̂1 + p1 x̂2 + p2 x̂3,
+    // y_p = ŷ1 + p2 ŷ2, z_p = ẑ1 + p1 ẑ2 + p2 ẑ3.
+    let explicit: Vec<[f64; 3]> = setup
+        .model
+        .candidates
+        .iter()
+        .map(|p| {
+            [
+                v[0] + p[0] * v[1] + p[1] * v[2],
+                v[3] + p[1] * v[4],
+                v[5] + p[0] * v[6] + p[1] * v[7],
+            ]
+        })
+        .collect();
+    let by_hand = parking("parking-exact.json", json!({"estimator_init": explicit}));
+    let (_, from_list) = run_parking(&by_hand);
+    assert!(from_shared.events.len() >= 3, "{} events", from_shared.events.len());
+    assert_eq!(from_shared.events.len(), from_list.events.len());
+    for (a, b) in from_shared.events.iter().zip(&from_list.events) {
+        assert_eq!((a.t, &a.to), (b.t, &b.to));
+    }
+    assert_eq!(from_shared.y_final, from_list.y_final);
+}

@@ -61,7 +61,8 @@ pub enum EstimatorInitField {
     Named(String),
     /// One `[x_p, y_p, z_p]` per candidate (grid).
     Explicit(Vec<[f64; 3]>),
-    /// The 8 shared states `[x̂1, x̂2, x̂3, ŷ1, ŷ2, ẑ1, ẑ2, ẑ3]` (box).
+    /// The 8 shared states `[x̂1, x̂2, x̂3, ŷ1, ŷ2, ẑ1, ẑ2, ẑ3]` (box; for a
+    /// grid, each candidate's estimator starts at the box's value at it).
     Shared([f64; 8]),
 }
 
@@ -249,7 +250,7 @@ impl ParkingFields {
         match self.candidates {
             Candidates::Grid([p1s, p2s]) => {
                 let candidates = GridSupervisor::grid(&p1s, &p2s);
-                let init = grid_init(self.estimator_init, candidates.len())?;
+                let init = grid_init(self.estimator_init, &candidates)?;
                 if !candidates.contains(&p_true) {
                     warnings.push(format!(
                         "p_true = ({}, {}) is not a candidate of the grid: the hypothesis p* ∈ P of Theorems 1 and 5 fails",
@@ -316,7 +317,8 @@ fn finite_start(y0: &[f64]) -> Result<(), FieldError> {
 }
 
 /// The grid estimators' start.
-fn grid_init(field: EstimatorInitField, n: usize) -> Result<EstimatorInit, FieldError> {
+fn grid_init(field: EstimatorInitField, candidates: &[[f64; 2]]) -> Result<EstimatorInit, FieldError> {
+    let n = candidates.len();
     match field {
         EstimatorInitField::Named(s) if s == "plant" => Ok(EstimatorInit::Plant),
         EstimatorInitField::Named(s) if s == "zero" => Ok(EstimatorInit::Zero),
@@ -336,9 +338,26 @@ fn grid_init(field: EstimatorInitField, n: usize) -> Result<EstimatorInit, Field
             }
             Ok(EstimatorInit::Explicit(v))
         }
-        EstimatorInitField::Shared(_) => Err(bad(
-            "estimator_init",
-            format!("must hold one [x_p, y_p, z_p] per candidate ({n}); 8 shared states are for a box"),
-        )),
+        // The 8 shared states of a box: each candidate's estimator starts
+        // where the box's would put it, (31): x_p = x̂1 + p1 x̂2 + p2 x̂3,
+        // y_p = ŷ1 + p2 ŷ2, z_p = ẑ1 + p1 ẑ2 + p2 ẑ3. The grid then runs the
+        // box's system restricted to its points.
+        EstimatorInitField::Shared(v) => {
+            if let Some(k) = v.iter().position(|c| !c.is_finite()) {
+                return Err(bad(&format!("estimator_init[{k}]"), "must be finite".into()));
+            }
+            Ok(EstimatorInit::Explicit(
+                candidates
+                    .iter()
+                    .map(|&[p1, p2]| {
+                        [
+                            v[0] + p1 * v[1] + p2 * v[2],
+                            v[3] + p2 * v[4],
+                            v[5] + p1 * v[6] + p2 * v[7],
+                        ]
+                    })
+                    .collect(),
+            ))
+        }
     }
 }
