@@ -297,3 +297,24 @@ fn ten_thousand_numbers_parse_and_evaluate() {
     let want: f64 = (0..200).map(|i| i as f64 * 1e-3).sum();
     assert!((x[0] - want).abs() < 1e-9, "{} vs {want}", x[0]);
 }
+
+#[test]
+fn numbers_in_scenario_files_are_read_as_the_nearest_f64() {
+    // Decimals that a fast, inexact parser reads one ulp off; each is the
+    // shortest form of its f64 (as Python's repr and ryu write them).
+    let decimals = [
+        "0.21398940829796986",
+        "1.588855203878302",
+        "2.9999999999999996",
+        "0.1",
+        "1e-300",
+    ];
+    for d in decimals {
+        let text = format!(
+            r#"{{"model": "bouncing-ball", "gravity": 9.81, "restitution": 0.8, "x0": [{d}, 0.0], "t_end": 1.0}}"#
+        );
+        let s = hybridsim::io::scenario::parse(std::path::Path::new("<test>"), text.as_bytes()).unwrap();
+        let setup: &hybridsim::models::bouncing_ball::BallSetup = s.setup().unwrap();
+        assert_eq!(setup.x0[0], d.parse::<f64>().unwrap(), "{d}");
+    }
+}
