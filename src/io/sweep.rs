@@ -455,7 +455,10 @@ fn first_error(e: &ScenarioError) -> String {
         .unwrap_or_default()
 }
 
-fn record(i: usize, set: Map<String, Value>, s: &Summary) -> RunRecord {
+/// The record of run `i` with varied values `set` from its summary: what
+/// `runs.jsonl` keeps (also for runs made elsewhere, such as the Python
+/// package's `run_record`, so that they compare equal).
+pub fn record(i: usize, set: Map<String, Value>, s: &Summary) -> RunRecord {
     let outcome = serde_json::to_value(&s.outcome).unwrap_or(Value::Null);
     let mut stats = serde_json::to_value(s.stats).unwrap_or(Value::Null);
     if let Value::Object(m) = &mut stats {
