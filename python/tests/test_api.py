@@ -167,7 +167,7 @@ def test_the_paper_exact_scenario_switches_five_times_and_sigma_ends_at_p_star()
 
 def test_the_gil_is_released_two_threads_take_about_the_time_of_one():
     scenario = MODELS / "parking-exact.json"
-    fields = {"t_end": 3000.0, "solver": {"rtol": 1e-12, "atol": 1e-14}, "output": {"steps": False}}
+    fields = {"t_end": 1000.0, "solver": {"rtol": 1e-12, "atol": 1e-14}, "output": {"steps": False}}
     hybridsim.run(scenario, **fields)  # warm up
     t0 = time.perf_counter()
     hybridsim.run(scenario, **fields)
