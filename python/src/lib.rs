@@ -10,6 +10,7 @@ use hybridsim::engine::trace::{mode_at, Outcome, SampleKind, Stats, Trace, Traje
 use hybridsim::io::overrides::{parse_path, Override};
 use hybridsim::io::report::{build_without_figures, mode_label};
 use hybridsim::io::{scenario, sweep};
+use hybridsim::models::registry::JsonMode;
 use numpy::{IntoPyArray, PyArray1, PyArray2, PyArrayMethods};
 use pyo3::create_exception;
 use pyo3::exceptions::PyValueError;
@@ -156,7 +157,7 @@ fn run(py: Python<'_>, kind: &str, source: &str, label: &str, overrides: Vec<(St
         let idx = match current {
             Some((cj, idx)) if cj == j => idx,
             _ => {
-                let label = mode_label(mode_at(events, mode0, j));
+                let label = mode_label(mode_at::<JsonMode>(events, mode0, j));
                 let idx = modes.iter().position(|m| *m == label).unwrap_or_else(|| {
                     modes.push(label);
                     modes.len() - 1

@@ -351,21 +351,30 @@ impl<M> Trace<M> {
     /// The same trace with every mode mapped by `f` (for example to a
     /// serialized form), the rest moved as it is.
     pub fn map_modes<N>(self, mut f: impl FnMut(M) -> N) -> Trace<N> {
-        let events = self
-            .events
-            .into_iter()
-            .map(|e| EventRecord {
+        // From the back, releasing the old log as the new one grows, so that
+        // a long log is not held twice.
+        let mut old = self.events;
+        let mut events = Vec::with_capacity(old.len());
+        while let Some(e) = old.pop() {
+            // `to` before `from`: the modes come in reverse order of time.
+            let to = f(e.to);
+            let from = f(e.from);
+            events.push(EventRecord {
                 t: e.t,
                 j: e.j,
                 kind: e.kind,
                 label: e.label,
                 guards: e.guards,
-                from: f(e.from),
-                to: f(e.to),
+                from,
+                to,
                 y_minus: e.y_minus,
                 y_plus: e.y_plus,
-            })
-            .collect();
+            });
+            if old.len().is_multiple_of(4096) {
+                old.shrink_to_fit();
+            }
+        }
+        events.reverse();
         let outcome = match self.outcome {
             Outcome::Completed { t } => Outcome::Completed { t },
             Outcome::Zeno {

@@ -157,13 +157,13 @@ impl<M: serde::Serialize, W: Write> crate::engine::sink::Sink<M> for CsvSink<W> 
     }
 }
 
-/// State values handed from the run to the CSV thread at a time (256 kB,
+/// State values handed from the run to the CSV thread at a time (128 kB,
 /// whatever the dimension; larger batches bought no speed on the 60 × 60
-/// grid and cost 15 MB more on a 1-state run).
-const BATCH_VALUES: usize = 1 << 15;
+/// grid and cost up to 20 MB more on a 1-state run).
+const BATCH_VALUES: usize = 1 << 14;
 /// Batches in flight: the run waits when the writer is this far behind, so
 /// memory stays bounded by `DEPTH + 2` batches.
-const DEPTH: usize = 4;
+const DEPTH: usize = 2;
 
 /// A run of samples on their way to the CSV thread.
 #[derive(Default)]

@@ -6,7 +6,7 @@ use crate::engine::simulator::SetupError;
 use crate::engine::trace::{EventKind, EventRecord, Outcome, Stats, Trace, Trajectory};
 use crate::io::figures::{thin_by, thin_steps, Chart, Series, MAX_POINTS, PALETTE};
 use crate::io::scenario::Scenario;
-use crate::models::registry::{ModelReport, ModelRun};
+use crate::models::registry::{JsonMode, ModelReport, ModelRun};
 use serde::Serialize;
 use serde_json::{Map, Value};
 use std::fmt::Write as _;
@@ -41,7 +41,7 @@ pub struct Summary {
     pub description: Option<String>,
     /// How the run ended, with `status` one of `completed`, `zeno`,
     /// `chattering`, `error`.
-    pub outcome: Outcome<Value>,
+    pub outcome: Outcome<JsonMode>,
     /// The event log, as in `events.json`.
     pub events: EventLog,
     /// The final point, with the model's own final fields.
@@ -65,7 +65,7 @@ pub struct FinalPoint {
     /// State.
     pub x: Vec<f64>,
     /// Mode.
-    pub mode: Value,
+    pub mode: JsonMode,
     /// The model's own final fields (for the supervisor: `x_u`, `norm_x_u`,
     /// `sigma`).
     #[serde(flatten)]
@@ -77,9 +77,9 @@ pub struct FinalPoint {
 #[derive(Debug, Clone, Default)]
 pub struct EventLog {
     /// The `initial` entry of models that report their initial mode.
-    pub initial: Option<EventEntry>,
+    pub initial: Option<EventEntry<'static>>,
     /// The run's events.
-    pub events: Vec<EventRecord<Value>>,
+    pub events: Vec<EventRecord<JsonMode>>,
 }
 
 impl EventLog {
@@ -94,7 +94,7 @@ impl EventLog {
     }
 
     /// The entries, in order.
-    pub fn entries(&self) -> impl Iterator<Item = EventEntry> + '_ {
+    pub fn entries(&self) -> impl Iterator<Item = EventEntry<'_>> + '_ {
         self.initial
             .iter()
             .cloned()
@@ -115,34 +115,36 @@ impl Serialize for EventLog {
 /// `cause` is what made the jump: `guard` (a located state event or a jump
 /// set that holds; `guards` names them), `time` (a time event) or, for the
 /// first entry of models that report their initial mode, `initial`.
+/// An entry borrows from its event (written one at a time, nothing is
+/// copied).
 #[derive(Debug, Clone, Serialize)]
-pub struct EventEntry {
+pub struct EventEntry<'a> {
     /// Time.
     pub t: f64,
     /// Jump counter before the jump.
     pub j: u64,
     /// The model's label, else the cause.
-    pub kind: String,
+    pub kind: &'a str,
     /// `guard`, `time` or `initial`.
     pub cause: &'static str,
     /// The guards that fired (absent for the initial entry).
     #[serde(skip_serializing_if = "Option::is_none")]
-    pub guards: Option<Vec<String>>,
+    pub guards: Option<&'a [String]>,
     /// Mode before (absent for the initial entry).
     #[serde(skip_serializing_if = "Option::is_none")]
-    pub from: Option<Value>,
+    pub from: Option<JsonMode>,
     /// Mode after.
-    pub to: Value,
+    pub to: JsonMode,
     /// `y(t⁻)` (absent for the initial entry).
     #[serde(skip_serializing_if = "Option::is_none")]
-    pub y_minus: Option<Vec<f64>>,
+    pub y_minus: Option<&'a [f64]>,
     /// `y(t⁺)` (absent for the initial entry).
     #[serde(skip_serializing_if = "Option::is_none")]
-    pub y_plus: Option<Vec<f64>>,
+    pub y_plus: Option<&'a [f64]>,
 }
 
-impl EventEntry {
-    fn of(e: &EventRecord<Value>) -> Self {
+impl<'a> EventEntry<'a> {
+    fn of(e: &'a EventRecord<JsonMode>) -> Self {
         let cause = match e.kind {
             EventKind::Guard => "guard",
             EventKind::Time => "time",
@@ -150,22 +152,25 @@ impl EventEntry {
         EventEntry {
             t: e.t,
             j: e.j,
-            kind: e.label.as_deref().unwrap_or(cause).to_string(),
+            kind: e.label.as_deref().unwrap_or(cause),
             cause,
-            guards: Some(e.guards.clone()),
+            guards: Some(&e.guards),
             from: Some(e.from.clone()),
             to: e.to.clone(),
             // Absent when the run kept no event states (`event_states: none`).
-            y_minus: (!e.y_minus.is_empty()).then(|| e.y_minus.clone()),
-            y_plus: (!e.y_plus.is_empty()).then(|| e.y_plus.clone()),
+            y_minus: (!e.y_minus.is_empty()).then_some(&e.y_minus[..]),
+            y_plus: (!e.y_plus.is_empty()).then_some(&e.y_plus[..]),
         }
     }
+}
 
+impl EventEntry<'static> {
     fn initial(t0: f64, mode0: Value) -> Self {
+        let mode0 = JsonMode::new(mode0);
         EventEntry {
             t: t0,
             j: 0,
-            kind: "initial".into(),
+            kind: "initial",
             cause: "initial",
             guards: None,
             from: None,
@@ -304,13 +309,13 @@ impl Report {
         // The mode before the first jump is that jump's `from`.
         let mode0 = events.first().map_or(&self.summary.final_point.mode, |e| &e.from);
         crate::io::csv::write_columns(w, &self.trajectory, &self.names, &self.columns, |j| {
-            mode_label(crate::engine::trace::mode_at(events, mode0, j))
+            mode_label(crate::engine::trace::mode_at::<JsonMode>(events, mode0, j))
         })
     }
 }
 
 /// Every state component against `t`, with the jump instants marked.
-fn states_chart(trace: &Trace<Value>, names: &[String]) -> Chart {
+fn states_chart(trace: &Trace<JsonMode>, names: &[String]) -> Chart {
     let tr = &trace.trajectory;
     Chart {
         title: "state against t".into(),
@@ -334,7 +339,7 @@ fn states_chart(trace: &Trace<Value>, names: &[String]) -> Chart {
 
 /// The mode as a step trace (modes numbered in order of first appearance,
 /// the numbering in the axis label), when the run visits more than one.
-fn modes_chart(t0: f64, trace: &Trace<Value>) -> Option<Chart> {
+fn modes_chart(t0: f64, trace: &Trace<JsonMode>) -> Option<Chart> {
     let mut labels: Vec<String> = Vec::new();
     let mut index = |m: &Value| {
         let l = mode_label(m);
@@ -377,7 +382,7 @@ fn modes_chart(t0: f64, trace: &Trace<Value>) -> Option<Chart> {
 
 /// The hybrid time domain: the jump count `j` against `t`, each jump a
 /// unit step (the `(t, j)` plane of a hybrid arc, as HyEQ draws it).
-fn hybrid_time_chart(t0: f64, trace: &Trace<Value>) -> Chart {
+fn hybrid_time_chart(t0: f64, trace: &Trace<JsonMode>) -> Chart {
     let time = |k: usize| if k == 0 { t0 } else { trace.events[k - 1].t };
     let n = trace.events.len() + 1;
     Chart {
@@ -394,7 +399,7 @@ fn hybrid_time_chart(t0: f64, trace: &Trace<Value>) -> Chart {
     }
 }
 
-fn human(scenario: &Scenario, trace: &Trace<Value>, names: &[String]) -> String {
+fn human(scenario: &Scenario, trace: &Trace<JsonMode>, names: &[String]) -> String {
     let mut s = String::new();
     let _ = writeln!(s, "{} ({})", scenario.model_name, scenario.file.display());
     let _ = match &trace.outcome {
@@ -551,7 +556,8 @@ pub enum RunDirError {
 /// Runs `scenario` and writes its output directory `dir`, all or none
 /// ([`crate::io::publish::Staging`]): `trajectory.csv` is written by a
 /// thread of its own while the run goes ([`crate::io::csv::CsvThread`]),
-/// the other files after it.
+/// the other files after it. The returned report's trajectory is empty (its
+/// samples are in the file).
 #[cfg(feature = "cli")]
 pub fn run_into_dir(scenario: &Scenario, dir: &std::path::Path) -> Result<Report, RunDirError> {
     use crate::io::publish::Staging;
@@ -568,7 +574,10 @@ pub fn run_into_dir(scenario: &Scenario, dir: &std::path::Path) -> Result<Report
         .model
         .run_streaming(scenario.t0, scenario.t_end, &scenario.options, &mut csv)?;
     staging.check();
-    let report = build(scenario, run);
+    let mut report = build(scenario, run);
+    // The samples are in the file and the figures are built: the kept copy
+    // goes before the figures are drawn and the JSON written.
+    report.trajectory = Trajectory::new(0);
     for (rel, content) in files_but_trajectory(&report)? {
         staging.write(&rel, &content)?;
     }

@@ -218,12 +218,17 @@ pub trait LoadedModel: Any + fmt::Debug + Send + Sync {
     }
 }
 
+/// A mode serialized to JSON once and shared: the events that leave and
+/// enter the same mode hold one copy of it (a run of 10⁵ jumps between two
+/// modes holds two).
+pub type JsonMode = std::sync::Arc<Value>;
+
 /// A finished run: the trace, with modes as JSON, and the model's additions
 /// to the report.
 #[derive(Debug, Clone)]
 pub struct ModelRun {
     /// The trace; each mode serialized once.
-    pub trace: Trace<Value>,
+    pub trace: Trace<JsonMode>,
     /// What the model adds to the report.
     pub report: ModelReport,
 }
@@ -275,7 +280,7 @@ pub fn run_erased<M: HybridModel>(
     y0: &[f64],
     t_end: f64,
     options: &SimOptions,
-) -> Result<Trace<Value>, SetupError> {
+) -> Result<Trace<JsonMode>, SetupError> {
     run_erased_streaming(
         model,
         mode0,
@@ -297,7 +302,7 @@ pub fn run_erased_streaming<M: HybridModel>(
     t_end: f64,
     options: &SimOptions,
     stream: &mut dyn Sink<Value>,
-) -> Result<Trace<Value>, SetupError> {
+) -> Result<Trace<JsonMode>, SetupError> {
     Ok(erase_modes(simulate_streaming(
         model, mode0, t0, y0, t_end, options, stream,
     )?))
@@ -344,7 +349,7 @@ impl<M: Serialize> Sink<M> for ModesAsJson<'_> {
 }
 
 /// Hands a finished trace's samples and modes to `sink`, as a run would.
-pub fn replay(trace: &Trace<Value>, sink: &mut dyn Sink<Value>) -> std::io::Result<()> {
+pub fn replay(trace: &Trace<JsonMode>, sink: &mut dyn Sink<Value>) -> std::io::Result<()> {
     let tr = &trace.trajectory;
     let mode0 = trace.events.first().map_or(&trace.mode_final, |e| &e.from);
     let mut j_mode = None;
@@ -352,7 +357,7 @@ pub fn replay(trace: &Trace<Value>, sink: &mut dyn Sink<Value>) -> std::io::Resu
         let j = tr.j[k];
         if j_mode != Some(j) {
             j_mode = Some(j);
-            sink.mode(j, crate::engine::trace::mode_at(&trace.events, mode0, j))?;
+            sink.mode(j, crate::engine::trace::mode_at::<JsonMode>(&trace.events, mode0, j))?;
         }
         sink.sample(tr.t[k], j, tr.kind[k], tr.y_at(k))?;
     }
@@ -360,8 +365,18 @@ pub fn replay(trace: &Trace<Value>, sink: &mut dyn Sink<Value>) -> std::io::Resu
 }
 
 /// The trace with every mode serialized to JSON.
-pub fn erase_modes<M: Serialize>(trace: Trace<M>) -> Trace<Value> {
-    trace.map_modes(|m| serde_json::to_value(m).unwrap_or(Value::Null))
+pub fn erase_modes<M: Serialize + PartialEq>(trace: Trace<M>) -> Trace<JsonMode> {
+    // Modes come in order (each event's `from`, then its `to`, which is the
+    // next event's `from`): a mode equal to the last one shares its JSON.
+    let mut last: Option<(M, JsonMode)> = None;
+    trace.map_modes(|m| match &last {
+        Some((prev, json)) if *prev == m => json.clone(),
+        _ => {
+            let json = JsonMode::new(serde_json::to_value(&m).unwrap_or(Value::Null));
+            last = Some((m, json.clone()));
+            json
+        }
+    })
 }
 
 /// A typed summary part as a JSON object (empty if it is not one).
