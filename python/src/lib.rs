@@ -134,6 +134,7 @@ fn run(py: Python<'_>, kind: &str, source: &str, label: &str, overrides: Vec<(St
     let ov = self::overrides(overrides)?;
     let s = load(kind, source, label, &ov)?;
     let names = s.model.state_names();
+    let dim_all = s.model.dim();
     let columns = s.components.clone();
     // The simulation and the report, without the GIL.
     let built = py.detach(move || -> Result<_, String> {
@@ -181,7 +182,9 @@ fn run(py: Python<'_>, kind: &str, source: &str, label: &str, overrides: Vec<(St
                 .collect();
             (y, cols.len(), names)
         }
-        None => (tr.y, tr.dim, names),
+        // `dim_all`, not the trajectory's: a run that kept no samples
+        // (`output.in_memory: false`) has an empty one of dimension 0.
+        None => (tr.y, dim_all, names),
     };
     let kind_index: Vec<u8> = tr.kind.iter().map(|&k| kind_index(k)).collect();
     let j: Vec<i64> = tr.j.iter().map(|&j| j as i64).collect();

@@ -250,3 +250,10 @@ def test_repr_html_and_plot():
     ax = r.plot(components=["x1", "x2", "theta"])
     assert len(ax.get_lines()) >= 3 + len(r.events)
     plt.close("all")
+
+
+def test_a_run_that_keeps_no_samples_has_empty_arrays_of_the_right_width():
+    r = hybridsim.run(MODELS / "thermostat.json", output__in_memory=False)
+    full = hybridsim.run(MODELS / "thermostat.json")
+    assert r.t.shape == (0,) and r.y.shape == (0, full.y.shape[1])
+    assert [e["t"] for e in r.events] == [e["t"] for e in full.events]
