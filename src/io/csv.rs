@@ -187,15 +187,11 @@ impl Batch {
     }
 }
 
-/// Writes the rows `rows` of `batch`, following its mode changes.
-fn write_rows<W: Write>(
-    sink: &mut CsvSink<W>,
-    batch: &Batch,
-    rows: std::ops::Range<usize>,
-    width: usize,
-) -> io::Result<()> {
+/// Writes the rows of `batch` (`width` values each), following its mode
+/// changes.
+fn write_batch<W: Write>(sink: &mut CsvSink<W>, batch: &Batch, width: usize) -> io::Result<()> {
     let mut labels = batch.labels.iter().peekable();
-    for row in rows {
+    for row in 0..batch.t.len() {
         while let Some((_, label)) = labels.next_if(|(at, _)| *at <= row) {
             sink.label.clone_from(label);
         }
@@ -237,7 +233,7 @@ impl<W: Write + Send + 'static> CsvThread<W> {
             .name("hybridsim-csv".into())
             .spawn(move || {
                 for mut batch in rx {
-                    write_rows(&mut sink, &batch, 0..batch.t.len(), width)?;
+                    write_batch(&mut sink, &batch, width)?;
                     batch.clear();
                     // The run may have finished and dropped its end.
                     let _ = back.send(batch);
