@@ -73,5 +73,5 @@ pub struct AddingAModelDoctests;
 
 pub use engine::model::{Cause, Direction, Guard, GuardKind, HybridModel};
 pub use engine::options::{EventOptions, OutputOptions, SimOptions, StepControl, Tolerance};
-pub use engine::simulator::{simulate, simulate_with, SetupError};
+pub use engine::simulator::{simulate, simulate_keeping, simulate_with, SetupError};
 pub use engine::trace::{EventKind, EventRecord, Outcome, SimError, Stats, Trace, Trajectory};

@@ -522,6 +522,8 @@ fn box_exact_switching_never_stops_its_times_grow_by_the_factor_2_min_1_lambda_o
         let n = late.len();
         let ratio = late[n - 1].0 / late[n - 2].0;
         let predicted = 2.0 * mu / lambda;
+        // The law holds up to an O(ln t_k / t_k) term (the slowly varying
+        // level): about 1 to 2 % at t_k ≈ 1000, below the 3 % allowed.
         assert!(
             (ratio / predicted - 1.0).abs() < 0.03,
             "λ = {lambda}: t_(k+1)/t_k = {ratio}, predicted {predicted}: {late:?}"

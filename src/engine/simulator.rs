@@ -10,7 +10,7 @@ use crate::engine::locator::{GuardEval, GuardSet, Locator, Search};
 use crate::engine::model::{Cause, Guard, HybridModel};
 use crate::engine::options::{EventStates, OptionsError, SimOptions};
 use crate::engine::root::{time_tolerance, TIME_RESOLUTION};
-use crate::engine::sink::Sink;
+use crate::engine::sink::{Discard, Sink, Tee};
 use crate::engine::stepper::StepError;
 use crate::engine::stepper::Stepper;
 use crate::engine::trace::{
@@ -66,19 +66,26 @@ pub fn simulate<M: HybridModel>(
     t_end: f64,
     options: &SimOptions,
 ) -> Result<Trace<M::Mode>, SetupError> {
+    simulate_keeping(model, mode0, t0, y0, t_end, options, &mut Discard::default())
+}
+
+/// As [`simulate`] (the samples kept in the trace unless
+/// `output.in_memory` is false), with every sample also handed to `also`
+/// as the run goes (for example a stream to a file).
+pub fn simulate_keeping<M: HybridModel>(
+    model: &M,
+    mode0: M::Mode,
+    t0: f64,
+    y0: &[f64],
+    t_end: f64,
+    options: &SimOptions,
+    also: &mut dyn Sink<M::Mode>,
+) -> Result<Trace<M::Mode>, SetupError> {
     if !options.output.in_memory {
-        return simulate_with(
-            model,
-            mode0,
-            t0,
-            y0,
-            t_end,
-            options,
-            &mut crate::engine::sink::Discard::default(),
-        );
+        return simulate_with(model, mode0, t0, y0, t_end, options, also);
     }
     let mut trajectory = Trajectory::new(model.dim());
-    let mut trace = simulate_with(model, mode0, t0, y0, t_end, options, &mut trajectory)?;
+    let mut trace = simulate_with(model, mode0, t0, y0, t_end, options, &mut Tee(&mut trajectory, also))?;
     trace.trajectory = trajectory;
     Ok(trace)
 }

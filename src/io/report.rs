@@ -464,13 +464,10 @@ fn human(scenario: &Scenario, trace: &Trace<JsonMode>, names: &[String]) -> Stri
 /// `figures` feature).
 pub fn files(report: &Report) -> io::Result<Vec<(String, Content<'_>)>> {
     let mut files = files_but_trajectory(report)?;
-    files.insert(
-        2,
-        (
-            "trajectory.csv".to_string(),
-            Content::Stream(Box::new(|w: &mut dyn io::Write| report.write_csv(w))),
-        ),
-    );
+    files.push((
+        "trajectory.csv".to_string(),
+        Content::Stream(Box::new(|w: &mut dyn io::Write| report.write_csv(w))),
+    ));
     Ok(files)
 }
 

@@ -12,9 +12,9 @@
 
 use crate::engine::model::HybridModel;
 use crate::engine::options::SimOptions;
-use crate::engine::simulator::{simulate_with, SetupError};
-use crate::engine::sink::{Sink, Tee};
-use crate::engine::trace::{Trace, Trajectory};
+use crate::engine::simulator::{simulate_keeping, SetupError};
+use crate::engine::sink::Sink;
+use crate::engine::trace::Trace;
 use crate::io::figures::Chart;
 use serde::Serialize;
 use serde_json::{Map, Value};
@@ -321,14 +321,7 @@ pub fn simulate_streaming<M: HybridModel>(
     options: &SimOptions,
     stream: &mut dyn Sink<Value>,
 ) -> Result<Trace<M::Mode>, SetupError> {
-    if !options.output.in_memory {
-        return simulate_with(model, mode0, t0, y0, t_end, options, &mut ModesAsJson(stream));
-    }
-    let mut trajectory = Trajectory::new(model.dim());
-    let mut both = Tee(&mut trajectory, ModesAsJson(stream));
-    let mut trace = simulate_with(model, mode0, t0, y0, t_end, options, &mut both)?;
-    trace.trajectory = trajectory;
-    Ok(trace)
+    simulate_keeping(model, mode0, t0, y0, t_end, options, &mut ModesAsJson(stream))
 }
 
 /// A `Sink<Value>` seen as a `Sink<M>`: each mode is serialized once, when
@@ -366,8 +359,9 @@ pub fn replay(trace: &Trace<JsonMode>, sink: &mut dyn Sink<Value>) -> std::io::R
 
 /// The trace with every mode serialized to JSON.
 pub fn erase_modes<M: Serialize + PartialEq>(trace: Trace<M>) -> Trace<JsonMode> {
-    // Modes come in order (each event's `from`, then its `to`, which is the
-    // next event's `from`): a mode equal to the last one shares its JSON.
+    // Modes come in sequence (`map_modes` goes from the log's end: each
+    // event's `to`, then its `from`, which is the previous event's `to`): a
+    // mode equal to the last one shares its JSON.
     let mut last: Option<(M, JsonMode)> = None;
     trace.map_modes(|m| match &last {
         Some((prev, json)) if *prev == m => json.clone(),

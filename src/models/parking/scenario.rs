@@ -107,7 +107,7 @@ impl LoadedModel for BoxSetup {
     }
 
     fn run(&self, t0: f64, t_end: f64, options: &SimOptions) -> Result<ModelRun, SetupError> {
-        Ok(run_box(self, t0, t_end, options, &mut Discard::default())?.0)
+        self.erased(t0, t_end, options, true, &mut Discard::default())
     }
 
     fn run_streaming(
@@ -117,26 +117,50 @@ impl LoadedModel for BoxSetup {
         options: &SimOptions,
         stream: &mut dyn Sink<Value>,
     ) -> Result<ModelRun, SetupError> {
-        Ok(run_box(self, t0, t_end, options, stream)?.0)
+        self.erased(t0, t_end, options, true, stream)
     }
 
     fn run_without_figures(&self, t0: f64, t_end: f64, options: &SimOptions) -> Result<ModelRun, SetupError> {
-        let trace = registry::simulate_streaming(
-            &self.model,
-            self.mode0.clone(),
-            t0,
-            &self.y0,
-            t_end,
-            options,
-            &mut Discard::default(),
-        )?;
-        let report = supervisor_report(
+        self.erased(t0, t_end, options, false, &mut Discard::default())
+    }
+}
+
+impl BoxSetup {
+    /// Runs the box supervisor; its figures only when `figures`. Returns the
+    /// model's report and the typed trace.
+    fn run_box(
+        &self,
+        t0: f64,
+        t_end: f64,
+        options: &SimOptions,
+        figures: bool,
+        stream: &mut dyn Sink<Value>,
+    ) -> Result<(ModelReport, Trace<BoxMode>), SetupError> {
+        let trace =
+            registry::simulate_streaming(&self.model, self.mode0.clone(), t0, &self.y0, t_end, options, stream)?;
+        let mut report = supervisor_report(
             &self.mode0,
             &trace,
             CandidateSet::Box(self.model.bounds),
             self.model.params.p_true,
             &self.warnings,
         );
+        if figures {
+            report.charts = box_charts(&self.model, &self.mode0, &trace, t0);
+        }
+        Ok((report, trace))
+    }
+
+    /// [`BoxSetup::run_box`] with the modes as JSON, for the report.
+    fn erased(
+        &self,
+        t0: f64,
+        t_end: f64,
+        options: &SimOptions,
+        figures: bool,
+        stream: &mut dyn Sink<Value>,
+    ) -> Result<ModelRun, SetupError> {
+        let (report, trace) = self.run_box(t0, t_end, options, figures, stream)?;
         Ok(ModelRun {
             trace: registry::erase_modes(trace),
             report,
@@ -173,8 +197,8 @@ impl ParkingSetup {
     }
 }
 
-/// Runs a box setup, with every sample also handed to `stream`; returns the
-/// run for the report and the typed trace.
+/// Runs a box setup with its figures, with every sample also handed to
+/// `stream`; returns the run for the report and the typed trace.
 pub fn run_box(
     setup: &BoxSetup,
     t0: f64,
@@ -182,15 +206,8 @@ pub fn run_box(
     options: &SimOptions,
     stream: &mut dyn Sink<Value>,
 ) -> Result<(ModelRun, Trace<BoxMode>), SetupError> {
-    let trace = registry::simulate_streaming(&setup.model, setup.mode0.clone(), t0, &setup.y0, t_end, options, stream)?;
-    let mut report = supervisor_report(
-        &setup.mode0,
-        &trace,
-        CandidateSet::Box(setup.model.bounds),
-        setup.model.params.p_true,
-        &setup.warnings,
-    );
-    report.charts = box_charts(&setup.model, &setup.mode0, &trace, t0);
+    let (report, trace) = setup.run_box(t0, t_end, options, true, stream)?;
+    // `fig4` keeps the typed trace as well.
     let run = ModelRun {
         trace: registry::erase_modes(trace.clone()),
         report,
