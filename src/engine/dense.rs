@@ -2,9 +2,12 @@
 //! fourth order for Dormand–Prince 5(4) (`dopri5.f`, `CONTD5`) and seventh
 //! order for DOP853 (`dop853.f`, `CONTD8`), valid on `[t0, t0 + h]`.
 //!
-//! Both have one shape: with `θ = (t − t0)/h` and `θ' = 1 − θ`,
-//! `y(θ) = c0 + θ(c1 + θ'(c2 + θ(c3 + θ'(c4 + …))))`, the factors
-//! alternating, with five coefficient vectors for DP5 and eight for DOP853.
+//! Every method's interpolant has one shape: with `θ = (t − t0)/h` and
+//! `θ' = 1 − θ`, `y(θ) = c0 + θ(c1 + θ'(c2 + θ(c3 + θ'(c4 + …))))`, the
+//! factors alternating, with five coefficient vectors for DP5 and eight for
+//! DOP853; the implicit methods' polynomials (Radau IIA's cubic collocation
+//! polynomial, Rodas5P's quartic) are written in the five-vector form
+//! exactly, so that the locator reads all of them through one type.
 
 use crate::engine::tableau::D;
 
@@ -22,6 +25,8 @@ pub struct DenseOutput {
     r: [Vec<f64>; MAX_COEFFICIENTS],
     /// How many of `r` the method uses (5 or 8).
     len: usize,
+    /// Order of the interpolant.
+    order: u32,
     y1: Vec<f64>,
 }
 
@@ -34,6 +39,7 @@ impl DenseOutput {
             h: 0.0,
             r: std::array::from_fn(|_| vec![0.0; dim]),
             len: 5,
+            order: 4,
             y1: vec![0.0; dim],
         }
     }
@@ -44,7 +50,7 @@ impl DenseOutput {
     /// `c3 = c1 − h·k7 − c2`, `c4 = h·Σ d_s k_s`.
     pub(crate) fn build(&mut self, t0: f64, t1: f64, y0: &[f64], y1: &[f64], k: [&[f64]; 7]) {
         let h = t1 - t0;
-        self.set_step(t0, t1, 5);
+        self.set_step(t0, t1, 5, 4);
         let n = y0.len();
         let [r1, r2, r3, r4, r5, ..] = &mut self.r;
         let (r1, r2, r3, r4, r5) = (&mut r1[..n], &mut r2[..n], &mut r3[..n], &mut r4[..n], &mut r5[..n]);
@@ -74,7 +80,7 @@ impl DenseOutput {
         tail: impl Fn(usize, usize) -> f64,
     ) {
         let h = t1 - t0;
-        self.set_step(t0, t1, 8);
+        self.set_step(t0, t1, 8, 7);
         let n = y0.len();
         for i in 0..n {
             let dy = y1[i] - y0[i];
@@ -89,6 +95,30 @@ impl DenseOutput {
         self.y1.copy_from_slice(y1);
     }
 
+    /// Fills the five-vector form from a step `t0 → t1` with states `y0`,
+    /// `y1` and, for each component `i`, `tail(i) = [c2, c3, c4]`: the
+    /// interpolant `y0 + θ·(y1 − y0) + θθ'·(c2 + θ·(c3 + θ'·c4))` of order
+    /// `order`. Any polynomial of degree ≤ 4 through `y0` and `y1` has this
+    /// form.
+    pub(crate) fn build_quartic(
+        &mut self,
+        (t0, t1): (f64, f64),
+        (y0, y1): (&[f64], &[f64]),
+        order: u32,
+        mut tail: impl FnMut(usize) -> [f64; 3],
+    ) {
+        self.set_step(t0, t1, 5, order);
+        for i in 0..y0.len() {
+            let [c2, c3, c4] = tail(i);
+            self.r[0][i] = y0[i];
+            self.r[1][i] = y1[i] - y0[i];
+            self.r[2][i] = c2;
+            self.r[3][i] = c3;
+            self.r[4][i] = c4;
+        }
+        self.y1.copy_from_slice(y1);
+    }
+
     /// A copy holding only the coefficient vectors the method uses (for
     /// keeping every step's interpolant).
     pub fn snapshot(&self) -> DenseOutput {
@@ -98,15 +128,17 @@ impl DenseOutput {
             h: self.h,
             r: std::array::from_fn(|j| if j < self.len { self.r[j].clone() } else { Vec::new() }),
             len: self.len,
+            order: self.order,
             y1: self.y1.clone(),
         }
     }
 
-    fn set_step(&mut self, t0: f64, t1: f64, len: usize) {
+    fn set_step(&mut self, t0: f64, t1: f64, len: usize, order: u32) {
         self.t0 = t0;
         self.t1 = t1;
         self.h = t1 - t0;
         self.len = len;
+        self.order = order;
     }
 
     /// The state's dimension.
@@ -124,13 +156,10 @@ impl DenseOutput {
         self.t1
     }
 
-    /// Order of the interpolant (4 for DP5, 7 for DOP853).
+    /// Order of the interpolant (4 for DP5 and Rodas5P, 7 for DOP853, 3
+    /// for Radau IIA's collocation polynomial).
     pub fn order(&self) -> u32 {
-        if self.len == 8 {
-            7
-        } else {
-            4
-        }
+        self.order
     }
 
     /// Writes `y(t)` into `out`. At `t_end` it returns the step's solution

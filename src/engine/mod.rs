@@ -2,8 +2,10 @@
 //! that knows a particular model or a file format.
 //!
 //! Layers, each in its own module:
-//! [`tableau`] (the Dormand–Prince pairs as data) → [`stepper`] (one accepted step
-//! with PI control) → [`dense`] (the step's interpolant) → [`locator`] (guard
+//! [`tableau`] (the methods' coefficients as data) → [`method`] (each
+//! integration method a type: one trial step, its error estimate and
+//! step-size control, its dense output) → [`stepper`] (one accepted step of
+//! any method) → [`dense`] (the step's interpolant) → [`locator`] (guard
 //! events on an interpolant, refined by [`root`]) → [`simulator`] (modes,
 //! guards, jumps, time events, event iteration, Zeno and chattering
 //! detection) → [`sink`] (where samples go: kept, decimated, streamed or
@@ -13,6 +15,7 @@
 
 pub mod dense;
 pub mod locator;
+pub mod method;
 pub mod model;
 pub mod norm;
 pub mod options;

@@ -112,6 +112,17 @@ pub trait HybridModel {
     /// many times per step: it should not allocate.
     fn flow(&self, mode: &Self::Mode, t: f64, y: &[f64], dy: &mut [f64]);
 
+    /// Writes the Jacobian `∂f/∂y` of the flow of `mode` at `(t, y)` into
+    /// `jac` (entry `(i, j)` is `∂f_i/∂y_j`; the matrix arrives zeroed, of
+    /// size `dim × dim`) and returns true. The implicit methods (`radau5`,
+    /// `rodas5p`, `auto` while stiff) use it; a model that returns false
+    /// (the default) gets forward differences, at `dim` more flow
+    /// evaluations per Jacobian.
+    fn jacobian(&self, mode: &Self::Mode, t: f64, y: &[f64], jac: &mut nalgebra::DMatrix<f64>) -> bool {
+        let _ = (mode, t, y, jac);
+        false
+    }
+
     /// Pushes the guards of `mode` onto `guards`, which the engine has
     /// cleared. Called once each time a mode is entered. Default: no guards.
     fn guards(&self, mode: &Self::Mode, guards: &mut Vec<Guard>) {

@@ -4,6 +4,7 @@
 //! local error test `‖err_i / (atol_i + rtol_i·max(|y_i|, |y_new_i|))‖_rms ≤ 1`;
 //! `h` is a step size, `h_max` its upper bound, `h0` the first step.
 
+use crate::engine::method::{self, StepMethod};
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
@@ -65,7 +66,9 @@ impl Tolerance {
     }
 }
 
-/// The Runge–Kutta pair of the stepper.
+/// The integration method, by name (`"method"` in option files). Each
+/// name is a type of [`crate::engine::method`]; [`Method::build`] is the one
+/// place that maps one to the other.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 #[non_exhaustive]
@@ -78,23 +81,68 @@ pub enum Method {
     /// dense output of `dop853.f` (3 more stages, only for steps whose
     /// dense output is read). Fewer steps at tight tolerances.
     Dop853,
+    /// Radau IIA of order 5 (`radau5.f`), implicit, for stiff flows: Newton
+    /// iterations with the Jacobian from the model or finite differences,
+    /// the collocation polynomial as dense output.
+    Radau5,
+    /// Rodas5P, a Rosenbrock method of order 5 for stiff flows: one
+    /// Jacobian and one LU per step, no Newton iteration; cheaper than
+    /// Radau IIA at moderate tolerances.
+    Rodas5p,
+    /// DP5 while the flow is not stiff, Radau IIA while it is, switching
+    /// between steps (Hairer's stiffness test).
+    Auto,
 }
 
 impl Method {
+    /// Every method, in the order of the documentation.
+    pub const ALL: [Method; 5] = [
+        Method::Dopri5,
+        Method::Dop853,
+        Method::Radau5,
+        Method::Rodas5p,
+        Method::Auto,
+    ];
+
     /// The name used in scenario files.
     pub fn name(self) -> &'static str {
         match self {
             Method::Dopri5 => "dopri5",
             Method::Dop853 => "dop853",
+            Method::Radau5 => "radau5",
+            Method::Rodas5p => "rodas5p",
+            Method::Auto => "auto",
+        }
+    }
+
+    /// Whether the method solves linear systems with the flow's Jacobian
+    /// (for all of its steps or, for `auto`, for some).
+    pub fn is_implicit(self) -> bool {
+        matches!(self, Method::Radau5 | Method::Rodas5p | Method::Auto)
+    }
+
+    /// The method's type, for states of dimension `dim` under `control`
+    /// (whose `h_max` has been resolved to `h_max`).
+    pub fn build(self, dim: usize, control: &StepControl, h_max: f64) -> Box<dyn StepMethod> {
+        // Radau's Newton tolerance follows the tightest relative tolerance.
+        let rtol = (0..dim).map(|i| control.rtol.get(i)).fold(f64::INFINITY, f64::min);
+        // (A state of dimension 0 has no Newton iteration to tune.)
+        let rtol = if rtol.is_finite() { rtol } else { 1.0 };
+        match self {
+            Method::Dopri5 => Box::new(method::Dopri5::new(dim, h_max)),
+            Method::Dop853 => Box::new(method::Dop853::new(dim, h_max)),
+            Method::Radau5 => Box::new(method::Radau5::new(dim, rtol)),
+            Method::Rodas5p => Box::new(method::Rodas5p::new(dim)),
+            Method::Auto => Box::new(method::Auto::new(dim, h_max, rtol)),
         }
     }
 }
 
-/// Step-size control of the Dormand–Prince stepper.
+/// Step-size control of the stepper.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct StepControl {
-    /// The Runge–Kutta pair (default `dopri5`).
+    /// The integration method (default `dopri5`).
     pub method: Method,
     /// Relative tolerance (default 1e-8).
     pub rtol: Tolerance,

@@ -7,6 +7,7 @@
 //! a due time event; until nothing applies.
 
 use crate::engine::locator::{GuardEval, GuardSet, Locator, Search};
+use crate::engine::method::System;
 use crate::engine::model::{Cause, Guard, HybridModel};
 use crate::engine::options::{EventStates, OptionsError, SimOptions};
 use crate::engine::root::{time_tolerance, TIME_RESOLUTION};
@@ -241,15 +242,35 @@ impl<'a, M: HybridModel> Run<'a, M> {
     /// A step failure as the simulation error, with the component's name
     /// and the mode.
     fn step_failure(&self, e: StepError) -> SimError {
+        let name = |component: usize| {
+            self.model
+                .component_name(component)
+                .map_or_else(|| format!("component {component}"), |n| n.into_owned())
+        };
+        let method = self.stepper.method().name();
         let (t, what, component) = match e {
             StepError::NonFiniteState { t, component } => (t, "state", component),
             StepError::NonFiniteDerivative { t, component } => (t, "derivative", component),
+            StepError::NonFiniteJacobian { t, row, col } => {
+                return SimError::NonFiniteJacobian {
+                    t,
+                    entry: format!("∂({}')/∂({})", name(row), name(col)),
+                    mode: format!("{:?}", self.mode),
+                    method,
+                }
+            }
+            StepError::NewtonFailure { t, h } | StepError::SingularMatrix { t, h } => {
+                return SimError::Implicit {
+                    t,
+                    h,
+                    mode: format!("{:?}", self.mode),
+                    method,
+                    singular: matches!(e, StepError::SingularMatrix { .. }),
+                }
+            }
             other => return SimError::Step(other),
         };
-        let variable = self
-            .model
-            .component_name(component)
-            .map_or_else(|| format!("component {component}"), |n| n.into_owned());
+        let variable = name(component);
         SimError::NonFinite {
             t,
             what,
@@ -310,9 +331,17 @@ impl<'a, M: HybridModel> Run<'a, M> {
         let step_stats = self.stepper.stats();
         let loc_stats = self.locator.stats();
         let stats = Stats {
+            method: self.stepper.method().name(),
             rhs_evals: step_stats.rhs_evals,
             steps_accepted: step_stats.steps_accepted,
             steps_rejected: step_stats.steps_rejected,
+            jac_evals: step_stats.jac_evals,
+            jac_rhs_evals: step_stats.jac_rhs_evals,
+            lu_decompositions: step_stats.lu_decompositions,
+            newton_iterations: step_stats.newton_iterations,
+            newton_failures: step_stats.newton_failures,
+            implicit_steps: step_stats.implicit_steps,
+            method_switches: step_stats.method_switches,
             guard_evals: loc_stats.guard_evals + self.entry_guard_evals,
             root_iterations: loc_stats.root_iterations,
             jumps: self.events.len() as u64,
@@ -342,7 +371,7 @@ impl<'a, M: HybridModel> Run<'a, M> {
             };
             let model = self.model;
             let mode = &self.mode;
-            let mut rhs = |t: f64, y: &[f64], dy: &mut [f64]| model.flow(mode, t, y, dy);
+            let mut rhs = ModeFlow { model, mode };
             if self.sink.held() >= self.max_samples {
                 let samples = self.sink.held();
                 return Err(self.fail(SimError::SampleLimit { t: self.t(), samples }));
@@ -426,9 +455,10 @@ impl<'a, M: HybridModel> Run<'a, M> {
     /// Restarts the stepper at the current point in the current mode, and
     /// orients the crossing guards that start on their surface.
     fn resume(&mut self) -> Result<(), Outcome<M::Mode>> {
-        let model = self.model;
-        let mode = &self.mode;
-        let mut rhs = |t: f64, y: &[f64], dy: &mut [f64]| model.flow(mode, t, y, dy);
+        let mut rhs = ModeFlow {
+            model: self.model,
+            mode: &self.mode,
+        };
         if let Err(e) = self.stepper.resume(&mut rhs) {
             return Err(self.fail(self.step_failure(e)));
         }
@@ -674,8 +704,10 @@ impl<'a, M: HybridModel> Run<'a, M> {
 
     /// Moves the stepper back to `t` inside its last step (at an event).
     fn truncate_at(&mut self, t: f64) {
-        let (model, mode) = (self.model, &self.mode);
-        let mut rhs = |t: f64, y: &[f64], dy: &mut [f64]| model.flow(mode, t, y, dy);
+        let mut rhs = ModeFlow {
+            model: self.model,
+            mode: &self.mode,
+        };
         self.stepper.truncate(&mut rhs, t);
     }
 
@@ -689,8 +721,10 @@ impl<'a, M: HybridModel> Run<'a, M> {
         if out.dt.is_none() && refine == 0 && !eval_due && !out.dense {
             return Ok(());
         }
-        let (model, mode) = (self.model, &self.mode);
-        let mut rhs = |t: f64, y: &[f64], dy: &mut [f64]| model.flow(mode, t, y, dy);
+        let mut rhs = ModeFlow {
+            model: self.model,
+            mode: &self.mode,
+        };
         let Some(dense) = self.stepper.dense(&mut rhs) else {
             return Ok(());
         };
@@ -744,6 +778,24 @@ impl<'a, M: HybridModel> Run<'a, M> {
     }
 }
 
+/// The flow of one mode as the methods see it: the model's `flow` and,
+/// where it has one, its Jacobian.
+struct ModeFlow<'a, M: HybridModel> {
+    model: &'a M,
+    mode: &'a M::Mode,
+}
+
+impl<M: HybridModel> System for ModeFlow<'_, M> {
+    #[inline]
+    fn rhs(&mut self, t: f64, y: &[f64], dy: &mut [f64]) {
+        self.model.flow(self.mode, t, y, dy)
+    }
+
+    fn jacobian(&mut self, t: f64, y: &[f64], jac: &mut nalgebra::DMatrix<f64>) -> bool {
+        self.model.jacobian(self.mode, t, y, jac)
+    }
+}
+
 /// The guards of one mode on the stepper's last step: sampled from its
 /// dense output (built on first use), screened from its end tangents.
 struct StepGuards<'a, M: HybridModel> {
@@ -757,8 +809,10 @@ struct StepGuards<'a, M: HybridModel> {
 
 impl<M: HybridModel> GuardEval for StepGuards<'_, M> {
     fn eval(&mut self, t: f64, g: &mut [f64]) {
-        let (model, mode) = (self.model, self.mode);
-        let mut rhs = |t: f64, y: &[f64], dy: &mut [f64]| model.flow(mode, t, y, dy);
+        let mut rhs = ModeFlow {
+            model: self.model,
+            mode: self.mode,
+        };
         if let Some(dense) = self.stepper.dense(&mut rhs) {
             dense.eval(t, self.y);
             self.model.eval_guards(self.mode, t, self.y, g);

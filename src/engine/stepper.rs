@@ -1,34 +1,48 @@
-//! The Dormand–Prince stepper: one accepted step per call of either pair,
-//! 5(4) (`dopri5.f`) or 8(5,3) (`dop853.f`), PI step-size control, FSAL,
-//! lazily built dense output, and a restart after events. It knows nothing
-//! of guards.
+//! The stepper: one accepted step per call of any [`crate::engine::method`],
+//! with the state, the derivative at both ends of the step, lazily built
+//! dense output, the step limits, and a restart after events. It knows
+//! nothing of guards, and nothing of which method it runs.
 //!
 //! Why not `ode_solvers::Dopri5`/`Dop853`: they integrate a whole interval
 //! and expose no step-level API (their `solout` sees only step ends, and a
 //! stale state in Dense mode), and with `DVector` they allocate in every
 //! stage. The loop here works on slices and never allocates after
-//! construction. `ode_solvers` still supplies the PI controller
-//! (`controller::Controller`, Hairer's constants for each pair) and serves
-//! as the independent check in tests and benches.
+//! construction (the implicit methods' factorizations excepted).
+//! `ode_solvers` still supplies the explicit methods' PI controller and
+//! serves as the independent check in tests and benches.
 
 use crate::engine::dense::DenseOutput;
-use crate::engine::norm::{initial_step, weighted_rms};
+use crate::engine::method::{AcceptedStep, Attempt, Counted, Rejection, StepMethod, System, TrialOut, TrialPoint};
+use crate::engine::norm::initial_step;
 use crate::engine::options::{Method, OptionsError, StepControl};
-use crate::engine::tableau::dop853;
-use crate::engine::tableau::{A, C, E, ERROR_ORDER, STAGES};
-use ode_solvers::controller::Controller;
 use serde::Serialize;
 use thiserror::Error;
 
-/// Counters of the stepper.
+/// Counters of the stepper and its method.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize)]
 pub struct StepStats {
-    /// Right-hand-side evaluations.
+    /// Right-hand-side evaluations, those of finite-difference Jacobians
+    /// included.
     pub rhs_evals: u64,
     /// Accepted steps.
     pub steps_accepted: u64,
-    /// Rejected steps (error test failed or non-finite values).
+    /// Rejected steps (error test, Newton failure, singular matrix).
     pub steps_rejected: u64,
+    /// Jacobian evaluations (analytic or by finite differences).
+    pub jac_evals: u64,
+    /// The right-hand-side evaluations spent on finite-difference Jacobians
+    /// and on `∂f/∂t` (part of `rhs_evals`).
+    pub jac_rhs_evals: u64,
+    /// LU factorizations (Radau IIA counts its real and its complex one).
+    pub lu_decompositions: u64,
+    /// Newton iterations (Radau IIA).
+    pub newton_iterations: u64,
+    /// Steps whose Newton iteration did not converge.
+    pub newton_failures: u64,
+    /// Accepted steps taken by the implicit method of `auto`.
+    pub implicit_steps: u64,
+    /// Switches of `auto` between its methods.
+    pub method_switches: u64,
 }
 
 /// Why the stepper cannot go on.
@@ -68,6 +82,33 @@ pub enum StepError {
         /// Steps attempted.
         steps: u64,
     },
+    /// Newton's iteration of an implicit method failed even at the smallest
+    /// step the time axis resolves.
+    #[error("Newton iteration does not converge at t = {t} even with step size {h:e}")]
+    NewtonFailure {
+        /// Time reached.
+        t: f64,
+        /// The last step size tried.
+        h: f64,
+    },
+    /// The iteration matrix `I/(hγ) − J` stayed singular as the step shrank.
+    #[error("singular iteration matrix at t = {t} (step size {h:e})")]
+    SingularMatrix {
+        /// Time reached.
+        t: f64,
+        /// The last step size tried.
+        h: f64,
+    },
+    /// An entry of the Jacobian is not finite.
+    #[error("non-finite Jacobian entry ∂f{row}/∂y{col} at t = {t}")]
+    NonFiniteJacobian {
+        /// Time.
+        t: f64,
+        /// Row (the derivative's component).
+        row: usize,
+        /// Column (the state component it is differentiated by).
+        col: usize,
+    },
 }
 
 /// One accepted step `t_old → t_new`.
@@ -79,32 +120,32 @@ pub struct Step {
     pub t_new: f64,
 }
 
-/// A Dormand–Prince stepper ([`Method`]) with dense output, for states of
-/// a fixed dimension.
+/// A stepper of one [`Method`] with dense output, for states of a fixed
+/// dimension.
 pub struct Stepper {
     method: Method,
-    /// Index of the stage at the new solution (the next step's stage 0).
-    last: usize,
+    scheme: Box<dyn StepMethod>,
     dim: usize,
     rtol: Vec<f64>,
     atol: Vec<f64>,
     h_max: f64,
     h0: Option<f64>,
     max_steps: u64,
-    controller: Controller<f64>,
     t: f64,
+    /// The state and `f(t, y)` at the current point.
     y: Vec<f64>,
-    /// Stage derivatives; `k[0] = f(t, y)` at the current point (FSAL).
-    /// After an accepted step, `k[last]` is `f` at its start.
-    k: Vec<Vec<f64>>,
-    y_stage: Vec<f64>,
-    /// After an accepted step: the state at the start of that step.
+    f: Vec<f64>,
+    /// After an accepted step: the state and derivative at its start.
     y_prev: Vec<f64>,
+    f_prev: Vec<f64>,
+    /// A trial step's result (and scratch for the initial-step estimate).
+    y_new: Vec<f64>,
+    f_new: Vec<f64>,
     /// Proposed next step size; `None` until the first estimate.
     h: Option<f64>,
     dense: DenseOutput,
     dense_valid: bool,
-    /// Whether `k[0]` is the derivative at the current point.
+    /// Whether `f` is the derivative at the current point.
     fsal_valid: bool,
     last_step: Option<Step>,
     steps_attempted: u64,
@@ -120,37 +161,23 @@ impl Stepper {
             .h_max
             .unwrap_or(f64::INFINITY)
             .min(span.abs().max(f64::MIN_POSITIVE));
-        let method = control.method;
-        let (controller, last, stages) = match method {
-            // Hairer's constants: β = 0.04, α = 1/5 − 0.75·β, step ratio in
-            // [0.2, 10], safety 0.9.
-            Method::Dopri5 => (
-                Controller::new(0.2 - 0.75 * 0.04, 0.04, 10.0, 0.2, h_max, 0.9, 1.0),
-                STAGES - 1,
-                STAGES,
-            ),
-            // dop853.f: α = 1/8, β = 0, step ratio in [0.333, 6], safety 0.9.
-            Method::Dop853 => (
-                Controller::new(1.0 / 8.0, 0.0, 6.0, 0.333, h_max, 0.9, 1.0),
-                dop853::STAGES - 1,
-                dop853::STAGES_DENSE,
-            ),
-        };
+        let v = || vec![0.0; dim];
         Ok(Stepper {
-            method,
-            last,
+            method: control.method,
+            scheme: control.method.build(dim, control, h_max),
             dim,
             rtol: control.rtol.expand(dim),
             atol: control.atol.expand(dim),
             h_max,
             h0: control.h0,
             max_steps: control.max_steps,
-            controller,
             t: 0.0,
-            y: vec![0.0; dim],
-            k: (0..stages).map(|_| vec![0.0; dim]).collect(),
-            y_stage: vec![0.0; dim],
-            y_prev: vec![0.0; dim],
+            y: v(),
+            f: v(),
+            y_prev: v(),
+            f_prev: v(),
+            y_new: v(),
+            f_new: v(),
             h: None,
             dense: DenseOutput::new(dim),
             dense_valid: false,
@@ -162,12 +189,9 @@ impl Stepper {
     }
 
     /// (Re)starts at `(t, y)`: [`Stepper::set_point`] then [`Stepper::resume`].
-    pub fn restart<F>(&mut self, rhs: &mut F, t: f64, y: &[f64]) -> Result<(), StepError>
-    where
-        F: FnMut(f64, &[f64], &mut [f64]),
-    {
+    pub fn restart<S: System + ?Sized>(&mut self, sys: &mut S, t: f64, y: &[f64]) -> Result<(), StepError> {
         self.set_point(t, y);
-        self.resume(rhs)
+        self.resume(sys)
     }
 
     /// Moves to `(t, y)` without evaluating anything; the next step (or
@@ -189,11 +213,8 @@ impl Stepper {
     /// Moves the current point back to `t` inside the last accepted step,
     /// on its dense output (at a located event); the next step (or
     /// [`Stepper::resume`]) re-evaluates the derivative.
-    pub fn truncate<F>(&mut self, rhs: &mut F, t: f64)
-    where
-        F: FnMut(f64, &[f64], &mut [f64]),
-    {
-        if self.dense(rhs).is_some() {
+    pub fn truncate<S: System + ?Sized>(&mut self, sys: &mut S, t: f64) {
+        if self.dense(sys).is_some() {
             self.dense.eval(t, &mut self.y);
             self.t = t;
         }
@@ -207,39 +228,37 @@ impl Stepper {
     }
 
     /// Resumes at the current point: recomputes the derivative there (the
-    /// FSAL value is stale after a jump) and keeps the proposed step size,
-    /// so that a restart after an event does not begin with a tiny step. The
-    /// first start estimates the step size (or takes `h0`).
-    pub fn resume<F>(&mut self, rhs: &mut F) -> Result<(), StepError>
-    where
-        F: FnMut(f64, &[f64], &mut [f64]),
-    {
+    /// FSAL value is stale after a jump), makes the method forget the old
+    /// flow (an implicit method's Jacobian and factorizations), and keeps
+    /// the proposed step size, so that a restart after an event does not
+    /// begin with a tiny step. The first start estimates the step size (or
+    /// takes `h0`).
+    pub fn resume<S: System + ?Sized>(&mut self, sys: &mut S) -> Result<(), StepError> {
         let t = self.t;
         if let Some(component) = first_non_finite(&self.y) {
             return Err(StepError::NonFiniteState { t, component });
         }
-        rhs(t, &self.y, &mut self.k[0]);
+        sys.rhs(t, &self.y, &mut self.f);
         self.stats.rhs_evals += 1;
-        if let Some(component) = first_non_finite(&self.k[0]) {
+        if let Some(component) = first_non_finite(&self.f) {
             return Err(StepError::NonFiniteDerivative { t, component });
         }
+        self.scheme.reset();
         if self.h.is_none() {
             let h = match self.h0 {
                 Some(h0) => h0.min(self.h_max),
                 None => {
-                    let order = self.method_order();
-                    let (k1, rest) = self.k.split_at_mut(1);
                     self.stats.rhs_evals += 1;
                     initial_step(
-                        rhs,
+                        &mut |t: f64, y: &[f64], dy: &mut [f64]| sys.rhs(t, y, dy),
                         t,
                         &self.y,
-                        &k1[0],
-                        &mut self.y_stage,
-                        &mut rest[0],
+                        &self.f,
+                        &mut self.y_new,
+                        &mut self.f_new,
                         &self.rtol,
                         &self.atol,
-                        order,
+                        self.scheme.order(),
                         self.h_max,
                     )
                 }
@@ -252,17 +271,9 @@ impl Stepper {
         Ok(())
     }
 
-    /// The Runge–Kutta pair.
+    /// The method.
     pub fn method(&self) -> Method {
         self.method
-    }
-
-    /// The order Hairer's initial-step estimate assumes (`HINIT`'s `IORD`).
-    fn method_order(&self) -> u32 {
-        match self.method {
-            Method::Dopri5 => ERROR_ORDER + 1,
-            Method::Dop853 => dop853::ORDER,
-        }
     }
 
     /// Current time.
@@ -277,7 +288,7 @@ impl Stepper {
 
     /// Derivative at the current point.
     pub fn dy(&self) -> &[f64] {
-        &self.k[0]
+        &self.f
     }
 
     /// Proposed size of the next step.
@@ -301,24 +312,26 @@ impl Stepper {
     /// (`t_stop > t`), never past it; when the step is clipped to `t_stop` the
     /// new time equals `t_stop` bit for bit. Rejected attempts are retried
     /// inside. `restart` or `resume` must have been called first.
-    pub fn step<F>(&mut self, rhs: &mut F, t_stop: f64) -> Result<Step, StepError>
-    where
-        F: FnMut(f64, &[f64], &mut [f64]),
-    {
+    pub fn step<S: System + ?Sized>(&mut self, sys: &mut S, t_stop: f64) -> Result<Step, StepError> {
         if !self.fsal_valid {
-            self.resume(rhs)?;
+            self.resume(sys)?;
         }
         let mut h_prop = self.h.unwrap_or(1e-6).min(self.h_max);
-        loop {
+        let mut why = Rejection::ErrorTest;
+        let mut sys = Counted {
+            inner: sys,
+            rhs_evals: 0,
+        };
+        let result = loop {
             let t = self.t;
             // The time axis at t resolves no finer (t_stop plays no part: a
             // far horizon must not forbid the steps near t0).
             let h_min = 16.0 * f64::EPSILON * t.abs();
             if h_prop < h_min || h_prop == 0.0 {
-                return Err(StepError::StepSizeTooSmall { t, h: h_prop });
+                break Err(underflow(why, t, h_prop));
             }
             if self.steps_attempted >= self.max_steps {
-                return Err(StepError::StepLimit {
+                break Err(StepError::StepLimit {
                     t,
                     steps: self.steps_attempted,
                 });
@@ -328,127 +341,59 @@ impl Stepper {
             let clipped = t + 1.01 * h_prop >= t_stop;
             let h = if clipped { t_stop - t } else { h_prop };
             let t_new = if clipped { t_stop } else { t + h };
-            let err = self.attempt(rhs, t, h, t_new);
-            if !err.is_finite() {
-                // A non-finite stage is a property of the model there (a
-                // square root of a negative number, a logarithm past its
-                // domain), not of the step size: stop at once and say where,
-                // rather than shrink the step until a limit hides the cause.
-                if let Some(e) = self.non_finite_stage(t, h, t_new) {
-                    return Err(e);
+            let point = TrialPoint {
+                t,
+                h,
+                t_new,
+                y: &self.y,
+                f: &self.f,
+                rtol: &self.rtol,
+                atol: &self.atol,
+            };
+            let out = TrialOut {
+                y_new: &mut self.y_new,
+                f_new: &mut self.f_new,
+            };
+            let attempt = match self.scheme.attempt(&mut sys, &point, out, &mut self.stats) {
+                Ok(a) => a,
+                Err(e) => break Err(e),
+            };
+            match attempt {
+                Attempt::Accepted { h_next, fsal } => {
+                    if let Some(component) = first_non_finite(&self.y_new) {
+                        break Err(StepError::NonFiniteState { t: t_new, component });
+                    }
+                    if !fsal {
+                        sys.rhs(t_new, &self.y_new, &mut self.f_new);
+                        if let Some(component) = first_non_finite(&self.f_new) {
+                            break Err(StepError::NonFiniteDerivative { t: t_new, component });
+                        }
+                    }
+                    self.stats.steps_accepted += 1;
+                    std::mem::swap(&mut self.y_prev, &mut self.y);
+                    std::mem::swap(&mut self.y, &mut self.y_new);
+                    std::mem::swap(&mut self.f_prev, &mut self.f);
+                    std::mem::swap(&mut self.f, &mut self.f_new);
+                    self.t = t_new;
+                    // A step shortened to hit t_stop says nothing against the
+                    // longer step proposed before it: keep that proposal.
+                    let next = if clipped { h_next.max(h_prop) } else { h_next };
+                    self.h = Some(next.min(self.h_max));
+                    self.dense_valid = false;
+                    let step = Step { t_old: t, t_new };
+                    self.last_step = Some(step);
+                    break Ok(step);
+                }
+                Attempt::Rejected { h_next, why: w } => {
+                    self.stats.steps_rejected += 1;
+                    why = w;
+                    h_prop = h_next;
+                    self.h = Some(h_next);
                 }
             }
-            let mut h_new = h;
-            if err.is_finite() && self.controller.accept(err, h, &mut h_new) {
-                if let Some(component) = first_non_finite(&self.y_stage) {
-                    return Err(StepError::NonFiniteState { t: t_new, component });
-                }
-                self.stats.steps_accepted += 1;
-                // y_stage holds y_new; keep the old state for the dense output.
-                std::mem::swap(&mut self.y_prev, &mut self.y);
-                std::mem::swap(&mut self.y, &mut self.y_stage);
-                // FSAL: the last stage is the derivative at the new point.
-                self.k.swap(0, self.last);
-                self.t = t_new;
-                // A step shortened to hit t_stop says nothing against the
-                // longer step proposed before it: keep that proposal.
-                let next = if clipped { h_new.max(h_prop) } else { h_new };
-                self.h = Some(next.min(self.h_max));
-                self.dense_valid = false;
-                let step = Step { t_old: t, t_new };
-                self.last_step = Some(step);
-                return Ok(step);
-            }
-            self.stats.steps_rejected += 1;
-            if !err.is_finite() {
-                // Finite stages with an overflowing error norm: shrink hard.
-                h_new = 0.1 * h;
-            }
-            h_prop = h_new;
-            self.h = Some(h_new);
-        }
-    }
-
-    /// The first non-finite stage derivative (at its stage time) or new
-    /// state of the trial step `t → t_new` just attempted.
-    fn non_finite_stage(&self, t: f64, h: f64, t_new: f64) -> Option<StepError> {
-        for (s, k) in self.k.iter().enumerate().take(self.last + 1).skip(1) {
-            if let Some(component) = first_non_finite(k) {
-                let c = match self.method {
-                    Method::Dopri5 => C[s],
-                    Method::Dop853 => dop853::C[s],
-                };
-                let t_s = if s == self.last { t_new } else { t + c * h };
-                return Some(StepError::NonFiniteDerivative { t: t_s, component });
-            }
-        }
-        first_non_finite(&self.y_stage).map(|component| StepError::NonFiniteState { t: t_new, component })
-    }
-
-    /// Computes the stages after the first for a step of size `h` and
-    /// returns the error norm; the new solution is left in `y_stage`.
-    fn attempt<F>(&mut self, rhs: &mut F, t: f64, h: f64, t_new: f64) -> f64
-    where
-        F: FnMut(f64, &[f64], &mut [f64]),
-    {
-        match self.method {
-            Method::Dopri5 => self.attempt5(rhs, t, h, t_new),
-            Method::Dop853 => self.attempt8(rhs, t, h, t_new),
-        }
-    }
-
-    /// Dormand–Prince 5(4): stages 2..7, the error `h·Σ e_s k_s`.
-    #[allow(clippy::needless_range_loop)] // stage and component indices mirror the tableau
-    fn attempt5<F>(&mut self, rhs: &mut F, t: f64, h: f64, t_new: f64) -> f64
-    where
-        F: FnMut(f64, &[f64], &mut [f64]),
-    {
-        // Each stage sum is one fused pass over the components with the
-        // stage's coefficients fixed at compile time (the tableau's zeros
-        // drop out), rather than one sweep per term.
-        for s in 1..STAGES {
-            let (done, todo) = self.k.split_at_mut(s);
-            let (y, out) = (&self.y[..self.dim], &mut self.y_stage[..self.dim]);
-            let k = |j: usize| &done[j][..];
-            match s {
-                1 => combine(y, h, [A[1][0]], [k(0)], out),
-                2 => combine(y, h, [A[2][0], A[2][1]], [k(0), k(1)], out),
-                3 => combine(y, h, [A[3][0], A[3][1], A[3][2]], [k(0), k(1), k(2)], out),
-                4 => combine(
-                    y,
-                    h,
-                    [A[4][0], A[4][1], A[4][2], A[4][3]],
-                    [k(0), k(1), k(2), k(3)],
-                    out,
-                ),
-                5 => combine(
-                    y,
-                    h,
-                    [A[5][0], A[5][1], A[5][2], A[5][3], A[5][4]],
-                    [k(0), k(1), k(2), k(3), k(4)],
-                    out,
-                ),
-                // A[6][1] = 0.
-                _ => combine(
-                    y,
-                    h,
-                    [A[6][0], A[6][2], A[6][3], A[6][4], A[6][5]],
-                    [k(0), k(2), k(3), k(4), k(5)],
-                    out,
-                ),
-            }
-            let ts = if s == STAGES - 1 { t_new } else { t + C[s] * h };
-            rhs(ts, &self.y_stage, &mut todo[0]);
-        }
-        self.stats.rhs_evals += (STAGES - 1) as u64;
-        // Error estimate h·Σ e_s k_s into y_prev (free until acceptance); E[1] = 0.
-        let k = &self.k;
-        let err = &mut self.y_prev[..self.dim];
-        for i in 0..self.dim {
-            err[i] = h
-                * (E[0] * k[0][i] + E[2] * k[2][i] + E[3] * k[3][i] + E[4] * k[4][i] + E[5] * k[5][i] + E[6] * k[6][i]);
-        }
-        weighted_rms(&self.y_prev, &self.y, &self.y_stage, &self.rtol, &self.atol)
+        };
+        self.stats.rhs_evals += sys.rhs_evals;
+        result
     }
 
     /// The states on the end tangents of the last accepted step
@@ -465,9 +410,8 @@ impl Stepper {
         let step = self.last_step?;
         let third = (step.t_new - step.t_old) / 3.0;
         let n = self.dim;
-        // After the swaps: k[last] is f(t0, y0), k[0] is f(t1, y1).
-        let (y0, f0) = (&self.y_prev[..n], &self.k[self.last][..n]);
-        let (y1, f1) = (&self.y[..n], &self.k[0][..n]);
+        let (y0, f0) = (&self.y_prev[..n], &self.f_prev[..n]);
+        let (y1, f1) = (&self.y[..n], &self.f[..n]);
         let (near, far) = (&mut near[..n], &mut far[..n]);
         for i in 0..n {
             near[i] = y0[i] + third * f0[i];
@@ -478,140 +422,39 @@ impl Stepper {
 
     /// The interpolant of the last accepted step, built on first use (steps
     /// whose dense output nobody reads cost nothing extra; for DOP853 the
-    /// first use evaluates its three extra stages with `rhs`, which must be
+    /// first use evaluates its three extra stages with `sys`, which must be
     /// the flow of that step). `None` before the first step and right
     /// after a restart.
-    pub fn dense<F>(&mut self, rhs: &mut F) -> Option<&DenseOutput>
-    where
-        F: FnMut(f64, &[f64], &mut [f64]),
-    {
+    pub fn dense<S: System + ?Sized>(&mut self, sys: &mut S) -> Option<&DenseOutput> {
         let step = self.last_step?;
         if !self.dense_valid {
-            match self.method {
-                Method::Dopri5 => {
-                    // After the swaps: k[STAGES-1] is the old k1, k[0] the new f.
-                    let k = &self.k;
-                    self.dense.build(
-                        step.t_old,
-                        step.t_new,
-                        &self.y_prev,
-                        &self.y,
-                        [&k[STAGES - 1], &k[1], &k[2], &k[3], &k[4], &k[5], &k[0]],
-                    );
-                }
-                Method::Dop853 => self.build_dense8(rhs, step),
-            }
+            let mut sys = Counted {
+                inner: sys,
+                rhs_evals: 0,
+            };
+            let accepted = AcceptedStep {
+                t0: step.t_old,
+                t1: step.t_new,
+                y0: &self.y_prev,
+                y1: &self.y,
+                f0: &self.f_prev,
+                f1: &self.f,
+            };
+            self.scheme.dense(&mut sys, &accepted, &mut self.dense);
+            self.stats.rhs_evals += sys.rhs_evals;
             self.dense_valid = true;
         }
         Some(&self.dense)
     }
 }
 
-impl Stepper {
-    /// DOP853: stages 2..13 (the 13th at the new solution) and Hairer's
-    /// error norm, which blends the fifth- and third-order estimates `e5`,
-    /// `e3` (weighted by `atol + rtol·max(|y|, |y_new|)`):
-    /// `|h|·‖e5‖² / sqrt((‖e5‖² + 0.01·‖e3‖²)·n)`.
-    fn attempt8<F>(&mut self, rhs: &mut F, t: f64, h: f64, t_new: f64) -> f64
-    where
-        F: FnMut(f64, &[f64], &mut [f64]),
-    {
-        use dop853::{A, C, E3, E5};
-        let n = self.dim;
-        // One fused pass per stage with its row of coefficients fixed at
-        // compile time, as for DP5.
-        macro_rules! stage {
-            ($($s:literal)*) => {$({
-                let (done, todo) = self.k.split_at_mut($s);
-                let a: [f64; $s] = std::array::from_fn(|j| A[$s][j]);
-                let k: [&[f64]; $s] = std::array::from_fn(|j| &done[j][..]);
-                combine(&self.y[..n], h, a, k, &mut self.y_stage[..n]);
-                let ts = if $s == 12 { t_new } else { t + C[$s] * h };
-                rhs(ts, &self.y_stage, &mut todo[0]);
-            })*};
-        }
-        stage!(1 2 3 4 5 6 7 8 9 10 11 12);
-        self.stats.rhs_evals += 12;
-        let k: [&[f64]; 12] = std::array::from_fn(|s| &self.k[s][..n]);
-        let (y, y_new, rtol, atol) = (&self.y[..n], &self.y_stage[..n], &self.rtol[..n], &self.atol[..n]);
-        let (mut sum5, mut sum3) = (0.0, 0.0);
-        for i in 0..n {
-            let (mut e5, mut e3) = (0.0, 0.0);
-            for s in 0..12 {
-                e5 += E5[s] * k[s][i];
-                e3 += E3[s] * k[s][i];
-            }
-            let sc = atol[i] + rtol[i] * y[i].abs().max(y_new[i].abs());
-            sum5 += (e5 / sc) * (e5 / sc);
-            sum3 += (e3 / sc) * (e3 / sc);
-        }
-        if sum5 == 0.0 && sum3 == 0.0 {
-            return 0.0;
-        }
-        h.abs() * sum5 / ((sum5 + 0.01 * sum3) * n.max(1) as f64).sqrt()
-    }
-
-    /// DOP853's dense output of `step`: its three extra stages, then the
-    /// seventh-order coefficients.
-    #[allow(clippy::needless_range_loop)] // stage and component indices mirror the tableau
-    fn build_dense8<F>(&mut self, rhs: &mut F, step: Step)
-    where
-        F: FnMut(f64, &[f64], &mut [f64]),
-    {
-        use dop853::{A, C, D, STAGES_DENSE};
-        let h = step.t_new - step.t_old;
-        let (n, last) = (self.dim, self.last);
-        // Stage j of the step: after the FSAL swap stage 0 is in k[last] and
-        // stage `last` (f at the new point) in k[0].
-        let stage = |j: usize| {
-            if j == 0 {
-                last
-            } else if j == last {
-                0
-            } else {
-                j
-            }
-        };
-        for s in last + 1..STAGES_DENSE {
-            let (done, todo) = self.k.split_at_mut(s);
-            for i in 0..n {
-                let mut acc = 0.0;
-                for (j, a) in A[s].iter().enumerate().take(s) {
-                    acc += a * done[stage(j)][i];
-                }
-                self.y_stage[i] = self.y_prev[i] + h * acc;
-            }
-            rhs(step.t_old + C[s] * h, &self.y_stage, &mut todo[0]);
-        }
-        self.stats.rhs_evals += (STAGES_DENSE - last - 1) as u64;
-        let k = &self.k;
-        let tail = |r: usize, i: usize| {
-            let mut acc = 0.0;
-            for (s, d) in D[r].iter().enumerate() {
-                acc += d * k[stage(s)][i];
-            }
-            h * acc
-        };
-        self.dense.build8(
-            (step.t_old, step.t_new),
-            (&self.y_prev, &self.y),
-            (&k[last], &k[0]),
-            tail,
-        );
-    }
-}
-
-/// `out = y + h·Σ_j a_j k_j` in one pass./// `out = y + h·Σ_j a_j k_j` in one pass.
-#[inline(always)]
-fn combine<const S: usize>(y: &[f64], h: f64, a: [f64; S], k: [&[f64]; S], out: &mut [f64]) {
-    let n = out.len();
-    let (y, k) = (&y[..n], k.map(|kj| &kj[..n]));
-    for i in 0..n {
-        let mut acc = 0.0;
-        for j in 0..S {
-            acc += a[j] * k[j][i];
-        }
-        out[i] = y[i] + h * acc;
+/// The error for a step size that underflowed after rejections of kind `why`.
+fn underflow(why: Rejection, t: f64, h: f64) -> StepError {
+    match why {
+        Rejection::ErrorTest => StepError::StepSizeTooSmall { t, h },
+        Rejection::Newton => StepError::NewtonFailure { t, h },
+        Rejection::Singular => StepError::SingularMatrix { t, h },
+        Rejection::NonFinite { component, t } => StepError::NonFiniteDerivative { t, component },
     }
 }
 

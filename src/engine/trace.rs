@@ -128,12 +128,31 @@ pub struct EventRecord<M> {
 #[derive(Debug, Clone, Copy, Default, PartialEq, Serialize)]
 #[non_exhaustive]
 pub struct Stats {
-    /// Right-hand-side (flow) evaluations.
+    /// The integration method (its name in option files).
+    pub method: &'static str,
+    /// Right-hand-side (flow) evaluations, those of finite-difference
+    /// Jacobians included.
     pub rhs_evals: u64,
     /// Accepted steps.
     pub steps_accepted: u64,
     /// Rejected steps.
     pub steps_rejected: u64,
+    /// Jacobian evaluations (the model's, or by finite differences).
+    pub jac_evals: u64,
+    /// Flow evaluations spent on finite-difference Jacobians and `∂f/∂t`
+    /// (part of `rhs_evals`).
+    pub jac_rhs_evals: u64,
+    /// LU factorizations (Radau IIA: a real and a complex one per matrix).
+    pub lu_decompositions: u64,
+    /// Newton iterations (Radau IIA).
+    pub newton_iterations: u64,
+    /// Steps whose Newton iteration failed (and were retried smaller).
+    pub newton_failures: u64,
+    /// Accepted steps taken by `auto`'s implicit method (Radau IIA); the
+    /// rest were DP5's.
+    pub implicit_steps: u64,
+    /// Switches of `auto` between DP5 and Radau IIA.
+    pub method_switches: u64,
     /// Evaluations of a mode's guard vector (all its guards at one point).
     pub guard_evals: u64,
     /// Iterations of the root refinement.
@@ -166,6 +185,35 @@ pub enum SimError {
         variable: String,
         /// The mode, as the model prints it.
         mode: String,
+    },
+    /// The Jacobian of the flow has a non-finite entry.
+    #[error("non-finite Jacobian entry {entry} at t = {t} in mode {mode} ({method})")]
+    NonFiniteJacobian {
+        /// Time.
+        t: f64,
+        /// The entry, as `∂(x')/∂(v)`: the derivative of variable `x`'s
+        /// flow by variable `v`.
+        entry: String,
+        /// The mode, as the model prints it.
+        mode: String,
+        /// The method.
+        method: &'static str,
+    },
+    /// An implicit method's iteration failed at the smallest step the time
+    /// axis resolves: Newton did not converge, or the iteration matrix
+    /// stayed singular.
+    #[error("{method}: {} at t = {t} in mode {mode}, even with step size {h:e}", if *singular { "the iteration matrix stays singular" } else { "the Newton iteration does not converge" })]
+    Implicit {
+        /// Time.
+        t: f64,
+        /// The last step size tried.
+        h: f64,
+        /// The mode, as the model prints it.
+        mode: String,
+        /// The method.
+        method: &'static str,
+        /// Whether the matrix was singular (else Newton diverged).
+        singular: bool,
     },
     /// A guard returned a non-finite value.
     #[error("guard `{guard}` is not finite ({value}) at t = {t} in mode {mode}")]

@@ -5,9 +5,12 @@
 //! stage is evaluated at the new solution (`A[6] = B`), so its derivative is
 //! the first stage of the next step (FSAL).
 //!
-//! The eighth-order pair of `dop853.f` is in [`dop853`].
+//! The eighth-order pair of `dop853.f` is in [`dop853`], Radau IIA in
+//! [`radau5`] and the Rosenbrock method Rodas5P in [`rodas5p`].
 
 pub mod dop853;
+pub mod radau5;
+pub mod rodas5p;
 
 /// Number of stages.
 pub const STAGES: usize = 7;
