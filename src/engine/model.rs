@@ -123,6 +123,14 @@ pub trait HybridModel {
         false
     }
 
+    /// Whether the flow of `mode` does not depend on `t`: Rosenbrock methods
+    /// then skip the difference quotient of `∂f/∂t`. Default: false (always
+    /// correct, one flow evaluation per step dearer).
+    fn autonomous(&self, mode: &Self::Mode) -> bool {
+        let _ = mode;
+        false
+    }
+
     /// Pushes the guards of `mode` onto `guards`, which the engine has
     /// cleared. Called once each time a mode is entered. Default: no guards.
     fn guards(&self, mode: &Self::Mode, guards: &mut Vec<Guard>) {

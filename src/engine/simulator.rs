@@ -794,6 +794,10 @@ impl<M: HybridModel> System for ModeFlow<'_, M> {
     fn jacobian(&mut self, t: f64, y: &[f64], jac: &mut nalgebra::DMatrix<f64>) -> bool {
         self.model.jacobian(self.mode, t, y, jac)
     }
+
+    fn autonomous(&self) -> bool {
+        self.model.autonomous(self.mode)
+    }
 }
 
 /// The guards of one mode on the stepper's last step: sampled from its

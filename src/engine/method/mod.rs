@@ -44,6 +44,12 @@ pub trait System {
         let _ = (t, y, jac);
         false
     }
+
+    /// Whether `f` does not depend on `t` (Rosenbrock methods then skip
+    /// `∂f/∂t`, one evaluation per step). Default: false.
+    fn autonomous(&self) -> bool {
+        false
+    }
 }
 
 impl<F: FnMut(f64, &[f64], &mut [f64])> System for F {
@@ -68,6 +74,10 @@ impl<S: System + ?Sized> System for Counted<'_, S> {
 
     fn jacobian(&mut self, t: f64, y: &[f64], jac: &mut DMatrix<f64>) -> bool {
         self.inner.jacobian(t, y, jac)
+    }
+
+    fn autonomous(&self) -> bool {
+        self.inner.autonomous()
     }
 }
 

@@ -99,7 +99,11 @@ impl StepMethod for Rodas5p {
                 &mut self.du,
                 stats,
             )?;
-            jacobian::time_derivative(sys, t, p.y, p.f, h, &mut self.dfdt, stats);
+            if sys.autonomous() {
+                self.dfdt.fill(0.0);
+            } else {
+                jacobian::time_derivative(sys, t, p.y, p.f, h, &mut self.dfdt, stats);
+            }
             self.jac_at = Some(t);
             self.lu = None;
         }

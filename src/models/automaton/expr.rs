@@ -352,9 +352,43 @@ impl Expr {
         &self.text
     }
 
+    /// Whether it reads the time `t`.
+    pub fn reads_time(&self) -> bool {
+        self.slots.iter().any(|s| matches!(s, Slot::Time))
+    }
+
     /// Whether it reads a state variable.
     pub fn reads_state(&self) -> bool {
         self.slots.iter().any(|s| matches!(s, Slot::State(_)))
+    }
+
+    /// `∂/∂y_component` of the expression, formed symbolically (exmex's
+    /// differentiation, once, at load time): `Ok(None)` when the expression
+    /// does not read that component (the derivative is zero), `Err` when
+    /// exmex cannot differentiate one of its operators (`abs`, `signum`,
+    /// `min`, `max`, `floor`, …: the flow is not differentiable everywhere,
+    /// and the methods use finite differences instead).
+    pub fn partial(&self, component: usize) -> Result<Option<Expr>, ExprError> {
+        let Some(var) = self.slots.iter().position(|s| *s == Slot::State(component)) else {
+            return Ok(None);
+        };
+        let ex = self.ex.clone().partial(var).map_err(|e| ExprError {
+            message: format!("cannot be differentiated: {e}"),
+            position: None,
+        })?;
+        // exmex keeps the variable list of the original expression, so the
+        // derivative reads the same slots.
+        if ex.var_names().len() != self.slots.len() {
+            return Err(ExprError {
+                message: "cannot be differentiated: its derivative reads other variables".into(),
+                position: None,
+            });
+        }
+        Ok(Some(Expr {
+            text: format!("d({})/d#{component}", self.text),
+            ex,
+            slots: self.slots.clone(),
+        }))
     }
 
     /// The value at `(t, y)`; NaN if exmex fails (the engine then stops with

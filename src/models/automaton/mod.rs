@@ -56,6 +56,11 @@ pub struct Mode {
     pub name: Arc<str>,
     /// One flow expression per variable, in variable order.
     pub flow: Vec<Expr>,
+    /// The flow's Jacobian as its nonzero entries `(i, j, ∂flow_i/∂y_j)`,
+    /// differentiated symbolically when the file is loaded; `None` when
+    /// some flow cannot be differentiated (the implicit methods then use
+    /// finite differences in this mode).
+    pub jacobian: Option<Vec<(usize, usize, Expr)>>,
     /// Edges with a guard leaving this mode, in document order.
     pub guarded: Vec<usize>,
     /// The engine's guards for them.
@@ -108,6 +113,20 @@ impl Serialize for AutomatonMode {
     fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
         s.serialize_str(&self.name)
     }
+}
+
+/// The nonzero entries of the Jacobian of `flow` (one expression per
+/// variable), or `None` if one of them cannot be differentiated.
+pub fn jacobian_of(flow: &[Expr]) -> Option<Vec<(usize, usize, Expr)>> {
+    let mut entries = Vec::new();
+    for (i, ex) in flow.iter().enumerate() {
+        for j in 0..flow.len() {
+            if let Some(d) = ex.partial(j).ok()? {
+                entries.push((i, j, d));
+            }
+        }
+    }
+    Some(entries)
 }
 
 impl Automaton {
@@ -196,6 +215,20 @@ impl HybridModel for Automaton {
         for (d, ex) in dy.iter_mut().zip(&self.modes[mode.index].flow) {
             *d = ex.eval(t, y);
         }
+    }
+
+    fn jacobian(&self, mode: &AutomatonMode, t: f64, y: &[f64], jac: &mut nalgebra::DMatrix<f64>) -> bool {
+        let Some(entries) = &self.modes[mode.index].jacobian else {
+            return false;
+        };
+        for (i, j, ex) in entries {
+            jac[(*i, *j)] = ex.eval(t, y);
+        }
+        true
+    }
+
+    fn autonomous(&self, mode: &AutomatonMode) -> bool {
+        !self.modes[mode.index].flow.iter().any(Expr::reads_time)
     }
 
     fn guards(&self, mode: &AutomatonMode, guards: &mut Vec<Guard>) {

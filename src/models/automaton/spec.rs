@@ -244,9 +244,15 @@ impl AutomatonFields {
                     flow.push(ex);
                 }
             }
+            let jacobian = if flow.len() == self.variables.len() {
+                super::jacobian_of(&flow)
+            } else {
+                None
+            };
             modes.push(Mode {
                 name: Arc::from(spec.name.as_str()),
                 flow,
+                jacobian,
                 guarded: Vec::new(),
                 guards: Vec::new(),
                 timed: Vec::new(),
