@@ -1,10 +1,12 @@
 //! Event semantics without traps: each failure mode of issue 10 as a
-//! regression test against a closed form.
+//! regression test against a closed form; the cases about locating events
+//! on a flow run on every integration method.
 
 mod common;
 
 use common::{options, Closures};
 use hybridsim::engine::model::{Cause, Direction, Guard, HybridModel};
+use hybridsim::engine::options::Method;
 use hybridsim::io::scenario::parse;
 use hybridsim::models::automaton::Automaton;
 use hybridsim::{simulate, Outcome, SimError, SimOptions, Trace};
@@ -13,6 +15,43 @@ use serde_json::{json, Value};
 use std::path::Path;
 
 const G: f64 = 9.81;
+
+/// `options(rtol, atol)` with `method`.
+fn options_for(method: Method, rtol: f64, atol: f64) -> SimOptions {
+    let mut o = options(rtol, atol);
+    o.step.method = method;
+    o
+}
+
+/// One test per integration method for the case `fn $case(method: Method)`:
+/// the event guarantees hold whichever method takes the steps.
+macro_rules! on_every_method {
+    ($case:ident) => {
+        mod $case {
+            use hybridsim::engine::options::Method;
+            #[test]
+            fn dopri5() {
+                super::$case(Method::Dopri5)
+            }
+            #[test]
+            fn dop853() {
+                super::$case(Method::Dop853)
+            }
+            #[test]
+            fn radau5() {
+                super::$case(Method::Radau5)
+            }
+            #[test]
+            fn rodas5p() {
+                super::$case(Method::Rodas5p)
+            }
+            #[test]
+            fn auto() {
+                super::$case(Method::Auto)
+            }
+        }
+    };
+}
 
 /// A ball from `h0` at rest with restitution `e`, its floor a guard of
 /// `kind` on the height alone (`either`) or the usual jump set
@@ -42,10 +81,18 @@ fn impact(h0: f64, e: f64, k: usize) -> f64 {
     t1 + 2.0 * e * t1 * (1.0 - e.powi(k as i32)) / (1.0 - e)
 }
 
-#[test]
-fn either_ball_does_not_refire_after_its_jump() {
+on_every_method!(either_ball_does_not_refire_after_its_jump);
+fn either_ball_does_not_refire_after_its_jump(method: Method) {
     let (h0, e) = (10.0, 0.5);
-    let trace = simulate(&ball(e, true), 0, 0.0, &[h0, 0.0], 5.0, &options(1e-10, 1e-12)).unwrap();
+    let trace = simulate(
+        &ball(e, true),
+        0,
+        0.0,
+        &[h0, 0.0],
+        5.0,
+        &options_for(method, 1e-10, 1e-12),
+    )
+    .unwrap();
     // Before: 43 impacts within 3e-12 s of the first, the ball 15.9 m below
     // the floor at the end, `completed`.
     let Outcome::Zeno { t_accumulation, .. } = trace.outcome else {
@@ -133,8 +180,8 @@ proptest! {
     }
 }
 
-#[test]
-fn a_reset_that_lands_exactly_on_the_surface_does_not_refire() {
+on_every_method!(a_reset_that_lands_exactly_on_the_surface_does_not_refire);
+fn a_reset_that_lands_exactly_on_the_surface_does_not_refire(method: Method) {
     // The reset puts the ball exactly at h = 0 (and flips v): the guard is 0
     // there, and moves up.
     let e = 0.8;
@@ -143,15 +190,15 @@ fn a_reset_that_lands_exactly_on_the_surface_does_not_refire() {
         y[1] *= -e;
         m
     });
-    let trace = simulate(&model, 0, 0.0, &[1.0, 0.0], 3.0, &options(1e-10, 1e-12)).unwrap();
+    let trace = simulate(&model, 0, 0.0, &[1.0, 0.0], 3.0, &options_for(method, 1e-10, 1e-12)).unwrap();
     assert!(!trace.events.is_empty());
     for (k, ev) in trace.events.iter().enumerate() {
         assert!((ev.t - impact(1.0, e, k)).abs() < 1e-8, "impact {k} at {}", ev.t);
     }
 }
 
-#[test]
-fn a_mode_flip_that_leaves_the_state_on_the_surface_does_not_refire() {
+on_every_method!(a_mode_flip_that_leaves_the_state_on_the_surface_does_not_refire);
+fn a_mode_flip_that_leaves_the_state_on_the_surface_does_not_refire(method: Method) {
     // x' = ±1 by mode, one either guard x² − 1 in both: flips at x = ±1, at
     // t = 1, 3, 5, … — each new mode starts on the surface moving inward.
     let model = Closures::new(1, |m, _, _, dy| dy[0] = if m % 2 == 0 { 1.0 } else { -1.0 })
@@ -159,7 +206,7 @@ fn a_mode_flip_that_leaves_the_state_on_the_surface_does_not_refire() {
             g[0] = y[0] * y[0] - 1.0
         })
         .jump(|m, _, _, _| m + 1);
-    let trace = simulate(&model, 0, 0.0, &[0.0], 10.0, &options(1e-10, 1e-12)).unwrap();
+    let trace = simulate(&model, 0, 0.0, &[0.0], 10.0, &options_for(method, 1e-10, 1e-12)).unwrap();
     let times: Vec<f64> = trace.events.iter().map(|e| e.t).collect();
     assert_eq!(times.len(), 5, "{times:?}");
     for (k, t) in times.iter().enumerate() {
@@ -167,8 +214,8 @@ fn a_mode_flip_that_leaves_the_state_on_the_surface_does_not_refire() {
     }
 }
 
-#[test]
-fn a_cascade_of_jumps_within_the_time_resolution_is_one_instant() {
+on_every_method!(a_cascade_of_jumps_within_the_time_resolution_is_one_instant);
+fn a_cascade_of_jumps_within_the_time_resolution_is_one_instant(method: Method) {
     // Mode m's jump set is t ≥ 1 + 5e-15·m: each jump enables the next one
     // 5e-15 later, below the resolution 100·ε·(|t| + |h|) ≈ 2.2e-14. Before,
     // the count restarted once the cascade crept past 100·ε·|t| of its first
@@ -178,7 +225,7 @@ fn a_cascade_of_jumps_within_the_time_resolution_is_one_instant() {
             g[0] = t - (1.0 + 5e-15 * m as f64)
         })
         .jump(|m, _, _, _| m + 1);
-    let mut o = options(1e-10, 1e-12);
+    let mut o = options_for(method, 1e-10, 1e-12);
     o.events.max_jumps_per_instant = 50;
     let trace = simulate(&model, 0, 0.0, &[0.0], 2.0, &o).unwrap();
     assert!(
@@ -198,7 +245,12 @@ fn automaton(doc: Value) -> (Automaton, SimOptions, f64) {
 }
 
 fn run_automaton(doc: Value) -> Trace<hybridsim::models::automaton::AutomatonMode> {
-    let (a, o, t_end) = automaton(doc);
+    run_automaton_with(Method::Dopri5, doc)
+}
+
+fn run_automaton_with(method: Method, doc: Value) -> Trace<hybridsim::models::automaton::AutomatonMode> {
+    let (a, mut o, t_end) = automaton(doc);
+    o.step.method = method;
     simulate(&a, a.mode0(0.0), 0.0, &a.init, t_end, &o).unwrap()
 }
 
@@ -210,17 +262,20 @@ fn labels<M>(trace: &Trace<M>) -> Vec<String> {
         .collect()
 }
 
-#[test]
-fn two_crossings_inside_one_long_step_are_found() {
+on_every_method!(two_crossings_inside_one_long_step_are_found);
+fn two_crossings_inside_one_long_step_are_found(method: Method) {
     // sin(x) − 0.999 on x = t with h_max = 2: each bump above 0.999 lasts
     // 0.089 against samples 0.67 apart; the sample parabola peaks at
     // −0.0017. Before: 0 of 6 crossings (2 of 6 here, from the last bump).
-    let trace = run_automaton(json!({
-        "model": "automaton", "variables": [{"name": "x", "init": 0.0}],
-        "modes": [{"name": "a", "flow": {"x": "1"}}],
-        "edges": [{"name": "bump", "from": "a", "to": "a", "guard": "sin(x) - 0.999", "kind": "either"}],
-        "initial_mode": "a", "t_end": 19.0, "solver": {"h_max": 2.0}
-    }));
+    let trace = run_automaton_with(
+        method,
+        json!({
+            "model": "automaton", "variables": [{"name": "x", "init": 0.0}],
+            "modes": [{"name": "a", "flow": {"x": "1"}}],
+            "edges": [{"name": "bump", "from": "a", "to": "a", "guard": "sin(x) - 0.999", "kind": "either"}],
+            "initial_mode": "a", "t_end": 19.0, "solver": {"h_max": 2.0}
+        }),
+    );
     let a = 0.999f64.asin();
     let mut want: Vec<f64> = (0..3)
         .flat_map(|k| {
@@ -238,19 +293,22 @@ fn two_crossings_inside_one_long_step_are_found() {
     assert!(longest > 1.5, "the steps must be long: {longest}");
 }
 
-#[test]
-fn a_state_at_rest_does_not_fire_on_interpolation_noise() {
+on_every_method!(a_state_at_rest_does_not_fire_on_interpolation_noise);
+fn a_state_at_rest_does_not_fire_on_interpolation_noise(method: Method) {
     // x = 0 until t = 1, then x = (t − 1)²((t − 1)/3 − 1): negative on (1, 4),
     // back through 0 upward at t = 4. From 0 to negative is no crossing (the
     // side is first set there); the one crossing is at t = 4. Before: a
     // spurious event at t ≈ 1 from a dense-output overshoot of 5e-11.
     for rtol in [1e-6, 1e-8, 1e-10] {
-        let trace = run_automaton(json!({
-            "model": "automaton", "variables": [{"name": "x", "init": 0.0}],
-            "modes": [{"name": "a", "flow": {"x": "max(0, t - 1) * (t - 3)"}}],
-            "edges": [{"name": "zero", "from": "a", "to": "a", "guard": "x", "kind": "either"}],
-            "initial_mode": "a", "t_end": 5.0, "solver": {"rtol": rtol, "atol": rtol * 1e-2}
-        }));
+        let trace = run_automaton_with(
+            method,
+            json!({
+                "model": "automaton", "variables": [{"name": "x", "init": 0.0}],
+                "modes": [{"name": "a", "flow": {"x": "max(0, t - 1) * (t - 3)"}}],
+                "edges": [{"name": "zero", "from": "a", "to": "a", "guard": "x", "kind": "either"}],
+                "initial_mode": "a", "t_end": 5.0, "solver": {"rtol": rtol, "atol": rtol * 1e-2}
+            }),
+        );
         let got: Vec<f64> = trace.events.iter().map(|e| e.t).collect();
         assert_eq!(got.len(), 1, "rtol {rtol}: {got:?}");
         assert!((got[0] - 4.0).abs() < 1e-6, "rtol {rtol}: {}", got[0]);

@@ -6,7 +6,7 @@
 // Stage, component and coefficient indices mirror the formulas.
 #![allow(clippy::needless_range_loop)]
 
-use super::{combine, first_non_finite, AcceptedStep, Attempt, Rejection, StepMethod, System, TrialOut, TrialPoint};
+use super::{combine, explicit_verdict, AcceptedStep, Attempt, StepMethod, System, TrialOut, TrialPoint};
 use crate::engine::dense::DenseOutput;
 use crate::engine::stepper::{StepError, StepStats};
 use crate::engine::tableau::dop853::{A, C, D, E3, E5, ORDER, STAGES, STAGES_DENSE};
@@ -111,38 +111,8 @@ impl StepMethod for Dop853 {
         } else {
             h.abs() * sum5 / ((sum5 + 0.01 * sum3) * n.max(1) as f64).sqrt()
         };
-        if !err.is_finite() {
-            for s in 1..LAST {
-                if let Some(component) = first_non_finite(&self.k[s]) {
-                    return Err(StepError::NonFiniteDerivative {
-                        t: t + C[s] * h,
-                        component,
-                    });
-                }
-            }
-            if let Some(component) = first_non_finite(out.f_new) {
-                return Err(StepError::NonFiniteDerivative { t: p.t_new, component });
-            }
-            if let Some(component) = first_non_finite(out.y_new) {
-                return Err(StepError::NonFiniteState { t: p.t_new, component });
-            }
-            return Ok(Attempt::Rejected {
-                h_next: 0.1 * h,
-                why: Rejection::ErrorTest,
-            });
-        }
-        let mut h_new = h;
-        if self.controller.accept(err, h, &mut h_new) {
-            Ok(Attempt::Accepted {
-                h_next: h_new,
-                fsal: true,
-            })
-        } else {
-            Ok(Attempt::Rejected {
-                h_next: h_new,
-                why: Rejection::ErrorTest,
-            })
-        }
+        let stages = (1..LAST).map(|s| (t + C[s] * h, &self.k[s][..]));
+        explicit_verdict(err, p, &out, stages, &mut self.controller)
     }
 
     /// The three extra stages, then the seventh-order coefficients.

@@ -4,7 +4,7 @@
 // Stage, component and coefficient indices mirror the formulas.
 #![allow(clippy::needless_range_loop)]
 
-use super::{combine, first_non_finite, AcceptedStep, Attempt, Rejection, StepMethod, System, TrialOut, TrialPoint};
+use super::{combine, explicit_verdict, AcceptedStep, Attempt, StepMethod, System, TrialOut, TrialPoint};
 use crate::engine::dense::DenseOutput;
 use crate::engine::norm::weighted_rms;
 use crate::engine::stepper::{StepError, StepStats};
@@ -129,41 +129,8 @@ impl StepMethod for Dopri5 {
                 h * (E[0] * f0[i] + E[2] * k[1][i] + E[3] * k[2][i] + E[4] * k[3][i] + E[5] * k[4][i] + E[6] * f7[i]);
         }
         let err = weighted_rms(&self.err, y, out.y_new, p.rtol, p.atol);
-        if !err.is_finite() {
-            // A non-finite stage is a property of the model there (a square
-            // root of a negative number), not of the step size: say where.
-            for s in 1..STAGES - 1 {
-                if let Some(component) = first_non_finite(&self.k[s - 1]) {
-                    return Err(StepError::NonFiniteDerivative {
-                        t: t + C[s] * h,
-                        component,
-                    });
-                }
-            }
-            if let Some(component) = first_non_finite(out.f_new) {
-                return Err(StepError::NonFiniteDerivative { t: p.t_new, component });
-            }
-            if let Some(component) = first_non_finite(out.y_new) {
-                return Err(StepError::NonFiniteState { t: p.t_new, component });
-            }
-            // Finite stages with an overflowing error norm: shrink hard.
-            return Ok(Attempt::Rejected {
-                h_next: 0.1 * h,
-                why: Rejection::ErrorTest,
-            });
-        }
-        let mut h_new = h;
-        if self.controller.accept(err, h, &mut h_new) {
-            Ok(Attempt::Accepted {
-                h_next: h_new,
-                fsal: true,
-            })
-        } else {
-            Ok(Attempt::Rejected {
-                h_next: h_new,
-                why: Rejection::ErrorTest,
-            })
-        }
+        let stages = (1..STAGES - 1).map(|s| (t + C[s] * h, &self.k[s - 1][..]));
+        explicit_verdict(err, p, &out, stages, &mut self.controller)
     }
 
     fn dense(&mut self, _sys: &mut dyn System, s: &AcceptedStep<'_>, dense: &mut DenseOutput) {

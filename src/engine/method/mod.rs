@@ -212,6 +212,48 @@ pub(crate) fn combine<const S: usize>(y: &[f64], h: f64, a: [f64; S], k: [&[f64]
     }
 }
 
+/// The verdict on an explicit trial step `p` whose error norm is `err`: a
+/// non-finite stage (`stages` gives each interior stage's time and
+/// derivative) is a property of the model there — a square root of a
+/// negative number — not of the step size, so the run stops saying where;
+/// finite stages with an overflowing norm shrink the step tenfold; otherwise
+/// the PI controller decides.
+pub(crate) fn explicit_verdict<'a>(
+    err: f64,
+    p: &TrialPoint<'_>,
+    out: &TrialOut<'_>,
+    mut stages: impl Iterator<Item = (f64, &'a [f64])>,
+    controller: &mut ode_solvers::controller::Controller<f64>,
+) -> Result<Attempt, StepError> {
+    if !err.is_finite() {
+        if let Some((t, component)) = stages.find_map(|(t, k)| first_non_finite(k).map(|c| (t, c))) {
+            return Err(StepError::NonFiniteDerivative { t, component });
+        }
+        if let Some(component) = first_non_finite(out.f_new) {
+            return Err(StepError::NonFiniteDerivative { t: p.t_new, component });
+        }
+        if let Some(component) = first_non_finite(out.y_new) {
+            return Err(StepError::NonFiniteState { t: p.t_new, component });
+        }
+        return Ok(Attempt::Rejected {
+            h_next: 0.1 * p.h,
+            why: Rejection::ErrorTest,
+        });
+    }
+    let mut h_new = p.h;
+    if controller.accept(err, p.h, &mut h_new) {
+        Ok(Attempt::Accepted {
+            h_next: h_new,
+            fsal: true,
+        })
+    } else {
+        Ok(Attempt::Rejected {
+            h_next: h_new,
+            why: Rejection::ErrorTest,
+        })
+    }
+}
+
 /// The first non-finite entry.
 pub(crate) fn first_non_finite(v: &[f64]) -> Option<usize> {
     v.iter().position(|x| !x.is_finite())
