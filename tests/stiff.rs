@@ -375,3 +375,35 @@ fn newton_failure_is_a_typed_error_naming_the_method() {
         other => panic!("{other:?}"),
     }
 }
+
+/// A JSON automaton `x' = −(x + x + … + x)/k` with `k` terms, run with
+/// Radau IIA: the statistics say whether its Jacobian was symbolic (no
+/// flow evaluations for it) or by differences.
+fn long_flow_jacobian_rhs_evals(k: usize) -> u64 {
+    let flow = format!("-({}) / {k}", vec!["x"; k].join(" + "));
+    let doc = serde_json::json!({
+        "model": "automaton", "variables": [{"name": "x", "init": 1.0}],
+        "modes": [{"name": "a", "flow": {"x": flow}}],
+        "edges": [], "initial_mode": "a", "t_end": 1.0,
+        "solver": {"method": "radau5"}
+    });
+    let s =
+        hybridsim::io::scenario::parse(std::path::Path::new("long.json"), &serde_json::to_vec(&doc).unwrap()).unwrap();
+    let a: &hybridsim::models::automaton::Automaton = s.setup().unwrap();
+    let trace = simulate(a, a.mode0(0.0), 0.0, &a.init, s.t_end, &s.options).unwrap();
+    // x = e^{−t} either way.
+    assert!((trace.y_final[0] - (-1.0f64).exp()).abs() < 1e-6);
+    trace.stats.jac_rhs_evals
+}
+
+#[test]
+fn flows_up_to_the_cap_are_differentiated_symbolically() {
+    // 63 terms and the divisor: 64 operands, the cap, loaded on a test
+    // thread (2 MB of stack; the differentiation has a thread of its own).
+    assert_eq!(long_flow_jacobian_rhs_evals(63), 0);
+}
+
+#[test]
+fn longer_flows_fall_back_to_finite_differences() {
+    assert!(long_flow_jacobian_rhs_evals(1000) > 0);
+}

@@ -15,6 +15,13 @@ pub const MAX_NAMES: usize = 32;
 /// exmex parses it.
 pub const MAX_OPERANDS: usize = 10_000;
 
+/// Most operands of an expression that is differentiated symbolically for
+/// the implicit methods' Jacobian. exmex differentiates recursively, in time
+/// that grows faster than linearly (10 000 operands take minutes) and with
+/// a stack frame per level (a 100-term sum overflows a 2 MB thread stack),
+/// so a longer flow is differentiated by finite differences instead.
+pub const MAX_DIFFERENTIATED_OPERANDS: usize = 64;
+
 /// Deepest nesting of parentheses in one expression.
 pub const MAX_DEPTH: usize = 256;
 
@@ -104,6 +111,8 @@ pub struct Expr {
     text: String,
     ex: FlatEx<f64>,
     slots: Vec<Slot>,
+    /// Numbers and names in the text.
+    operands: usize,
 }
 
 impl fmt::Debug for Expr {
@@ -122,7 +131,7 @@ impl PartialEq for Expr {
 /// positions, before exmex parses it (whose errors carry no position), and
 /// returns the text for exmex: numbers in scientific notation (`1e-3`,
 /// `2E+2`) written out in decimal, since exmex reads `1e-3` as `1·e − 3`.
-fn lex_check(text: &str, names: &dyn Names) -> Result<(String, Vec<f64>), ExprError> {
+fn lex_check(text: &str, names: &dyn Names) -> Result<(String, Vec<f64>, usize), ExprError> {
     let chars: Vec<char> = text.chars().collect();
     // Open parentheses: position, the function called (if any), commas seen.
     let mut depth: Vec<(usize, Option<String>, usize)> = Vec::new();
@@ -301,7 +310,7 @@ fn lex_check(text: &str, names: &dyn Names) -> Result<(String, Vec<f64>), ExprEr
     if !after_operand {
         return err("an operand is missing at the end".into(), chars.len());
     }
-    Ok((out, literals))
+    Ok((out, literals, operands))
 }
 
 impl Expr {
@@ -313,7 +322,7 @@ impl Expr {
                 position: Some(MAX_LENGTH),
             });
         }
-        let (normalized, literals) = lex_check(text, names)?;
+        let (normalized, literals, operands) = lex_check(text, names)?;
         let ex = exmex::parse::<f64>(&normalized).map_err(|e| {
             // exmex's messages end in debug dumps of its operators; keep the
             // sentence. (The lexer's grammar checks come first and carry
@@ -344,6 +353,7 @@ impl Expr {
             text: text.to_string(),
             ex,
             slots,
+            operands,
         })
     }
 
@@ -372,6 +382,15 @@ impl Expr {
         let Some(var) = self.slots.iter().position(|s| *s == Slot::State(component)) else {
             return Ok(None);
         };
+        if self.operands > MAX_DIFFERENTIATED_OPERANDS {
+            return Err(ExprError {
+                message: format!(
+                    "has {} operands, more than the {MAX_DIFFERENTIATED_OPERANDS} differentiated symbolically",
+                    self.operands
+                ),
+                position: None,
+            });
+        }
         let ex = self.ex.clone().partial(var).map_err(|e| ExprError {
             message: format!("cannot be differentiated: {e}"),
             position: None,
@@ -388,6 +407,7 @@ impl Expr {
             text: format!("d({})/d#{component}", self.text),
             ex,
             slots: self.slots.clone(),
+            operands: self.operands,
         }))
     }
 

@@ -115,6 +115,27 @@ impl Serialize for AutomatonMode {
     }
 }
 
+/// Fills each mode's symbolic Jacobian (the modes with a flow for each of
+/// the `dim` variables). exmex differentiates recursively, with a stack
+/// frame per level of the expression, so this runs on a thread of its own
+/// with a large stack (whatever thread loads the file: a sweep's workers
+/// have 2 MB); if that thread cannot be had, the modes keep `None` and the
+/// implicit methods use finite differences.
+pub fn differentiate_flows(modes: &mut [Mode], dim: usize) {
+    const STACK: usize = 256 << 20;
+    let _ = std::thread::scope(|scope| {
+        std::thread::Builder::new()
+            .name("jacobian".into())
+            .stack_size(STACK)
+            .spawn_scoped(scope, || {
+                for m in modes.iter_mut().filter(|m| m.flow.len() == dim) {
+                    m.jacobian = jacobian_of(&m.flow);
+                }
+            })
+            .map(|handle| handle.join())
+    });
+}
+
 /// The nonzero entries of the Jacobian of `flow` (one expression per
 /// variable), or `None` if one of them cannot be differentiated.
 pub fn jacobian_of(flow: &[Expr]) -> Option<Vec<(usize, usize, Expr)>> {

@@ -244,20 +244,16 @@ impl AutomatonFields {
                     flow.push(ex);
                 }
             }
-            let jacobian = if flow.len() == self.variables.len() {
-                super::jacobian_of(&flow)
-            } else {
-                None
-            };
             modes.push(Mode {
                 name: Arc::from(spec.name.as_str()),
+                jacobian: None,
                 flow,
-                jacobian,
                 guarded: Vec::new(),
                 guards: Vec::new(),
                 timed: Vec::new(),
             });
         }
+        super::differentiate_flows(&mut modes, self.variables.len());
         let mut edges = Vec::with_capacity(self.edges.len());
         for (k, spec) in self.edges.iter().enumerate() {
             let field = |f: &str| format!("edges[{k}].{f}");
