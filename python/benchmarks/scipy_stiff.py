@@ -10,6 +10,8 @@ best of several runs, from `hybridsim run --json`).
 Prints one table per model: time, right-hand-side evaluations, Jacobians, LU
 factorizations, events, and the largest event-time difference from
 hybridsim's radau5 at rtol 1e-11 (the reference of tests/stiff_models.rs).
+With target/stiff_cvode built (sh peers/cvode/build.sh, which needs Debian's
+libsundials-dev), SUNDIALS CVODE's BDF in C is in the table too.
 """
 
 import json
@@ -171,8 +173,20 @@ def hybridsim(binary, file, method, rtol=None, atol=None):
     return best
 
 
+def cvode_runs():
+    """SUNDIALS CVODE (BDF, dense, analytic Jacobian) on the same models, if
+    peers/cvode/build.sh has built target/stiff_cvode (it needs Debian's
+    libsundials-dev)."""
+    exe = ROOT / "target" / "stiff_cvode"
+    if not exe.exists():
+        return {}
+    out = subprocess.run([str(exe)], capture_output=True, text=True, check=True).stdout
+    return {d["file"]: d for d in map(json.loads, out.splitlines())}
+
+
 def main():
     binary = sys.argv[1] if len(sys.argv) > 1 else str(ROOT / "target" / "release" / "hybridsim")
+    cvode = cvode_runs()
     results = {}
     for build in [vanderpol, buck, robertson, ball]:
         model = build()
@@ -188,6 +202,12 @@ def main():
             err = max((abs(a - b) for a, b in zip(ts, ref_t)), default=float("nan")) if len(ts) == len(ref_t) else float("nan")
             rows.append((f"hybridsim {method}", st["wall_s"], st["rhs_evals"], st["jac_evals"],
                          st["lu_decompositions"], st["steps_accepted"], len(ts), err, d["outcome"]["status"]))
+        if model["file"] in cvode:
+            c = cvode[model["file"]]
+            ts = c["events"]
+            err = max((abs(a - b) for a, b in zip(ts, ref_t)), default=float("nan")) if len(ts) == len(ref_t) else float("nan")
+            rows.append(("CVODE BDF (C)", c["wall_s"], c["rhs"], c["jacs"], c["setups"], c["steps"], len(ts), err,
+                         "completed" if c["ok"] else "error"))
         for method in ["LSODA", "BDF", "Radau"]:
             best, out = math.inf, None
             for _ in range(2):
@@ -206,6 +226,8 @@ def main():
         best_h = min(r[1] for r in rows if r[0].startswith("hybridsim") and r[8] == "completed")
         lsoda = next(r[1] for r in rows if r[0] == "SciPy LSODA")
         print(f"fastest hybridsim method vs SciPy LSODA: {lsoda / best_h:.0f}x")
+        if model["file"] in cvode:
+            print(f"fastest hybridsim method vs CVODE: {cvode[model['file']]['wall_s'] / best_h:.1f}x")
     (ROOT / "target").mkdir(exist_ok=True)
     (ROOT / "target" / "scipy_stiff.json").write_text(json.dumps(results, indent=1))
 
