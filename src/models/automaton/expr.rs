@@ -5,7 +5,9 @@
 //! into a fixed array here).
 
 use exmex::prelude::*;
+use std::collections::HashMap;
 use std::fmt;
+use std::sync::{Mutex, OnceLock};
 
 /// Distinct names (and named numbers) one expression evaluates without
 /// allocating; more are allowed and allocate on each evaluation.
@@ -313,6 +315,30 @@ fn lex_check(text: &str, names: &dyn Names) -> Result<(String, Vec<f64>, usize),
     Ok((out, literals, operands))
 }
 
+/// `∂ex/∂(variable var)`, memoized for the process by the expression's
+/// text: exmex takes about 0.5 ms per partial derivative even of a short
+/// flow, so a sweep or a Python session that loads the same automaton many
+/// times differentiates each flow once. (A cache of a pure function: the
+/// derivative depends on the text alone, and the slots that give its
+/// variables their values stay with each loaded expression.)
+fn derivative(ex: &FlatEx<f64>, var: usize) -> Result<FlatEx<f64>, ExprError> {
+    type Cache = Mutex<HashMap<(String, usize), FlatEx<f64>>>;
+    static CACHE: OnceLock<Cache> = OnceLock::new();
+    let key = (ex.unparse().to_string(), var);
+    let cache = CACHE.get_or_init(Cache::default);
+    if let Some(d) = cache.lock().ok().and_then(|c| c.get(&key).cloned()) {
+        return Ok(d);
+    }
+    let d = ex.clone().partial(var).map_err(|e| ExprError {
+        message: format!("cannot be differentiated: {e}"),
+        position: None,
+    })?;
+    if let Ok(mut c) = cache.lock() {
+        c.insert(key, d.clone());
+    }
+    Ok(d)
+}
+
 impl Expr {
     /// Checks and compiles `text`, resolving its names with `names`.
     pub fn compile(text: &str, names: &dyn Names) -> Result<Expr, ExprError> {
@@ -391,10 +417,7 @@ impl Expr {
                 position: None,
             });
         }
-        let ex = self.ex.clone().partial(var).map_err(|e| ExprError {
-            message: format!("cannot be differentiated: {e}"),
-            position: None,
-        })?;
+        let ex = derivative(&self.ex, var)?;
         // exmex keeps the variable list of the original expression, so the
         // derivative reads the same slots.
         if ex.var_names().len() != self.slots.len() {

@@ -15,7 +15,7 @@ use crate::engine::root::TIME_RESOLUTION;
 use expr::Expr;
 use serde::{Serialize, Serializer};
 use std::borrow::Cow;
-use std::sync::Arc;
+use std::sync::{Arc, OnceLock};
 
 /// When a time edge fires, measured from entry into its mode.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -57,10 +57,11 @@ pub struct Mode {
     /// One flow expression per variable, in variable order.
     pub flow: Vec<Expr>,
     /// The flow's Jacobian as its nonzero entries `(i, j, ∂flow_i/∂y_j)`,
-    /// differentiated symbolically when the file is loaded; `None` when
-    /// some flow cannot be differentiated (the implicit methods then use
-    /// finite differences in this mode).
-    pub jacobian: Option<Vec<(usize, usize, Expr)>>,
+    /// differentiated symbolically the first time an implicit method asks
+    /// for it (explicit runs, and every run that only validates, pay
+    /// nothing); `None` inside when some flow cannot be differentiated (the
+    /// implicit methods then use finite differences in this mode).
+    pub jacobian: OnceLock<Option<Vec<(usize, usize, Expr)>>>,
     /// Edges with a guard leaving this mode, in document order.
     pub guarded: Vec<usize>,
     /// The engine's guards for them.
@@ -115,25 +116,22 @@ impl Serialize for AutomatonMode {
     }
 }
 
-/// Fills each mode's symbolic Jacobian (the modes with a flow for each of
-/// the `dim` variables). exmex differentiates recursively, with a stack
-/// frame per level of the expression, so this runs on a thread of its own
-/// with a large stack (whatever thread loads the file: a sweep's workers
-/// have 2 MB); if that thread cannot be had, the modes keep `None` and the
-/// implicit methods use finite differences.
-pub fn differentiate_flows(modes: &mut [Mode], dim: usize) {
+/// The symbolic Jacobian of `flow` (see [`jacobian_of`]). exmex
+/// differentiates recursively, with a stack frame per level of the
+/// expression, so this runs on a thread of its own with a large stack
+/// (whatever thread runs the model: a sweep's workers have 2 MB); if that
+/// thread cannot be had, `None` (finite differences).
+fn differentiate(flow: &[Expr]) -> Option<Vec<(usize, usize, Expr)>> {
     const STACK: usize = 256 << 20;
-    let _ = std::thread::scope(|scope| {
+    std::thread::scope(|scope| {
         std::thread::Builder::new()
             .name("jacobian".into())
             .stack_size(STACK)
-            .spawn_scoped(scope, || {
-                for m in modes.iter_mut().filter(|m| m.flow.len() == dim) {
-                    m.jacobian = jacobian_of(&m.flow);
-                }
-            })
-            .map(|handle| handle.join())
-    });
+            .spawn_scoped(scope, || jacobian_of(flow))
+            .ok()
+            .and_then(|handle| handle.join().ok())
+            .flatten()
+    })
 }
 
 /// The nonzero entries of the Jacobian of `flow` (one expression per
@@ -239,7 +237,11 @@ impl HybridModel for Automaton {
     }
 
     fn jacobian(&self, mode: &AutomatonMode, t: f64, y: &[f64], jac: &mut nalgebra::DMatrix<f64>) -> bool {
-        let Some(entries) = &self.modes[mode.index].jacobian else {
+        let m = &self.modes[mode.index];
+        if m.flow.len() != self.variables.len() {
+            return false;
+        }
+        let Some(entries) = m.jacobian.get_or_init(|| differentiate(&m.flow)) else {
             return false;
         };
         for (i, j, ex) in entries {

@@ -246,14 +246,13 @@ impl AutomatonFields {
             }
             modes.push(Mode {
                 name: Arc::from(spec.name.as_str()),
-                jacobian: None,
+                jacobian: std::sync::OnceLock::new(),
                 flow,
                 guarded: Vec::new(),
                 guards: Vec::new(),
                 timed: Vec::new(),
             });
         }
-        super::differentiate_flows(&mut modes, self.variables.len());
         let mut edges = Vec::with_capacity(self.edges.len());
         for (k, spec) in self.edges.iter().enumerate() {
             let field = |f: &str| format!("edges[{k}].{f}");
