@@ -3,7 +3,8 @@ equations and the same events written with solve_ivp (a segment per mode,
 terminal events, the jump applied between segments, time events as segment
 ends), run with LSODA, BDF and Radau at the scenario's tolerances, against
 hybridsim's methods on the same files (the engine's own time, stats.wall_s,
-best of several runs, from `hybridsim run --json`).
+best of several runs, through the Python package if it is installed, else
+`hybridsim run --json`).
 
     python python/benchmarks/scipy_stiff.py [path/to/hybridsim]
 
@@ -160,6 +161,25 @@ def simulate(model, method, rtol, atol):
 
 
 def hybridsim(binary, file, method, rtol=None, atol=None):
+    """The best of REPEAT runs: in this process through the Python package
+    when it is installed (the first implicit run of an automaton in a
+    process also differentiates its flows, once; the best run is a warm
+    one), else through the command line, one process per run."""
+    try:
+        import hybridsim as hs
+    except ImportError:
+        hs = None
+    if hs is not None:
+        fields = {"solver__method": method}
+        if rtol:
+            fields.update(solver__rtol=rtol, solver__atol=atol)
+        best = None
+        for _ in range(REPEAT + 1):
+            r = hs.run(ROOT / "models" / file, **fields)
+            d = {"stats": r.stats, "events": r.events, "outcome": r.outcome}
+            if best is None or d["stats"]["wall_s"] < best["stats"]["wall_s"]:
+                best = d
+        return best
     args = [binary, "run", str(ROOT / "models" / file), "--json", "--set", f"solver.method={method}"]
     if rtol:
         args += ["--set", f"solver.rtol={rtol}", "--set", f"solver.atol={atol}"]

@@ -315,28 +315,44 @@ fn lex_check(text: &str, names: &dyn Names) -> Result<(String, Vec<f64>, usize),
     Ok((out, literals, operands))
 }
 
-/// `∂ex/∂(variable var)`, memoized for the process by the expression's
-/// text: exmex takes about 0.5 ms per partial derivative even of a short
-/// flow, so a sweep or a Python session that loads the same automaton many
-/// times differentiates each flow once. (A cache of a pure function: the
-/// derivative depends on the text alone, and the slots that give its
-/// variables their values stay with each loaded expression.)
-fn derivative(ex: &FlatEx<f64>, var: usize) -> Result<FlatEx<f64>, ExprError> {
-    type Cache = Mutex<HashMap<(String, usize), FlatEx<f64>>>;
-    static CACHE: OnceLock<Cache> = OnceLock::new();
-    let key = (ex.unparse().to_string(), var);
-    let cache = CACHE.get_or_init(Cache::default);
-    if let Some(d) = cache.lock().ok().and_then(|c| c.get(&key).cloned()) {
-        return Ok(d);
-    }
-    let d = ex.clone().partial(var).map_err(|e| ExprError {
-        message: format!("cannot be differentiated: {e}"),
+/// The derivatives exmex has formed in this process, by expression text and
+/// variable index: exmex takes about 0.5 ms per partial derivative even of a
+/// short flow, so a sweep or a Python session that loads the same automaton
+/// many times differentiates each flow once. (A cache of a pure function:
+/// the derivative depends on the text alone, and the slots that give its
+/// variables their values stay with each loaded expression.) A failure is
+/// kept too, as its message.
+type Derivatives = Mutex<HashMap<(String, usize), Result<FlatEx<f64>, String>>>;
+
+fn derivatives() -> &'static Derivatives {
+    static CACHE: OnceLock<Derivatives> = OnceLock::new();
+    CACHE.get_or_init(Derivatives::default)
+}
+
+fn not_differentiable(reason: &str) -> ExprError {
+    ExprError {
+        message: format!("cannot be differentiated: {reason}"),
         position: None,
-    })?;
-    if let Ok(mut c) = cache.lock() {
-        c.insert(key, d.clone());
     }
-    Ok(d)
+}
+
+/// `∂ex/∂(variable var)` if this process has formed it already.
+fn known_derivative(ex: &FlatEx<f64>, var: usize) -> Option<Result<FlatEx<f64>, ExprError>> {
+    let key = (ex.unparse().to_string(), var);
+    let cache = derivatives().lock().ok()?;
+    cache.get(&key).map(|d| d.clone().map_err(|e| not_differentiable(&e)))
+}
+
+/// `∂ex/∂(variable var)`, formed by exmex (and kept) unless known.
+fn derivative(ex: &FlatEx<f64>, var: usize) -> Result<FlatEx<f64>, ExprError> {
+    if let Some(d) = known_derivative(ex, var) {
+        return d;
+    }
+    let d = ex.clone().partial(var).map_err(|e| e.to_string());
+    if let Ok(mut c) = derivatives().lock() {
+        c.insert((ex.unparse().to_string(), var), d.clone());
+    }
+    d.map_err(|e| not_differentiable(&e))
 }
 
 impl Expr {
@@ -399,39 +415,55 @@ impl Expr {
     }
 
     /// `∂/∂y_component` of the expression, formed symbolically (exmex's
-    /// differentiation, once, at load time): `Ok(None)` when the expression
+    /// differentiation, once per process): `Ok(None)` when the expression
     /// does not read that component (the derivative is zero), `Err` when
     /// exmex cannot differentiate one of its operators (`abs`, `signum`,
     /// `min`, `max`, `floor`, …: the flow is not differentiable everywhere,
     /// and the methods use finite differences instead).
     pub fn partial(&self, component: usize) -> Result<Option<Expr>, ExprError> {
+        self.partial_by(component, |ex, var| Some(derivative(ex, var)))
+            .unwrap_or_else(|| Err(not_differentiable("no derivative")))
+    }
+
+    /// [`Expr::partial`] if it needs no differentiation by exmex (the
+    /// derivative is zero, known in this process, or refused by the
+    /// operand cap); `None` otherwise.
+    pub fn known_partial(&self, component: usize) -> Option<Result<Option<Expr>, ExprError>> {
+        self.partial_by(component, known_derivative)
+    }
+
+    fn partial_by(
+        &self,
+        component: usize,
+        derivative: impl Fn(&FlatEx<f64>, usize) -> Option<Result<FlatEx<f64>, ExprError>>,
+    ) -> Option<Result<Option<Expr>, ExprError>> {
         let Some(var) = self.slots.iter().position(|s| *s == Slot::State(component)) else {
-            return Ok(None);
+            return Some(Ok(None));
         };
         if self.operands > MAX_DIFFERENTIATED_OPERANDS {
-            return Err(ExprError {
+            return Some(Err(ExprError {
                 message: format!(
                     "has {} operands, more than the {MAX_DIFFERENTIATED_OPERANDS} differentiated symbolically",
                     self.operands
                 ),
                 position: None,
-            });
+            }));
         }
-        let ex = derivative(&self.ex, var)?;
+        let ex = match derivative(&self.ex, var)? {
+            Ok(ex) => ex,
+            Err(e) => return Some(Err(e)),
+        };
         // exmex keeps the variable list of the original expression, so the
         // derivative reads the same slots.
         if ex.var_names().len() != self.slots.len() {
-            return Err(ExprError {
-                message: "cannot be differentiated: its derivative reads other variables".into(),
-                position: None,
-            });
+            return Some(Err(not_differentiable("its derivative reads other variables")));
         }
-        Ok(Some(Expr {
+        Some(Ok(Some(Expr {
             text: format!("d({})/d#{component}", self.text),
             ex,
             slots: self.slots.clone(),
             operands: self.operands,
-        }))
+        })))
     }
 
     /// The value at `(t, y)`; NaN if exmex fails (the engine then stops with

@@ -123,6 +123,10 @@ impl Serialize for AutomatonMode {
 /// thread cannot be had, `None` (finite differences).
 fn differentiate(flow: &[Expr]) -> Option<Vec<(usize, usize, Expr)>> {
     const STACK: usize = 256 << 20;
+    // Known in this process (a sweep's second run): no thread needed.
+    if let Some(known) = known_jacobian(flow) {
+        return known;
+    }
     std::thread::scope(|scope| {
         std::thread::Builder::new()
             .name("jacobian".into())
@@ -146,6 +150,21 @@ pub fn jacobian_of(flow: &[Expr]) -> Option<Vec<(usize, usize, Expr)>> {
         }
     }
     Some(entries)
+}
+
+/// [`jacobian_of`] if every entry needs no differentiation by exmex.
+fn known_jacobian(flow: &[Expr]) -> Option<Option<Vec<(usize, usize, Expr)>>> {
+    let mut entries = Vec::new();
+    for (i, ex) in flow.iter().enumerate() {
+        for j in 0..flow.len() {
+            match ex.known_partial(j)? {
+                Ok(Some(d)) => entries.push((i, j, d)),
+                Ok(None) => {}
+                Err(_) => return Some(None),
+            }
+        }
+    }
+    Some(Some(entries))
 }
 
 impl Automaton {
