@@ -262,3 +262,22 @@ fn trajectories_are_kept_only_when_asked() {
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("field `keep.trajectory`"));
 }
+
+#[test]
+fn a_sweep_over_the_method_runs_each_stiff_method_it_names() {
+    // models/sweeps/stiff-methods.json: Robertson with dosing, 3 methods ×
+    // 3 tolerances. Every run completes with its own method and the same
+    // 12 events (11 doses at 20·k and the threshold).
+    let dir = scratch("stiff-methods");
+    let out = dir.join("out");
+    let o = sweep(&repo("models/sweeps/stiff-methods.json"), &out, &[]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let records: Vec<Value> = runs(&out).lines().map(|l| serde_json::from_str(l).unwrap()).collect();
+    assert_eq!(records.len(), 9);
+    for r in &records {
+        assert_eq!(r["status"], "completed", "{r}");
+        assert_eq!(r["stats"]["method"], r["set"]["solver.method"], "{r}");
+        assert_eq!(r["jumps"], 12, "{r}");
+        assert!(r["stats"]["lu_decompositions"].as_u64().unwrap() > 0, "{r}");
+    }
+}
