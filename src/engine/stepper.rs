@@ -244,26 +244,32 @@ impl Stepper {
             return Err(StepError::NonFiniteDerivative { t, component });
         }
         self.scheme.reset();
-        if self.h.is_none() {
-            let h = match self.h0 {
-                Some(h0) => h0.min(self.h_max),
-                None => {
-                    self.stats.rhs_evals += 1;
-                    initial_step(
-                        &mut |t: f64, y: &[f64], dy: &mut [f64]| sys.rhs(t, y, dy),
-                        t,
-                        &self.y,
-                        &self.f,
-                        &mut self.y_new,
-                        &mut self.f_new,
-                        &self.rtol,
-                        &self.atol,
-                        self.scheme.order(),
-                        self.h_max,
-                    )
-                }
+        let estimate = match (self.h, self.h0) {
+            (None, Some(h0)) => Some(h0.min(self.h_max)),
+            (None, None) => Some(f64::INFINITY),
+            (Some(_), _) if self.scheme.estimate_step_at_restart() => Some(f64::INFINITY),
+            (Some(_), _) => None,
+        };
+        if let Some(given) = estimate {
+            let h = if given.is_finite() {
+                given
+            } else {
+                self.stats.rhs_evals += 1;
+                initial_step(
+                    &mut |t: f64, y: &[f64], dy: &mut [f64]| sys.rhs(t, y, dy),
+                    t,
+                    &self.y,
+                    &self.f,
+                    &mut self.y_new,
+                    &mut self.f_new,
+                    &self.rtol,
+                    &self.atol,
+                    self.scheme.order(),
+                    self.h_max,
+                )
             };
-            self.h = Some(h);
+            // At a restart, the smaller of the kept size and the estimate.
+            self.h = Some(self.h.map_or(h, |kept| kept.min(h)));
         }
         self.dense_valid = false;
         self.last_step = None;

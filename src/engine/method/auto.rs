@@ -128,6 +128,10 @@ impl StepMethod for Auto {
         }
     }
 
+    fn estimate_step_at_restart(&self) -> bool {
+        self.stiff
+    }
+
     fn reset(&mut self) {
         self.explicit.reset();
         self.implicit.reset();

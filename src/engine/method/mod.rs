@@ -191,6 +191,17 @@ pub trait StepMethod: Send {
     /// explicit method may evaluate extra stages with `sys`).
     fn dense(&mut self, sys: &mut dyn System, step: &AcceptedStep<'_>, dense: &mut DenseOutput);
 
+    /// Whether a restart (after a jump) should also take Hairer's
+    /// initial-step estimate for the new flow, and start with the smaller of
+    /// it and the step size kept from before the jump. Implicit methods say
+    /// yes: a jump that starts a fast transient (a dose, a switch) would
+    /// otherwise cost a cascade of rejected steps down from the old size.
+    /// Default: no (the explicit methods keep the old size, which their
+    /// error estimate corrects in one rejection).
+    fn estimate_step_at_restart(&self) -> bool {
+        false
+    }
+
     /// Forgets everything tied to the flow before a restart (after a jump,
     /// the state or the flow itself changed): Jacobians, factorizations,
     /// extrapolations, step-size history. Default: nothing to forget.

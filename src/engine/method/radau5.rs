@@ -439,6 +439,10 @@ impl StepMethod for Radau5 {
         dense.build_quartic((s.t0, s.t1), (s.y0, s.y1), 3, |i| [-(q[1][i] + q[2][i]), -q[2][i], 0.0]);
     }
 
+    fn estimate_step_at_restart(&self) -> bool {
+        true
+    }
+
     fn reset(&mut self) {
         self.jac_state = JacState::Missing;
         self.lu_real = None;

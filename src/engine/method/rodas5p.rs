@@ -40,6 +40,8 @@ pub struct Rodas5p {
     q: [Vec<f64>; 3],
     /// The last step was rejected: no growth on the retry.
     rejected: bool,
+    /// The last accepted step's size and error (for the predictive factor).
+    accepted: Option<(f64, f64)>,
     singular_in_row: u32,
 }
 
@@ -61,6 +63,7 @@ impl Rodas5p {
             rhs: DVector::zeros(dim),
             q: [v(), v(), v()],
             rejected: false,
+            accepted: None,
             singular_in_row: 0,
         }
     }
@@ -203,6 +206,18 @@ impl StepMethod for Rodas5p {
                 why: Rejection::ErrorTest,
             });
         }
+        // Gustafsson's predictive factor (Hairer's RODAS, `PRED`): after a
+        // step whose error grew, grow less, so that the next step is not
+        // rejected.
+        let factor = match self.accepted {
+            Some((h_acc, err_acc)) if err > 0.0 => {
+                let predictive = (SAFETY * (h / h_acc) * (err_acc / (err * err)).powf(1.0 / ORDER as f64))
+                    .clamp(MIN_FACTOR, MAX_FACTOR);
+                factor.min(predictive)
+            }
+            _ => factor,
+        };
+        self.accepted = Some((h, err.max(1e-2)));
         let factor = if self.rejected { factor.min(1.0) } else { factor };
         self.rejected = false;
         for (r, q) in self.q.iter_mut().enumerate() {
@@ -229,10 +244,15 @@ impl StepMethod for Rodas5p {
         });
     }
 
+    fn estimate_step_at_restart(&self) -> bool {
+        true
+    }
+
     fn reset(&mut self) {
         self.jac_at = None;
         self.lu = None;
         self.rejected = false;
+        self.accepted = None;
         self.singular_in_row = 0;
     }
 }
