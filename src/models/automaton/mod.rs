@@ -141,23 +141,24 @@ fn differentiate(flow: &[Expr]) -> Option<Vec<(usize, usize, Expr)>> {
 /// The nonzero entries of the Jacobian of `flow` (one expression per
 /// variable), or `None` if one of them cannot be differentiated.
 pub fn jacobian_of(flow: &[Expr]) -> Option<Vec<(usize, usize, Expr)>> {
-    let mut entries = Vec::new();
-    for (i, ex) in flow.iter().enumerate() {
-        for j in 0..flow.len() {
-            if let Some(d) = ex.partial(j).ok()? {
-                entries.push((i, j, d));
-            }
-        }
-    }
-    Some(entries)
+    assemble(flow, |ex, j| Some(ex.partial(j))).flatten()
 }
 
 /// [`jacobian_of`] if every entry needs no differentiation by exmex.
 fn known_jacobian(flow: &[Expr]) -> Option<Option<Vec<(usize, usize, Expr)>>> {
+    assemble(flow, Expr::known_partial)
+}
+
+/// The Jacobian of `flow` from `partial(flow_i, j)`: `None` if some entry is
+/// not available, `Some(None)` if some entry cannot be differentiated.
+fn assemble(
+    flow: &[Expr],
+    partial: impl Fn(&Expr, usize) -> Option<Result<Option<Expr>, expr::ExprError>>,
+) -> Option<Option<Vec<(usize, usize, Expr)>>> {
     let mut entries = Vec::new();
     for (i, ex) in flow.iter().enumerate() {
         for j in 0..flow.len() {
-            match ex.known_partial(j)? {
+            match partial(ex, j)? {
                 Ok(Some(d)) => entries.push((i, j, d)),
                 Ok(None) => {}
                 Err(_) => return Some(None),
