@@ -26,8 +26,14 @@ fn assert_same_times(json_file: &str, rust_file: &str) {
     let (b, status_b) = event_times(&shipped(rust_file));
     assert_eq!(status_a, status_b);
     assert_eq!(a.len(), b.len());
+    // The automaton's guards have interval enclosures and are located by
+    // the interval search, the Rust model's by sampling: each locates every
+    // event to the resolution 100·ε·|t|, so two event times may differ by
+    // two resolutions, and the restarts carry that on to later events.
+    let mut bound = 0.0;
     for (k, (x, y)) in a.iter().zip(&b).enumerate() {
-        assert!((x - y).abs() <= 1e-12, "event {k}: {x} (JSON) vs {y} (Rust)");
+        bound += 2.0 * hybridsim::engine::root::TIME_RESOLUTION * x.abs();
+        assert!((x - y).abs() <= 2.0 * bound, "event {k}: {x} (JSON) vs {y} (Rust)");
     }
 }
 

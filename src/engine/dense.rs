@@ -9,6 +9,7 @@
 //! polynomial, Rodas5P's quartic) are written in the five-vector form
 //! exactly, so that the locator reads all of them through one type.
 
+use crate::engine::interval::Interval;
 use crate::engine::tableau::D;
 
 /// Most coefficient vectors (DOP853's eight).
@@ -186,6 +187,69 @@ impl DenseOutput {
             for i in 0..n {
                 out[i] = r1[i] + theta * (r2[i] + theta1 * (r3[i] + theta * (r4[i] + theta1 * r5[i])));
             }
+        }
+    }
+
+    /// Writes into `out` an enclosure of each component of the interpolant
+    /// over `[t_lo, t_hi]` (inside the step): the range of its Bernstein
+    /// coefficients on that piece, which contains the polynomial's range
+    /// (the convex-hull property), widened for rounding. The polynomial is
+    /// re-expanded in `s ∈ [0, 1]`, `θ = θ_lo + (θ_hi − θ_lo)·s`, by the
+    /// same nested form as [`DenseOutput::eval`] (each factor `θ` or `1 − θ`
+    /// is linear in `s`); the rounding of that expansion and of the
+    /// conversion is bounded by `8·(n + 2)²·ε` times the sum of the
+    /// coefficients' magnitudes, with `n` the degree, since every
+    /// intermediate is such a sum of products of factors in `[0, 1]`.
+    pub fn enclose(&self, t_lo: f64, t_hi: f64, out: &mut [Interval]) {
+        const DEG_MAX: usize = MAX_COEFFICIENTS;
+        let th_lo = (t_lo - self.t0) / self.h;
+        let th_hi = if t_hi == self.t1 {
+            1.0
+        } else {
+            (t_hi - self.t0) / self.h
+        };
+        let d = th_hi - th_lo;
+        // θ = a0 + a1 s and θ' = b0 + b1 s.
+        let (a0, a1) = (th_lo, d);
+        let (b0, b1) = (1.0 - th_lo, -d);
+        let m = self.len;
+        for (i, o) in out.iter_mut().enumerate() {
+            // p(s) in the power basis, from the innermost coefficient out:
+            // p = c_{m−1}; p = c_k + f_k·p with f_k = θ for k even, θ' for odd.
+            let mut p = [0.0f64; DEG_MAX + 1];
+            let mut deg = 0usize;
+            p[0] = self.r[m - 1][i];
+            let mut magnitude = p[0].abs();
+            for k in (0..m - 1).rev() {
+                let (f0, f1) = if k % 2 == 0 { (a0, a1) } else { (b0, b1) };
+                // p ← f0·p + f1·s·p, then add c_k.
+                let mut q = [0.0f64; DEG_MAX + 1];
+                for j in 0..=deg {
+                    q[j] += f0 * p[j];
+                    q[j + 1] += f1 * p[j];
+                }
+                deg += 1;
+                q[0] += self.r[k][i];
+                magnitude += self.r[k][i].abs();
+                p = q;
+            }
+            // Bernstein coefficients b_j = Σ_{k ≤ j} C(j,k)/C(n,k)·p_k.
+            let n = deg;
+            let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+            for j in 0..=n {
+                let mut b = 0.0;
+                let mut c_jk = 1.0; // C(j, k)
+                let mut c_nk = 1.0; // C(n, k)
+                for (k, &pk) in p.iter().enumerate().take(j + 1) {
+                    b += c_jk / c_nk * pk;
+                    c_jk = c_jk * (j - k) as f64 / (k + 1) as f64;
+                    c_nk = c_nk * (n - k) as f64 / (k + 1) as f64;
+                }
+                lo = lo.min(b);
+                hi = hi.max(b);
+            }
+            let slack = 8.0 * ((n + 2) * (n + 2)) as f64 * f64::EPSILON * magnitude;
+            *o = Interval::new(lo - slack, hi + slack);
         }
     }
 

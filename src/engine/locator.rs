@@ -17,6 +17,7 @@
 //! - every guard whose refined time lies within that tolerance of the
 //!   earliest fires with it; the event time is the latest of their far ends.
 
+use crate::engine::interval::Interval;
 use crate::engine::model::{Direction, GuardKind};
 use crate::engine::root::{self, Probe};
 
@@ -188,6 +189,10 @@ pub struct LocatorStats {
     pub guard_evals: u64,
     /// Root-refinement iterations.
     pub root_iterations: u64,
+    /// Interval enclosures of the guard vector (on a step or a piece of it).
+    pub guard_enclosures: u64,
+    /// Steps whose interval search ran out of budget and were sampled.
+    pub enclosure_fallbacks: u64,
 }
 
 /// Result of searching one step.
@@ -202,6 +207,16 @@ pub enum Search {
         t: f64,
         /// The guards that fire together, ascending.
         guards: Vec<usize>,
+    },
+    /// No guard triggered, but a crossing guard ends the step inside its
+    /// zero band past zero, where it may yet leave the band on the far side
+    /// (an event) or return (a touch). The caller moves the current point
+    /// back to `t`, just past that zero, and steps on from there: if the
+    /// guard then leaves the band, its event is located at this zero, not
+    /// at the band's edge where a step happened to end.
+    Pause {
+        /// The far end of the zero's bracket.
+        t: f64,
     },
 }
 
@@ -219,6 +234,15 @@ pub trait GuardEval {
     /// back ([`crate::engine::stepper::Stepper::end_tangents`]), and at its
     /// end; `false` if not available.
     fn tangent_controls(&mut self, _rows: &mut [f64]) -> bool {
+        false
+    }
+
+    /// Writes into `g` an enclosure of each guard's values over
+    /// `[t_lo, t_hi]` (inside the step), for the state anywhere in an
+    /// enclosure of the step's interpolant there and `t` anywhere in the
+    /// interval; `false` if the model offers no interval evaluation (then
+    /// the locator samples).
+    fn enclose(&mut self, _t_lo: f64, _t_hi: f64, _g: &mut [Interval]) -> bool {
         false
     }
 }
@@ -246,6 +270,14 @@ pub struct Locator {
     /// that passed it or whose samples all stayed clear.
     screen_hopeful: bool,
     brackets: Vec<Bracket>,
+    /// Guards that end the step past zero inside their band.
+    pauses: Vec<Bracket>,
+    /// The sides at the step's end, committed only if nothing fires.
+    end_side: Vec<Side>,
+    /// Guard enclosures of the current piece.
+    boxes: Vec<Interval>,
+    /// Pieces of the step still to search, latest first.
+    pieces: Vec<(f64, f64)>,
     stats: LocatorStats,
 }
 
@@ -262,6 +294,10 @@ impl Locator {
             controls: Vec::new(),
             screen_hopeful: true,
             brackets: Vec::new(),
+            pauses: Vec::new(),
+            end_side: Vec::new(),
+            boxes: Vec::new(),
+            pieces: Vec::new(),
             stats: LocatorStats::default(),
         }
     }
@@ -281,6 +317,22 @@ impl Locator {
         let ng = set.len();
         if ng == 0 {
             return Ok(Search::None);
+        }
+        self.scratch.resize(ng, 0.0);
+        // A model with interval guards: the proof, or the search down to
+        // the resolution (guards at rest with no side yet are sampled).
+        if !set.side.contains(&Side::Unknown) {
+            self.boxes.resize(ng, Interval::ENTIRE);
+            let mut boxes = std::mem::take(&mut self.boxes);
+            let available = eval.enclose(t_a, t_b, &mut boxes);
+            self.boxes = boxes;
+            if available {
+                self.stats.guard_enclosures += 1;
+                match self.search_enclosed(set, t_a, t_b, &mut eval)? {
+                    Some(found) => return Ok(found),
+                    None => self.stats.enclosure_fallbacks += 1,
+                }
+            }
         }
         // The end row of a screen that did not pass is the step end's sample.
         let mut end_known = false;
@@ -303,7 +355,6 @@ impl Locator {
         }
         self.taus.push(t_b);
         self.samples.resize((m + 1) * ng, 0.0);
-        self.scratch.resize(ng, 0.0);
         self.samples[..ng].copy_from_slice(&set.value);
         if end_known {
             self.samples[m * ng..].copy_from_slice(&self.controls[2 * ng..3 * ng]);
@@ -323,8 +374,12 @@ impl Locator {
             }
         }
 
-        // Earliest triggering bracket of each guard.
+        // Earliest triggering bracket of each guard, and the guards that
+        // end the step inside their band just past zero.
         self.brackets.clear();
+        self.pauses.clear();
+        self.end_side.clear();
+        self.end_side.extend_from_slice(&set.side);
         let mut all_clear = true;
         for i in 0..ng {
             let (kind, atol) = (set.kinds[i], set.atol[i]);
@@ -376,12 +431,53 @@ impl Locator {
             }
             match found {
                 Some(b) => self.brackets.push(b),
-                None => set.side[i] = side,
+                None => {
+                    self.end_side[i] = side;
+                    let start_old = side_of(kind, self.samples[i], Side::Unknown, 0.0) != other_side(side);
+                    if start_old {
+                        let lo = (self.taus[last_old], self.samples[last_old * ng + i]);
+                        self.pause_candidate(kind, i, side, lo, (t_b, self.samples[m * ng + i]));
+                    }
+                }
             }
         }
         self.screen_hopeful = all_clear;
+        let end_row = m * ng;
+        self.conclude(set, t_a, t_b, end_row, &mut eval)
+    }
+
+    /// The end of a search that has found its brackets: the event, or a
+    /// pause, or nothing (then the set takes the end values
+    /// `self.samples[end_row..]` and the sides at the step's end).
+    fn conclude<G: GuardEval>(
+        &mut self,
+        set: &mut GuardSet,
+        t_a: f64,
+        t_b: f64,
+        end_row: usize,
+        eval: &mut G,
+    ) -> Result<Search, NonFiniteGuard> {
+        let ng = set.len();
+        let tol = root::time_tolerance(t_a, t_b);
         if self.brackets.is_empty() {
-            set.value.copy_from_slice(&self.samples[m * ng..]);
+            if !self.pauses.is_empty() {
+                // The earliest zero a guard crossed into its band.
+                let mut pauses = std::mem::take(&mut self.pauses);
+                let mut t_pause = f64::INFINITY;
+                for b in pauses.iter() {
+                    if b.lo.0 < t_pause {
+                        let t_z = self.refine(set.kinds[b.guard], b, tol, eval)?;
+                        t_pause = t_pause.min(t_z);
+                    }
+                }
+                pauses.clear();
+                self.pauses = pauses;
+                if t_pause < t_b {
+                    return Ok(Search::Pause { t: t_pause });
+                }
+            }
+            set.value.copy_from_slice(&self.samples[end_row..end_row + ng]);
+            set.side.copy_from_slice(&self.end_side);
             return Ok(Search::None);
         }
 
@@ -389,7 +485,6 @@ impl Locator {
         // than a refined root once they start past it.
         self.brackets
             .sort_by(|a, b| a.lo.0.total_cmp(&b.lo.0).then(a.guard.cmp(&b.guard)));
-        let tol = root::time_tolerance(t_a, t_b);
         let mut earliest = f64::INFINITY;
         // Taken out for the duration so that `refine` can borrow `self`.
         let mut brackets = std::mem::take(&mut self.brackets);
@@ -397,7 +492,7 @@ impl Locator {
             if b.lo.0 > earliest + tol {
                 break;
             }
-            let t_i = self.refine(set.kinds[b.guard], b, tol, &mut eval)?;
+            let t_i = self.refine(set.kinds[b.guard], b, tol, eval)?;
             earliest = earliest.min(t_i);
             b.root = Some(t_i);
         }
@@ -415,6 +510,201 @@ impl Locator {
             t: t_event,
             guards: fired,
         })
+    }
+
+    /// Records guard `i` as a pause candidate if it ends the step strictly
+    /// past zero (inside its band, since it did not trigger) on its way to
+    /// the side where it would fire: `lo` is the last point seen on the old
+    /// side of zero, `end` the step's end.
+    fn pause_candidate(&mut self, kind: GuardKind, i: usize, side: Side, lo: (f64, f64), end: (f64, f64)) {
+        if !matches!(kind, GuardKind::Crossing(_)) || side == Side::Unknown {
+            return;
+        }
+        let target = other_side(side);
+        if !triggers(kind, side, target) || side_of(kind, end.1, Side::Unknown, 0.0) != target {
+            return;
+        }
+        self.pauses.push(Bracket {
+            guard: i,
+            lo,
+            hi: end,
+            target,
+            root: None,
+        });
+    }
+
+    /// The search of a step on interval enclosures of the guards (the
+    /// root's are in `self.boxes`): for each guard, the earliest point
+    /// where it leaves its band toward its other side, found by bisecting
+    /// the step wherever the enclosure does not exclude that, down to the
+    /// event-time resolution; where the change of side is an event, its
+    /// zero is bracketed from the last point known on the old side. `None`
+    /// when the subdivision exceeds its budget (pathological guards): the
+    /// caller then samples.
+    fn search_enclosed<G: GuardEval>(
+        &mut self,
+        set: &mut GuardSet,
+        t_a: f64,
+        t_b: f64,
+        eval: &mut G,
+    ) -> Result<Option<Search>, NonFiniteGuard> {
+        let ng = set.len();
+        self.brackets.clear();
+        self.pauses.clear();
+        self.end_side.clear();
+        self.end_side.extend_from_slice(&set.side);
+        self.samples.resize(ng, 0.0);
+        let mut end = std::mem::take(&mut self.samples);
+        eval.eval(t_b, &mut end[..ng]);
+        self.stats.guard_evals += 1;
+        let bad = end[..ng].iter().position(|g| !g.is_finite());
+        self.samples = end;
+        if let Some(i) = bad {
+            return Err(NonFiniteGuard {
+                t: t_b,
+                guard: i,
+                value: self.samples[i],
+            });
+        }
+        let tol = root::time_tolerance(t_a, t_b);
+        let mut budget = ENCLOSURE_BUDGET;
+        for i in 0..ng {
+            let kind = set.kinds[i];
+            let atol = set.atol[i];
+            let mut side = set.side[i];
+            let mut from = (t_a, set.value[i]);
+            let start_old = side_of(kind, from.1, Side::Unknown, 0.0) != other_side(side);
+            let mut last_old = start_old.then_some(from);
+            let mut found = None;
+            // The root enclosure proves most guards clear of their band on
+            // most steps: then only their end values are read.
+            if may_leave(kind, side, atol, self.boxes[i]) {
+                loop {
+                    let exit =
+                        self.first_exit(i, kind, side, atol, from.0, t_b, tol, &mut last_old, &mut budget, eval)?;
+                    let Some(exit) = exit else {
+                        if budget == 0 {
+                            return Ok(None);
+                        }
+                        break;
+                    };
+                    let target = other_side(side);
+                    if triggers(kind, side, target) {
+                        let lo = match last_old {
+                            Some((t, g)) if g.is_nan() => (t, self.eval_one(i, t, eval)?),
+                            Some(p) => p,
+                            None => from,
+                        };
+                        found = Some(Bracket {
+                            guard: i,
+                            lo,
+                            hi: exit,
+                            target,
+                            root: None,
+                        });
+                        break;
+                    }
+                    // A change of side that is no event (a rising guard
+                    // falling back): go on from there on the new side.
+                    side = target;
+                    from = exit;
+                    last_old = Some(exit);
+                }
+            }
+            match found {
+                Some(b) => self.brackets.push(b),
+                None => {
+                    let g_end = self.samples[i];
+                    self.end_side[i] = side_of(kind, g_end, side, atol);
+                    if start_old && side == set.side[i] {
+                        let lo = match last_old {
+                            Some((t, g)) if g.is_nan() => (t, self.eval_one(i, t, eval)?),
+                            Some(p) => p,
+                            None => from,
+                        };
+                        self.pause_candidate(kind, i, side, lo, (t_b, g_end));
+                    }
+                }
+            }
+        }
+        self.conclude(set, t_a, t_b, 0, eval).map(Some)
+    }
+
+    /// Guard `i` alone at `t`.
+    fn eval_one<G: GuardEval>(&mut self, i: usize, t: f64, eval: &mut G) -> Result<f64, NonFiniteGuard> {
+        eval.eval(t, &mut self.scratch);
+        self.stats.guard_evals += 1;
+        let g = self.scratch[i];
+        if g.is_finite() {
+            Ok(g)
+        } else {
+            Err(NonFiniteGuard { t, guard: i, value: g })
+        }
+    }
+
+    /// The earliest point in `(t_from, t_to]` where guard `i`, on `side`,
+    /// is beyond its band on the other side, with its value; `None` if the
+    /// enclosures exclude one (or the budget ran out: `budget` is then 0).
+    /// Depth first, earliest piece first: a piece whose enclosure cannot
+    /// reach the other side is passed; one that can is halved, down to the
+    /// resolution `tol`, where the value at its end decides. `last_old`
+    /// follows the latest point known on the old side of zero itself (its
+    /// value NaN when known only from an enclosure).
+    #[allow(clippy::too_many_arguments)]
+    fn first_exit<G: GuardEval>(
+        &mut self,
+        i: usize,
+        kind: GuardKind,
+        side: Side,
+        atol: f64,
+        t_from: f64,
+        t_to: f64,
+        tol: f64,
+        last_old: &mut Option<(f64, f64)>,
+        budget: &mut usize,
+        eval: &mut G,
+    ) -> Result<Option<(f64, f64)>, NonFiniteGuard> {
+        self.pieces.clear();
+        self.pieces.push((t_from, t_to));
+        while let Some((lo, hi)) = self.pieces.pop() {
+            if *budget == 0 {
+                return Ok(None);
+            }
+            *budget -= 1;
+            let mut boxes = std::mem::take(&mut self.boxes);
+            let ok = eval.enclose(lo, hi, &mut boxes);
+            let b = if ok { boxes[i] } else { Interval::ENTIRE };
+            self.boxes = boxes;
+            self.stats.guard_enclosures += 1;
+            if !may_leave(kind, side, atol, b) {
+                if old_of_zero(kind, side, b) {
+                    *last_old = Some((hi, f64::NAN));
+                } else {
+                    // Within the band and maybe past zero: the value at the
+                    // piece's end tells whether the guard is still on the
+                    // old side of zero there.
+                    let g = self.eval_one(i, hi, eval)?;
+                    if side_of(kind, g, Side::Unknown, 0.0) == side {
+                        *last_old = Some((hi, g));
+                    }
+                }
+                continue;
+            }
+            let mid = lo + 0.5 * (hi - lo);
+            if hi - lo <= tol || mid <= lo || mid >= hi {
+                let g = self.eval_one(i, hi, eval)?;
+                if beyond(kind, side, atol, g) {
+                    return Ok(Some((hi, g)));
+                }
+                if side_of(kind, g, Side::Unknown, 0.0) == side {
+                    *last_old = Some((hi, g));
+                }
+                continue;
+            }
+            self.pieces.push((mid, hi));
+            self.pieces.push((lo, mid));
+        }
+        Ok(None)
     }
 
     /// The cheap test of a step that most guards pass: from the guard values
@@ -719,6 +1009,43 @@ fn clear_of(lo: f64, hi: f64, side: Side, atol: f64) -> bool {
         Side::Unknown => false,
     }
 }
+
+/// Whether a guard on `side` may be beyond its band on the other side
+/// somewhere in the enclosure `b` (for a jump set, the band is empty and
+/// its set closed).
+#[inline]
+fn may_leave(kind: GuardKind, side: Side, atol: f64, b: Interval) -> bool {
+    match (kind, side) {
+        (GuardKind::Crossing(_), Side::Low) => b.hi > atol,
+        (GuardKind::Crossing(_), Side::High) => b.lo < -atol,
+        (GuardKind::JumpSet, Side::Low) => b.hi >= 0.0,
+        (GuardKind::JumpSet, Side::High) => b.lo < 0.0,
+        (_, Side::Unknown) => true,
+    }
+}
+
+/// Whether the value `g` of a guard on `side` is beyond its band on the
+/// other side.
+#[inline]
+fn beyond(kind: GuardKind, side: Side, atol: f64, g: f64) -> bool {
+    may_leave(kind, side, atol, Interval::point(g))
+}
+
+/// Whether a whole enclosure `b` lies on the old side of zero itself.
+#[inline]
+fn old_of_zero(kind: GuardKind, side: Side, b: Interval) -> bool {
+    match (kind, side) {
+        (_, Side::Low) => b.hi < 0.0,
+        (GuardKind::Crossing(_), Side::High) => b.lo > 0.0,
+        (GuardKind::JumpSet, Side::High) => b.lo >= 0.0,
+        (_, Side::Unknown) => false,
+    }
+}
+
+/// Most enclosures one step's interval search may compute before it gives
+/// up and samples instead (a guard whose enclosure stays wide, such as one
+/// that overflows): about forty guards each located to the resolution.
+const ENCLOSURE_BUDGET: usize = 4096;
 
 /// The band, in units of a guard's own, outside which a crossing guard at
 /// rest on its surface (side unknown) takes a side: 50·atol of overshoot

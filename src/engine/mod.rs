@@ -14,6 +14,7 @@
 //! the settings and [`norm`] the error norm.
 
 pub mod dense;
+pub mod interval;
 pub mod locator;
 pub mod method;
 pub mod model;

@@ -7,6 +7,7 @@
 //! maps `(mode, y(t⁻))` to `(mode⁺, y(t⁺))`. Hybrid time `(t, j)` counts jumps
 //! in `j`.
 
+use crate::engine::interval::Interval;
 use serde::Serialize;
 use std::borrow::Cow;
 use std::fmt::Debug;
@@ -147,6 +148,20 @@ pub trait HybridModel {
         let _ = (mode, t, y, g);
     }
 
+    /// Writes into `g` an enclosure of each guard of `mode` for `t`
+    /// anywhere in the interval `t` and the state anywhere in the box `y`
+    /// (interval arithmetic, [`crate::engine::interval`], rounded outward),
+    /// and returns true. A model that does gets the locator's proof that a
+    /// step holds no crossing of its interpolant, or a search that finds
+    /// every one down to the event-time resolution — two crossings in one
+    /// step included, and guards that read `t` however long the step.
+    /// Default: false (the locator screens each step from its end tangents
+    /// and samples it; see the README for what each guarantees).
+    fn eval_guards_interval(&self, mode: &Self::Mode, t: Interval, y: &[Interval], g: &mut [Interval]) -> bool {
+        let _ = (mode, t, y, g);
+        false
+    }
+
     /// The instant of the next time event of `mode`, asked each time a mode
     /// is entered at time `t` and after each time event. An instant `≤ t`
     /// fires at once. Default: none.
@@ -158,6 +173,17 @@ pub trait HybridModel {
     /// The jump: given the mode, its cause, `t` and `y = y(t⁻)`, returns the
     /// new mode and may overwrite `y` with `y(t⁺)`.
     fn jump(&self, mode: &Self::Mode, cause: Cause<'_>, t: f64, y: &mut [f64]) -> Self::Mode;
+
+    /// Whether the jump that `cause` makes from `mode` at `t` acts on
+    /// `guard`, one of the cause's guards. A model that takes one of several
+    /// simultaneous transitions (a JSON automaton takes the edge of highest
+    /// priority) says no for the others: a crossing that loses this way
+    /// fires next, at the same instant, if the new mode still has it and the
+    /// jump left its value unchanged. Default: every guard of the cause.
+    fn consumes(&self, mode: &Self::Mode, cause: Cause<'_>, t: f64, guard: usize) -> bool {
+        let _ = (mode, cause, t, guard);
+        true
+    }
 
     /// The longest step the flow may take, whatever the error estimate
     /// allows; the engine uses the smaller of this and the user's `h_max`.

@@ -30,6 +30,10 @@ pub fn initial_step<F: FnMut(f64, &[f64], &mut [f64])>(
     order: u32,
     h_max: f64,
 ) -> f64 {
+    // Hairer's absolute constants (1e-6) assume |t0| of order 1: far out
+    // on the time axis a step must also be a thousand of its smallest steps
+    // (16·ε·|t|), or it would not move t at all.
+    let floor = 1024.0 * f64::EPSILON * t0.abs();
     let (mut dnf, mut dny) = (0.0, 0.0);
     for i in 0..y0.len() {
         let sk = atol[i] + rtol[i] * y0[i].abs();
@@ -41,7 +45,7 @@ pub fn initial_step<F: FnMut(f64, &[f64], &mut [f64])>(
     } else {
         (dny / dnf).sqrt() * 0.01
     };
-    h = h.min(h_max);
+    h = h.max(floor).min(h_max);
     for i in 0..y0.len() {
         y1[i] = y0[i] + h * f0[i];
     }
@@ -58,10 +62,10 @@ pub fn initial_step<F: FnMut(f64, &[f64], &mut [f64])>(
     } else {
         (0.01 / der12).powf(1.0 / order as f64)
     };
-    let h = (100.0 * h).min(h1).min(h_max);
+    let h = (100.0 * h).min(h1).max(floor).min(h_max);
     if h.is_finite() && h > 0.0 {
         h
     } else {
-        1e-6_f64.min(h_max)
+        1e-6_f64.max(floor).min(h_max)
     }
 }

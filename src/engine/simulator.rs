@@ -6,9 +6,10 @@
 //! repeatedly, every jump set that holds (all together, in guard order); then
 //! a due time event; until nothing applies.
 
-use crate::engine::locator::{GuardEval, GuardSet, Locator, Search};
+use crate::engine::interval::Interval;
+use crate::engine::locator::{side_of, triggers, GuardEval, GuardSet, Locator, Search, Side};
 use crate::engine::method::System;
-use crate::engine::model::{Cause, Guard, HybridModel};
+use crate::engine::model::{Cause, Guard, GuardKind, HybridModel};
 use crate::engine::options::{EventStates, OptionsError, SimOptions};
 use crate::engine::root::{time_tolerance, TIME_RESOLUTION};
 use crate::engine::sink::{Discard, Sink, Tee};
@@ -17,6 +18,7 @@ use crate::engine::stepper::Stepper;
 use crate::engine::trace::{
     DenseSegment, EventKind, EventRecord, Outcome, SampleKind, SimError, Stats, Trace, Trajectory,
 };
+use std::borrow::Cow;
 use std::time::Instant;
 use thiserror::Error;
 
@@ -142,8 +144,11 @@ pub fn simulate_with<M: HybridModel>(
         j: 0,
         y_dense: vec![0.0; dim],
         y_near: vec![0.0; dim],
+        y_box: vec![Interval::ENTIRE; dim],
         g_ahead: Vec::new(),
         fired_now: Vec::new(),
+        kept: Vec::new(),
+        losers: Vec::new(),
         segment_start: t0,
         max_samples: options
             .output
@@ -183,6 +188,14 @@ struct JumpInstant {
 /// with a payload no arithmetic produces.
 const UNWRITTEN: f64 = f64::from_bits(0x7ff8_dead_beef_0001);
 
+/// A guard as the flow left it at a jump instant.
+struct KeptGuard {
+    name: Cow<'static, str>,
+    kind: GuardKind,
+    value: f64,
+    side: Side,
+}
+
 /// Intervals between successive jump instants, for the Zeno test.
 #[derive(Default)]
 struct ZenoTracker {
@@ -213,8 +226,17 @@ struct Run<'a, M: HybridModel> {
     y_near: Vec<f64>,
     /// Scratch: guard values a small step ahead, for orienting crossings.
     g_ahead: Vec<f64>,
+    /// Scratch: the interpolant's enclosure on a piece of a step.
+    y_box: Vec<Interval>,
     /// The guards (name, kind) that fired at the current instant.
-    fired_now: Vec<(std::borrow::Cow<'static, str>, crate::engine::model::GuardKind)>,
+    fired_now: Vec<(Cow<'static, str>, GuardKind)>,
+    /// The guards of the flow that ended at the current instant, with their
+    /// values and sides just before its first jump: a guard that did not
+    /// fire and whose value the jumps left unchanged keeps its side.
+    kept: Vec<KeptGuard>,
+    /// Crossings that were part of a jump's cause but that the model's
+    /// transition did not act on ([`HybridModel::consumes`]).
+    losers: Vec<(Cow<'static, str>, GuardKind)>,
     /// The zero band of crossing guards that set none of their own.
     guard_atol: f64,
     /// When the current flow segment began (`t0`, then each jump instant).
@@ -390,6 +412,7 @@ impl<'a, M: HybridModel> Run<'a, M> {
                     stepper: &mut self.stepper,
                     y: &mut self.y_dense,
                     near: &mut self.y_near,
+                    y_box: &mut self.y_box,
                 };
                 self.locator.search(&mut self.set, step.t_old, step.t_new, eval)
             };
@@ -397,20 +420,35 @@ impl<'a, M: HybridModel> Run<'a, M> {
                 Err(bad) => {
                     self.truncate_at(bad.t);
                     let guard = self.guards[bad.guard].name.to_string();
-                    return Err(self.fail(SimError::NonFiniteGuard {
-                        t: bad.t,
-                        guard,
-                        value: bad.value,
-                        mode: format!("{:?}", self.mode),
+                    let mode = format!("{:?}", self.mode);
+                    return Err(self.fail(if bad.value.to_bits() == UNWRITTEN.to_bits() {
+                        SimError::GuardNotWritten { t: bad.t, guard, mode }
+                    } else {
+                        SimError::NonFiniteGuard {
+                            t: bad.t,
+                            guard,
+                            value: bad.value,
+                            mode,
+                        }
                     }));
                 }
                 Ok(Search::Event { t: t_event, guards }) => {
                     self.emit_samples(step.t_old, t_event)?;
                     self.truncate_at(t_event);
+                    self.reread_guards()?;
+                    self.keep_sides();
                     self.fire(Cause::Guards(&guards))?;
                     self.settle()?;
                     self.begin_segment();
                     self.resume()?;
+                }
+                Ok(Search::Pause { t: t_pause }) => {
+                    // A guard entered its band past zero at t_pause: step on
+                    // from there, so that its event, if it leaves the band,
+                    // is located at that zero.
+                    self.emit_samples(step.t_old, t_pause)?;
+                    self.truncate_at(t_pause);
+                    self.reread_guards()?;
                 }
                 Ok(_) => {
                     self.emit_samples(step.t_old, step.t_new)?;
@@ -421,7 +459,15 @@ impl<'a, M: HybridModel> Run<'a, M> {
                         }
                     }
                     if self.time_event == Some(step.t_new) {
-                        self.fire(Cause::TimeEvent)?;
+                        self.keep_sides();
+                        // Crossings at this very instant take part in its
+                        // choice of transition, as when located with it.
+                        let crossing = self.crossing_now();
+                        if crossing.is_empty() {
+                            self.fire(Cause::TimeEvent)?;
+                        } else {
+                            self.fire(Cause::Guards(&crossing))?;
+                        }
                         self.settle()?;
                         self.begin_segment();
                         self.resume()?;
@@ -465,17 +511,23 @@ impl<'a, M: HybridModel> Run<'a, M> {
         if self.set.any_crossing() {
             self.orient();
         }
+        self.kept.clear();
+        self.losers.clear();
         self.fired_now.clear();
         Ok(())
     }
 
-    /// [`GuardSet::orient`] with the slopes `dg/dt` at the current point, by
-    /// a forward difference along the flow over `δ = √ε·max(|t|, h)`: one
-    /// guard evaluation per segment start.
-    fn orient(&mut self) {
+    /// The slopes `dg/dt` of the guards at the current point into
+    /// `self.g_ahead`, by a forward difference along the flow over
+    /// `δ = √ε·h` (`h` the proposed step; at least four event-time
+    /// resolutions, so that `t + δ` is another time even far out on the
+    /// axis): one guard evaluation.
+    fn guard_slopes(&mut self) {
         let t = self.t();
         let h = self.stepper.h().unwrap_or(0.0).abs();
-        let delta = f64::EPSILON.sqrt() * t.abs().max(h).max(f64::MIN_POSITIVE);
+        let delta = (f64::EPSILON.sqrt() * h)
+            .max(4.0 * time_tolerance(t, t))
+            .max(f64::MIN_POSITIVE);
         let y = self.stepper.y();
         let dy = self.stepper.dy();
         for i in 0..y.len() {
@@ -488,16 +540,126 @@ impl<'a, M: HybridModel> Run<'a, M> {
         for (ahead, &now) in self.g_ahead.iter_mut().zip(&self.set.value) {
             *ahead = (*ahead - now) / delta;
         }
+    }
+
+    /// Sides at the start of a flow segment: a guard that did not fire at
+    /// this instant and whose value its jumps left unchanged keeps the side
+    /// it had when the flow reached the instant (so its own crossing, however
+    /// close, still fires); the others are oriented by [`GuardSet::orient`]
+    /// from their slopes.
+    fn orient(&mut self) {
+        let t = self.t();
+        self.guard_slopes();
         let resolution = time_tolerance(t, t);
-        // The guards of this mode that fired at this instant (matched by
-        // name and kind: a mode's guards are re-read on entry).
         let (guards, fired_now) = (&self.guards, &self.fired_now);
         let just_fired = |i: usize| {
             fired_now
                 .iter()
                 .any(|(n, k)| *n == guards[i].name && *k == guards[i].kind)
         };
+        let kept: Vec<Option<Side>> = (0..self.set.len())
+            .map(|i| {
+                if just_fired(i) {
+                    return None;
+                }
+                self.kept
+                    .iter()
+                    .find(|k| k.name == guards[i].name && k.kind == guards[i].kind)
+                    .filter(|k| unchanged(k.value, self.set.value[i]))
+                    .map(|k| k.side)
+            })
+            .collect();
         self.set.orient(&self.g_ahead, resolution, just_fired);
+        for (i, side) in kept.into_iter().enumerate() {
+            if let Some(side) = side {
+                self.set.side[i] = side;
+            }
+        }
+        self.kept.clear();
+    }
+
+    /// Re-reads the guard values at the current point (after a truncation
+    /// inside a step), their sides following from the step's start sides
+    /// by the band rule.
+    fn reread_guards(&mut self) -> Result<(), Outcome<M::Mode>> {
+        if self.set.is_empty() {
+            return Ok(());
+        }
+        let t = self.t();
+        self.set.value.fill(UNWRITTEN);
+        self.model
+            .eval_guards(&self.mode, t, self.stepper.y(), &mut self.set.value);
+        self.entry_guard_evals += 1;
+        self.check_guard_values(t)?;
+        for i in 0..self.set.len() {
+            self.set.side[i] = side_of(self.set.kinds[i], self.set.value[i], self.set.side[i], self.set.atol[i]);
+        }
+        Ok(())
+    }
+
+    /// Stops the run if a guard value at `t` is unwritten or not finite.
+    fn check_guard_values(&self, t: f64) -> Result<(), Outcome<M::Mode>> {
+        if let Some(i) = self.set.value.iter().position(|g| g.to_bits() == UNWRITTEN.to_bits()) {
+            return Err(self.fail(SimError::GuardNotWritten {
+                t,
+                guard: self.guards[i].name.to_string(),
+                mode: format!("{:?}", self.mode),
+            }));
+        }
+        if let Some(i) = self.set.value.iter().position(|g| !g.is_finite()) {
+            return Err(self.fail(SimError::NonFiniteGuard {
+                t,
+                guard: self.guards[i].name.to_string(),
+                value: self.set.value[i],
+                mode: format!("{:?}", self.mode),
+            }));
+        }
+        Ok(())
+    }
+
+    /// Keeps the guards' values and sides as the flow left them, before the
+    /// first jump of an instant.
+    fn keep_sides(&mut self) {
+        self.kept.clear();
+        for i in 0..self.set.len() {
+            self.kept.push(KeptGuard {
+                name: self.guards[i].name.clone(),
+                kind: self.guards[i].kind,
+                value: self.set.value[i],
+                side: self.set.side[i],
+            });
+        }
+    }
+
+    /// The crossing guards whose zero is at the current instant, to within
+    /// the event-time resolution, on their way to the side where they fire:
+    /// at a time event, they take part in the choice of transition.
+    fn crossing_now(&mut self) -> Vec<usize> {
+        let n = self.set.len();
+        let near = (0..n).any(|i| {
+            matches!(self.set.kinds[i], GuardKind::Crossing(_)) && self.set.value[i].abs() <= self.set.atol[i]
+        });
+        if !near {
+            return Vec::new();
+        }
+        self.guard_slopes();
+        let t = self.t();
+        let resolution = time_tolerance(t, t);
+        (0..n)
+            .filter(|&i| {
+                let (kind, g, d, side) = (self.set.kinds[i], self.set.value[i], self.g_ahead[i], self.set.side[i]);
+                let target = match side {
+                    Side::Low => Side::High,
+                    Side::High => Side::Low,
+                    _ => return false,
+                };
+                let heading = (target == Side::High && d > 0.0) || (target == Side::Low && d < 0.0);
+                matches!(kind, GuardKind::Crossing(_))
+                    && triggers(kind, side, target)
+                    && heading
+                    && g.abs() <= 2.0 * d.abs() * resolution
+            })
+            .collect()
     }
 
     /// Reads the guards and the time event of the current mode at the
@@ -520,21 +682,7 @@ impl<'a, M: HybridModel> Run<'a, M> {
             self.model
                 .eval_guards(&self.mode, t, self.stepper.y(), &mut self.set.value);
             self.entry_guard_evals += 1;
-            if let Some(i) = self.set.value.iter().position(|g| g.to_bits() == UNWRITTEN.to_bits()) {
-                return Err(self.fail(SimError::GuardNotWritten {
-                    t,
-                    guard: self.guards[i].name.to_string(),
-                    mode: format!("{:?}", self.mode),
-                }));
-            }
-            if let Some(i) = self.set.value.iter().position(|g| !g.is_finite()) {
-                return Err(self.fail(SimError::NonFiniteGuard {
-                    t,
-                    guard: self.guards[i].name.to_string(),
-                    value: self.set.value[i],
-                    mode: format!("{:?}", self.mode),
-                }));
-            }
+            self.check_guard_values(t)?;
         }
         self.set.start_segment();
         self.time_event = self.model.time_event(&self.mode, t);
@@ -547,6 +695,11 @@ impl<'a, M: HybridModel> Run<'a, M> {
     /// Event iteration at the current instant.
     fn settle(&mut self) -> Result<(), Outcome<M::Mode>> {
         loop {
+            let pending = self.pending_losers();
+            if !pending.is_empty() {
+                self.fire(Cause::Guards(&pending))?;
+                continue;
+            }
             let mut holding = std::mem::take(&mut self.holding);
             self.set.holding_jump_sets(&mut holding);
             if !holding.is_empty() {
@@ -563,6 +716,23 @@ impl<'a, M: HybridModel> Run<'a, M> {
         }
     }
 
+    /// The crossings that lost the last jump's choice and are still guards
+    /// of the current mode with the value they had before it: they fire
+    /// next, at the same instant.
+    fn pending_losers(&mut self) -> Vec<usize> {
+        let losers = std::mem::take(&mut self.losers);
+        (0..self.set.len())
+            .filter(|&i| {
+                let (name, kind) = (&self.guards[i].name, self.guards[i].kind);
+                losers.iter().any(|(n, k)| n == name && *k == kind)
+                    && self
+                        .kept
+                        .iter()
+                        .any(|k| k.name == *name && k.kind == kind && unchanged(k.value, self.set.value[i]))
+            })
+            .collect()
+    }
+
     /// Applies one jump at the current point.
     fn fire(&mut self, cause: Cause<'_>) -> Result<(), Outcome<M::Mode>> {
         let t = self.t();
@@ -570,9 +740,16 @@ impl<'a, M: HybridModel> Run<'a, M> {
             Cause::Guards(g) => g.iter().map(|&i| self.guards[i].name.to_string()).collect(),
             Cause::TimeEvent => Vec::new(),
         };
+        self.losers.clear();
         if let Cause::Guards(g) = cause {
-            self.fired_now
-                .extend(g.iter().map(|&i| (self.guards[i].name.clone(), self.guards[i].kind)));
+            for &i in g {
+                let id = (self.guards[i].name.clone(), self.guards[i].kind);
+                if self.model.consumes(&self.mode, cause, t, i) {
+                    self.fired_now.push(id);
+                } else if matches!(id.1, GuardKind::Crossing(_)) {
+                    self.losers.push(id);
+                }
+            }
         }
         // Chattering: count jumps at this instant before making another.
         match &mut self.instant {
@@ -809,6 +986,7 @@ struct StepGuards<'a, M: HybridModel> {
     /// Scratch for states; `y` also holds the end-tangent state.
     y: &'a mut Vec<f64>,
     near: &'a mut Vec<f64>,
+    y_box: &'a mut Vec<Interval>,
 }
 
 impl<M: HybridModel> GuardEval for StepGuards<'_, M> {
@@ -817,14 +995,32 @@ impl<M: HybridModel> GuardEval for StepGuards<'_, M> {
             model: self.model,
             mode: self.mode,
         };
+        // Every slot the model leaves unwritten (or all of them, without
+        // an interpolant) reads as UNWRITTEN: the locator stops on it.
+        g.fill(UNWRITTEN);
         if let Some(dense) = self.stepper.dense(&mut rhs) {
             dense.eval(t, self.y);
             self.model.eval_guards(self.mode, t, self.y, g);
         }
     }
 
+    fn enclose(&mut self, t_lo: f64, t_hi: f64, g: &mut [Interval]) -> bool {
+        let mut rhs = ModeFlow {
+            model: self.model,
+            mode: self.mode,
+        };
+        let Some(dense) = self.stepper.dense(&mut rhs) else {
+            return false;
+        };
+        dense.enclose(t_lo, t_hi, self.y_box);
+        g.fill(Interval::ENTIRE);
+        self.model
+            .eval_guards_interval(self.mode, Interval::new(t_lo, t_hi), self.y_box, g)
+    }
+
     fn tangent_controls(&mut self, rows: &mut [f64]) -> bool {
         let ng = rows.len() / 3;
+        rows.fill(UNWRITTEN);
         let Some((t_near, t_far, y1)) = self.stepper.end_tangents(self.near, self.y) else {
             return false;
         };
@@ -836,4 +1032,10 @@ impl<M: HybridModel> GuardEval for StepGuards<'_, M> {
         self.model.eval_guards(self.mode, t1, y1, g1);
         true
     }
+}
+
+/// Whether a guard's value is the one it had before a jump, to within
+/// the rounding of re-evaluating the same expression on the same state.
+fn unchanged(before: f64, now: f64) -> bool {
+    (now - before).abs() <= 4.0 * f64::EPSILON * before.abs().max(now.abs())
 }

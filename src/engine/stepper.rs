@@ -322,7 +322,10 @@ impl Stepper {
         if !self.fsal_valid {
             self.resume(sys)?;
         }
-        let mut h_prop = self.h.unwrap_or(1e-6).min(self.h_max);
+        let mut h_prop = self
+            .h
+            .unwrap_or_else(|| 1e-6f64.max(1024.0 * f64::EPSILON * self.t.abs()))
+            .min(self.h_max);
         let mut why = Rejection::ErrorTest;
         let mut sys = Counted {
             inner: sys,

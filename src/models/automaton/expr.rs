@@ -4,10 +4,12 @@
 //! allocates on each evaluation —; the values of its variables are gathered
 //! into a fixed array here).
 
+use super::ast::{self, IntervalOp, Op, Program};
+use crate::engine::interval::Interval;
 use exmex::prelude::*;
 use std::collections::HashMap;
 use std::fmt;
-use std::sync::{Mutex, OnceLock};
+use std::sync::{Arc, Mutex, OnceLock};
 
 /// Distinct names (and named numbers) one expression evaluates without
 /// allocating; more are allowed and allocate on each evaluation.
@@ -115,6 +117,8 @@ pub struct Expr {
     slots: Vec<Slot>,
     /// Numbers and names in the text.
     operands: usize,
+    /// The same expression as a postfix program over intervals.
+    interval: Arc<Vec<IntervalOp>>,
 }
 
 impl fmt::Debug for Expr {
@@ -365,7 +369,15 @@ impl Expr {
             });
         }
         let (normalized, literals, operands) = lex_check(text, names)?;
-        let ex = exmex::parse::<f64>(&normalized).map_err(|e| {
+        // exmex reads `-a^b` as `(−a)^b` and `a^b^c` as `(a^b)^c`: the text
+        // it parses is this crate's own parse written back with the
+        // parentheses that fix both (see `ast`).
+        let program = ast::parse(&normalized).map_err(|message| ExprError {
+            message: format!("cannot parse: {message}"),
+            position: None,
+        })?;
+        let interval = resolve_interval(&program, &literals, names);
+        let ex = exmex::parse::<f64>(&program.exmex_text()).map_err(|e| {
             // exmex's messages end in debug dumps of its operators; keep the
             // sentence. (The lexer's grammar checks come first and carry
             // positions; what reaches exmex and fails is rare.)
@@ -396,7 +408,15 @@ impl Expr {
             ex,
             slots,
             operands,
+            interval: Arc::new(interval),
         })
+    }
+
+    /// An enclosure of the expression's values for `t` and the state
+    /// anywhere in the intervals `t` and `y` ([`crate::engine::interval`]),
+    /// computed on the scratch stack `stack`.
+    pub fn eval_interval(&self, t: Interval, y: &[Interval], stack: &mut Vec<Interval>) -> Interval {
+        ast::eval_interval(&self.interval, t, y, stack)
     }
 
     /// The source text.
@@ -463,6 +483,8 @@ impl Expr {
             ex,
             slots: self.slots.clone(),
             operands: self.operands,
+            // A derivative is evaluated at points only.
+            interval: Arc::new(vec![IntervalOp::Value(Interval::ENTIRE)]),
         })))
     }
 
@@ -488,4 +510,52 @@ impl Expr {
             self.ex.eval(&buf).unwrap_or(f64::NAN)
         }
     }
+}
+
+/// The value of one of exmex's named constants.
+fn constant(name: &str) -> Option<f64> {
+    use std::f64::consts::{E, PI, TAU};
+    match name {
+        "PI" | "π" => Some(PI),
+        "E" | "e" => Some(E),
+        "TAU" | "τ" => Some(TAU),
+        _ => None,
+    }
+}
+
+/// `program` with its names resolved for interval evaluation: state
+/// components and `t` read their intervals, parameters and numbers are
+/// points, the irrational constants the interval around their rounded
+/// value; a name that does not resolve (none does, after `lex_check`)
+/// proves nothing.
+fn resolve_interval(program: &Program, literals: &[f64], names: &dyn Names) -> Vec<IntervalOp> {
+    program
+        .ops
+        .iter()
+        .map(|op| match op {
+            Op::Number(x) => IntervalOp::Value(Interval::point(*x)),
+            Op::Name(n) => {
+                if let Some(v) = constant(n) {
+                    return IntervalOp::Value(Interval::around(v));
+                }
+                if let Some(k) = n.strip_prefix("__k").and_then(|k| k.parse::<usize>().ok()) {
+                    if let Some(&v) = literals.get(k) {
+                        return IntervalOp::Value(Interval::point(v));
+                    }
+                }
+                match names.resolve(n) {
+                    Some(Slot::State(i)) => IntervalOp::State(i),
+                    Some(Slot::Const(v)) => IntervalOp::Value(Interval::point(v)),
+                    Some(Slot::Time) => IntervalOp::Time,
+                    None => IntervalOp::Value(Interval::ENTIRE),
+                }
+            }
+            Op::Neg => IntervalOp::Neg,
+            Op::Binary(c) => IntervalOp::Binary(*c),
+            Op::Call(name, arity) => IntervalOp::Call(
+                FUNCTIONS.iter().copied().find(|f| f == name).unwrap_or("unknown"),
+                *arity,
+            ),
+        })
+        .collect()
 }

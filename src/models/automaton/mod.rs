@@ -6,10 +6,12 @@
 //! [`Automaton`], which reaches the engine through [`HybridModel`] like any
 //! other model.
 
+pub mod ast;
 pub mod expr;
 pub mod scenario;
 pub mod spec;
 
+use crate::engine::interval::Interval;
 use crate::engine::model::{Cause, Guard, GuardKind, HybridModel};
 use crate::engine::root::TIME_RESOLUTION;
 use expr::Expr;
@@ -225,6 +227,30 @@ impl Automaton {
         self.pick(fired.iter().map(|&i| m.guarded[i]).chain(timed))
     }
 
+    /// The guards' enclosures (see [`HybridModel::eval_guards_interval`]).
+    fn enclose_guards(
+        &self,
+        mode: &AutomatonMode,
+        t: Interval,
+        y: &[Interval],
+        g: &mut [Interval],
+        stack: &mut Vec<Interval>,
+    ) {
+        for (gi, &e) in g.iter_mut().zip(&self.modes[mode.index].guarded) {
+            let edge = &self.edges[e];
+            if let Some((ex, _)) = &edge.guard {
+                let v = ex.eval_interval(t, y, stack);
+                *gi = match edge.timing {
+                    Some(Timing::After(d)) => {
+                        let deadline = Interval::point(mode.entered) + Interval::point(d);
+                        v.min(t - deadline)
+                    }
+                    _ => v,
+                };
+            }
+        }
+    }
+
     fn take(&self, mode: &AutomatonMode, edge: usize, t: f64, y: &mut [f64]) -> AutomatonMode {
         let e = &self.edges[edge];
         // All resets read y(t⁻): compute first, then assign. At most a few
@@ -291,6 +317,16 @@ impl HybridModel for Automaton {
         }
     }
 
+    fn eval_guards_interval(&self, mode: &AutomatonMode, t: Interval, y: &[Interval], g: &mut [Interval]) -> bool {
+        thread_local! {
+            // The evaluation stack, kept between calls: no allocation per
+            // enclosure.
+            static STACK: std::cell::RefCell<Vec<Interval>> = const { std::cell::RefCell::new(Vec::new()) };
+        }
+        STACK.with(|stack| self.enclose_guards(mode, t, y, g, &mut stack.borrow_mut()));
+        true
+    }
+
     fn time_event(&self, mode: &AutomatonMode, _t: f64) -> Option<f64> {
         let m = &self.modes[mode.index];
         m.timed.iter().map(|&e| self.instant(mode, e)).reduce(f64::min)
@@ -302,6 +338,11 @@ impl HybridModel for Automaton {
             // Unreachable by the engine's contract; staying put is harmless.
             None => mode.clone(),
         }
+    }
+
+    fn consumes(&self, mode: &AutomatonMode, cause: Cause<'_>, t: f64, guard: usize) -> bool {
+        let edge = self.modes[mode.index].guarded.get(guard).copied();
+        edge.is_some() && self.chosen(mode, cause, t) == edge
     }
 
     fn terminal(

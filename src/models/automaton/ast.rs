@@ -1,0 +1,361 @@
+//! The grammar of expressions, as mathematics (and Python) writes it:
+//! `+ −` < `* /` < unary `−`/`+` < `^`, with `^` right-associative, so that
+//! `-a^b` is `−(a^b)`, `a^b^c` is `a^(b^c)` and `2^-1` is `2^(−1)`.
+//!
+//! exmex binds unary minus tighter than `^` (its `-2^2` is 4) and groups
+//! `^` from the left, so the text handed to it is this module's parse
+//! written back with the parentheses that make exmex read the same tree
+//! ([`Program::exmex_text`]). The same parse, as a postfix program, is
+//! what the interval screen evaluates ([`Program::eval_interval`]): one
+//! reading of the text for the values, the derivatives and the enclosures.
+//!
+//! The input is text that `expr::lex_check` has accepted (numbers, names,
+//! `+ - * / ^`, parentheses and commas in a valid arrangement), so the
+//! parser only orders operators; both passes are iterative, with no
+//! recursion however long the expression.
+
+use crate::engine::interval::Interval;
+
+/// One instruction of the postfix program.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Op {
+    /// A number, as written.
+    Number(f64),
+    /// A name: variable, parameter, constant or `t` (resolved by the caller).
+    Name(String),
+    /// Unary minus.
+    Neg,
+    /// Binary `+ - * / ^`.
+    Binary(char),
+    /// A function of `arity` (1 or 2) arguments.
+    Call(String, usize),
+}
+
+/// An expression as a postfix program, with the token texts for writing it
+/// back.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Program {
+    /// The instructions.
+    pub ops: Vec<Op>,
+    /// The source text of each `Number`, in order (written back verbatim).
+    numbers: Vec<String>,
+}
+
+/// A token of the operator stack.
+#[derive(Debug, Clone)]
+enum Pending {
+    Open,
+    Call(String, usize),
+    Unary(char),
+    Binary(char),
+}
+
+fn precedence(p: &Pending) -> u8 {
+    match p {
+        Pending::Binary('+' | '-') => 1,
+        Pending::Binary('*' | '/') => 2,
+        Pending::Unary(_) => 3,
+        Pending::Binary('^') => 4,
+        _ => 0,
+    }
+}
+
+/// Parses `text` (accepted by the lexer) into a postfix program by the
+/// shunting-yard algorithm. `Err` only for text the lexer would reject.
+pub fn parse(text: &str) -> Result<Program, String> {
+    let chars: Vec<char> = text.chars().collect();
+    let mut ops = Vec::new();
+    let mut numbers = Vec::new();
+    let mut stack: Vec<Pending> = Vec::new();
+    let mut after_operand = false;
+    let mut i = 0;
+    let pop_to = |stack: &mut Vec<Pending>, ops: &mut Vec<Op>, out: Pending| match out {
+        Pending::Unary('-') => ops.push(Op::Neg),
+        Pending::Unary(_) => {}
+        Pending::Binary(c) => ops.push(Op::Binary(c)),
+        Pending::Call(name, arity) => ops.push(Op::Call(name, arity)),
+        Pending::Open => stack.push(Pending::Open),
+    };
+    while i < chars.len() {
+        let c = chars[i];
+        if c.is_whitespace() {
+            i += 1;
+        } else if c.is_ascii_digit() || c == '.' {
+            let start = i;
+            while i < chars.len() && (chars[i].is_ascii_digit() || chars[i] == '.') {
+                i += 1;
+            }
+            let literal: String = chars[start..i].iter().collect();
+            let value = literal
+                .parse::<f64>()
+                .map_err(|_| format!("`{literal}` is not a number"))?;
+            ops.push(Op::Number(value));
+            numbers.push(literal);
+            after_operand = true;
+        } else if c.is_alphabetic() || c == '_' {
+            let start = i;
+            while i < chars.len() && (chars[i].is_alphanumeric() || chars[i] == '_') {
+                i += 1;
+            }
+            let word: String = chars[start..i].iter().collect();
+            let mut j = i;
+            while j < chars.len() && chars[j].is_whitespace() {
+                j += 1;
+            }
+            if j < chars.len() && chars[j] == '(' {
+                stack.push(Pending::Call(word, 1));
+                stack.push(Pending::Open);
+                i = j + 1;
+                after_operand = false;
+            } else {
+                ops.push(Op::Name(word));
+                after_operand = true;
+            }
+        } else if c == '(' {
+            stack.push(Pending::Open);
+            after_operand = false;
+            i += 1;
+        } else if c == ')' || c == ',' {
+            loop {
+                match stack.pop() {
+                    Some(Pending::Open) => break,
+                    Some(p) => pop_to(&mut stack, &mut ops, p),
+                    None => return Err(format!("unmatched `{c}`")),
+                }
+            }
+            if c == ',' {
+                match stack.last_mut() {
+                    Some(Pending::Call(_, arity)) => *arity += 1,
+                    _ => return Err("`,` outside a call".into()),
+                }
+                stack.push(Pending::Open);
+                after_operand = false;
+            } else {
+                if let Some(Pending::Call(..)) = stack.last() {
+                    if let Some(call) = stack.pop() {
+                        pop_to(&mut stack, &mut ops, call);
+                    }
+                }
+                after_operand = true;
+            }
+            i += 1;
+        } else if "+-*/^".contains(c) {
+            i += 1;
+            if !after_operand {
+                // A prefix operator pops nothing.
+                stack.push(Pending::Unary(c));
+                continue;
+            }
+            let incoming = Pending::Binary(c);
+            let p_in = precedence(&incoming);
+            while let Some(top) = stack.last() {
+                let p_top = precedence(top);
+                let pops = matches!(top, Pending::Binary(_) | Pending::Unary(_))
+                    && (p_top > p_in || (p_top == p_in && c != '^'));
+                if !pops {
+                    break;
+                }
+                if let Some(top) = stack.pop() {
+                    pop_to(&mut stack, &mut ops, top);
+                }
+            }
+            stack.push(incoming);
+            after_operand = false;
+        } else {
+            return Err(format!("unexpected character `{c}`"));
+        }
+    }
+    while let Some(p) = stack.pop() {
+        match p {
+            Pending::Open | Pending::Call(..) => return Err("unclosed `(`".into()),
+            p => pop_to(&mut stack, &mut ops, p),
+        }
+    }
+    Ok(Program { ops, numbers })
+}
+
+/// A written-back subexpression: its text and its top operator (`None` for
+/// an atom: a number, a name, a call or a parenthesized group).
+struct Written {
+    text: String,
+    top: Option<char>,
+}
+
+impl Program {
+    /// The expression written for exmex with the parentheses that make it
+    /// read this program's tree: every operand of an operator is an atom
+    /// or parenthesized, except the left operand of a chain that exmex
+    /// groups from the left as well (`a + b + c`, `a − b + c`, `a * b * c`,
+    /// `a / b * c`), which keeps long sums shallow.
+    pub fn exmex_text(&self) -> String {
+        let mut stack: Vec<Written> = Vec::new();
+        let mut numbers = self.numbers.iter();
+        let atom = |w: Written| {
+            if w.top.is_none() {
+                w.text
+            } else {
+                format!("({})", w.text)
+            }
+        };
+        for op in &self.ops {
+            let w = match op {
+                Op::Number(_) => Written {
+                    text: numbers.next().cloned().unwrap_or_default(),
+                    top: None,
+                },
+                Op::Name(n) => Written {
+                    text: n.clone(),
+                    top: None,
+                },
+                Op::Neg => {
+                    let a = stack.pop().map(atom).unwrap_or_default();
+                    Written {
+                        text: format!("(-{a})"),
+                        top: None,
+                    }
+                }
+                Op::Binary(c) => {
+                    let b = stack.pop().map(atom).unwrap_or_default();
+                    let a = match stack.pop() {
+                        Some(a) => {
+                            let chain = matches!((a.top, *c), (Some(x), y) if x == y && y != '^')
+                                || matches!((a.top, *c), (Some('-'), '+') | (Some('/'), '*'));
+                            if chain {
+                                a.text
+                            } else {
+                                atom(a)
+                            }
+                        }
+                        None => String::new(),
+                    };
+                    Written {
+                        text: format!("{a}{c}{b}"),
+                        top: Some(*c),
+                    }
+                }
+                Op::Call(name, arity) => {
+                    let mut args: Vec<String> = (0..*arity).filter_map(|_| stack.pop().map(atom)).collect();
+                    args.reverse();
+                    Written {
+                        text: format!("{name}({})", args.join(", ")),
+                        top: None,
+                    }
+                }
+            };
+            stack.push(w);
+        }
+        stack.pop().map(|w| w.text).unwrap_or_default()
+    }
+
+    /// The value of the program by plain `f64` arithmetic, names read by
+    /// `name` (for checking the parse against other evaluators).
+    pub fn eval(&self, name: impl Fn(&str) -> f64) -> f64 {
+        let mut stack: Vec<f64> = Vec::new();
+        for op in &self.ops {
+            let v = match op {
+                Op::Number(x) => *x,
+                Op::Name(n) => name(n),
+                Op::Neg => -stack.pop().unwrap_or(f64::NAN),
+                Op::Binary(c) => {
+                    let b = stack.pop().unwrap_or(f64::NAN);
+                    let a = stack.pop().unwrap_or(f64::NAN);
+                    match c {
+                        '+' => a + b,
+                        '-' => a - b,
+                        '*' => a * b,
+                        '/' => a / b,
+                        _ => a.powf(b),
+                    }
+                }
+                Op::Call(..) => return f64::NAN,
+            };
+            stack.push(v);
+        }
+        stack.pop().unwrap_or(f64::NAN)
+    }
+}
+
+/// A program whose names are resolved to intervals: what the interval
+/// screen evaluates.
+#[derive(Debug, Clone, PartialEq)]
+pub enum IntervalOp {
+    /// A known value.
+    Value(Interval),
+    /// Component `i` of the state.
+    State(usize),
+    /// The time.
+    Time,
+    /// Unary minus.
+    Neg,
+    /// Binary `+ - * / ^`.
+    Binary(char),
+    /// A function of one or two arguments.
+    Call(&'static str, usize),
+}
+
+/// Evaluates a resolved program over the intervals `t` and `y`, on the
+/// scratch stack `stack`.
+pub fn eval_interval(ops: &[IntervalOp], t: Interval, y: &[Interval], stack: &mut Vec<Interval>) -> Interval {
+    stack.clear();
+    for op in ops {
+        let v = match op {
+            IntervalOp::Value(v) => *v,
+            IntervalOp::State(i) => y.get(*i).copied().unwrap_or(Interval::ENTIRE),
+            IntervalOp::Time => t,
+            IntervalOp::Neg => -stack.pop().unwrap_or(Interval::ENTIRE),
+            IntervalOp::Binary(c) => {
+                let b = stack.pop().unwrap_or(Interval::ENTIRE);
+                let a = stack.pop().unwrap_or(Interval::ENTIRE);
+                match c {
+                    '+' => a + b,
+                    '-' => a - b,
+                    '*' => a * b,
+                    '/' => a / b,
+                    _ => a.pow(b),
+                }
+            }
+            IntervalOp::Call(name, arity) => {
+                let b = if *arity == 2 { stack.pop() } else { None };
+                let a = stack.pop().unwrap_or(Interval::ENTIRE);
+                Interval::apply(name, a, b)
+            }
+        };
+        stack.push(v);
+    }
+    stack.pop().unwrap_or(Interval::ENTIRE)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn value(text: &str) -> f64 {
+        parse(text).unwrap().eval(|_| f64::NAN)
+    }
+
+    #[test]
+    fn precedence_and_associativity_are_those_of_mathematics() {
+        assert_eq!(value("-2^2"), -4.0);
+        assert_eq!(value("2^3^2"), 512.0);
+        assert_eq!(value("2^-1"), 0.5);
+        assert_eq!(value("8-4-2"), 2.0);
+        assert_eq!(value("8/4/2"), 1.0);
+        assert_eq!(value("1+2*3^2"), 19.0);
+        assert_eq!(value("-(2)^2"), -4.0);
+        assert_eq!(value("(-2)^2"), 4.0);
+        assert_eq!(value("2*-3"), -6.0);
+        assert_eq!(value("- - 2"), 2.0);
+        assert_eq!(value("2^-3^2"), 2f64.powf(-9.0));
+    }
+
+    #[test]
+    fn the_exmex_text_is_parenthesized_where_exmex_would_read_otherwise() {
+        let w = |s: &str| parse(s).unwrap().exmex_text();
+        assert_eq!(w("-2^2"), "(-(2^2))");
+        assert_eq!(w("2^3^2"), "2^(3^2)");
+        assert_eq!(w("a+b+c"), "a+b+c");
+        assert_eq!(w("a+b-c"), "(a+b)-c");
+        assert_eq!(w("a*b/c"), "(a*b)/c");
+        assert_eq!(w("min(a, -b^2)"), "min(a, (-(b^2)))");
+    }
+}
