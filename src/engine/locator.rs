@@ -142,12 +142,14 @@ impl GuardSet {
                     } else {
                         Side::Unknown
                     };
-                    // Leaving the surface from a value just past the band on
-                    // the other side (an event located at the band's edge)
-                    // must not read as a crossing back: widen this guard's
-                    // band to its value until the next mode entry.
+                    // A value just past the band on the side it leaves (a
+                    // reset's rounding, a band narrower than what location
+                    // resolves) must not read as a crossing back on the
+                    // next sample: such a guard has no side until it is off
+                    // its surface. The band itself stays what the options
+                    // and the guard say.
                     if (d > 0.0 && g < -self.atol[i]) || (d < 0.0 && g > self.atol[i]) {
-                        self.atol[i] = 2.0 * g.abs();
+                        self.side[i] = Side::Unknown;
                     }
                 }
             }
@@ -193,6 +195,9 @@ pub struct LocatorStats {
     pub guard_enclosures: u64,
     /// Steps whose interval search ran out of budget and were sampled.
     pub enclosure_fallbacks: u64,
+    /// Sampled candidates that the interval search disproved (a crossing
+    /// the samples missed).
+    pub candidates_disproved: u64,
 }
 
 /// Result of searching one step.
@@ -328,16 +333,104 @@ impl Locator {
             self.boxes = boxes;
             if available {
                 self.stats.guard_enclosures += 1;
-                match self.search_enclosed(set, t_a, t_b, &mut eval)? {
-                    Some(found) => return Ok(found),
-                    None => self.stats.enclosure_fallbacks += 1,
-                }
+                return self.search_proved(set, t_a, t_b, &mut eval);
             }
         }
+        self.search_sampled(set, t_a, t_b, &mut eval, true)
+    }
+
+    /// The search of a step whose guards have enclosures. Most steps are
+    /// proved clear by the root enclosure alone. Otherwise the samples give
+    /// a candidate (an event, a pause or nothing), which the interval search
+    /// then proves first: no guard leaves its band before the candidate's
+    /// bracket (down to the resolution). A candidate that this disproves —
+    /// a crossing the samples missed — sends the step to the full interval
+    /// search ([`Locator::search_enclosed`]).
+    fn search_proved<G: GuardEval>(
+        &mut self,
+        set: &mut GuardSet,
+        t_a: f64,
+        t_b: f64,
+        eval: &mut G,
+    ) -> Result<Search, NonFiniteGuard> {
+        let ng = set.len();
+        let undecided: Vec<usize> = (0..ng)
+            .filter(|&i| may_leave(set.kinds[i], set.side[i], set.atol[i], self.boxes[i]))
+            .collect();
+        if undecided.is_empty() {
+            // Clear: only the end values are read (and the pauses of guards
+            // that end inside their band past zero).
+            return match self.search_enclosed(set, t_a, t_b, eval)? {
+                Some(found) => Ok(found),
+                None => {
+                    self.stats.enclosure_fallbacks += 1;
+                    self.search_sampled(set, t_a, t_b, eval, false)
+                }
+            };
+        }
+        let start_value = set.value.clone();
+        let start_side = set.side.clone();
+        let candidate = self.search_sampled(set, t_a, t_b, eval, false)?;
+        let t_limit = match &candidate {
+            Search::None => t_b,
+            // The candidate's earliest bracket begins before its event
+            // time; no guard may leave its band before that.
+            Search::Event { t, .. } | Search::Pause { t } => (t - root::time_tolerance(t_a, t_b)).max(t_a),
+        };
+        let tol = root::time_tolerance(t_a, t_b);
+        let mut budget = ENCLOSURE_BUDGET;
+        let mut proved = true;
+        for &i in &undecided {
+            let mut last_old = None;
+            let (kind, side, atol) = (set.kinds[i], start_side[i], set.atol[i]);
+            let exit = self.first_exit(
+                i,
+                kind,
+                side,
+                atol,
+                t_a,
+                t_limit,
+                tol,
+                &mut last_old,
+                &mut budget,
+                eval,
+                false,
+            )?;
+            if exit.is_some() || budget == 0 {
+                proved = false;
+                break;
+            }
+        }
+        if proved {
+            return Ok(candidate);
+        }
+        self.stats.candidates_disproved += 1;
+        set.value.copy_from_slice(&start_value);
+        set.side.copy_from_slice(&start_side);
+        match self.search_enclosed(set, t_a, t_b, eval)? {
+            Some(found) => Ok(found),
+            None => {
+                self.stats.enclosure_fallbacks += 1;
+                Ok(candidate)
+            }
+        }
+    }
+
+    /// The search by sampling: the end-tangent screen (when `screen`), then
+    /// `interp_points` samples with the parabola test between them.
+    fn search_sampled<G: GuardEval>(
+        &mut self,
+        set: &mut GuardSet,
+        t_a: f64,
+        t_b: f64,
+        eval: &mut G,
+        screen: bool,
+    ) -> Result<Search, NonFiniteGuard> {
+        let ng = set.len();
         // The end row of a screen that did not pass is the step end's sample.
         let mut end_known = false;
-        if self.screen_hopeful {
-            match self.screen(set, &mut eval) {
+        if screen && self.screen_hopeful {
+            match self.screen(set, eval) {
                 Screen::Clear => return Ok(Search::None),
                 Screen::NotClear => end_known = true,
                 Screen::Unavailable => {}
@@ -421,7 +514,7 @@ impl Locator {
                 }
                 if side_k == side && side != Side::Unknown {
                     if let Some(t_v) = self.hidden_excursion(i, ng, k, kind, side, atol) {
-                        found = self.search_bump(i, kind, side, atol, k, t_v, &mut eval)?;
+                        found = self.search_bump(i, kind, side, atol, k, t_v, eval)?;
                         if found.is_some() {
                             break;
                         }
@@ -443,7 +536,7 @@ impl Locator {
         }
         self.screen_hopeful = all_clear;
         let end_row = m * ng;
-        self.conclude(set, t_a, t_b, end_row, &mut eval)
+        self.conclude(set, t_a, t_b, end_row, eval)
     }
 
     /// The end of a search that has found its brackets: the event, or a
@@ -580,8 +673,19 @@ impl Locator {
             // most steps: then only their end values are read.
             if may_leave(kind, side, atol, self.boxes[i]) {
                 loop {
-                    let exit =
-                        self.first_exit(i, kind, side, atol, from.0, t_b, tol, &mut last_old, &mut budget, eval)?;
+                    let exit = self.first_exit(
+                        i,
+                        kind,
+                        side,
+                        atol,
+                        from.0,
+                        t_b,
+                        tol,
+                        &mut last_old,
+                        &mut budget,
+                        eval,
+                        true,
+                    )?;
                     let Some(exit) = exit else {
                         if budget == 0 {
                             return Ok(None);
@@ -663,6 +767,7 @@ impl Locator {
         last_old: &mut Option<(f64, f64)>,
         budget: &mut usize,
         eval: &mut G,
+        track_zero: bool,
     ) -> Result<Option<(f64, f64)>, NonFiniteGuard> {
         self.pieces.clear();
         self.pieces.push((t_from, t_to));
@@ -679,7 +784,7 @@ impl Locator {
             if !may_leave(kind, side, atol, b) {
                 if old_of_zero(kind, side, b) {
                     *last_old = Some((hi, f64::NAN));
-                } else {
+                } else if track_zero {
                     // Within the band and maybe past zero: the value at the
                     // piece's end tells whether the guard is still on the
                     // old side of zero there.

@@ -171,6 +171,7 @@ pub fn simulate_with<M: HybridModel>(
         dense_segments: Vec::new(),
         instant: None,
         zeno: ZenoTracker::default(),
+        pauses: 0,
     };
     Ok(run.run())
 }
@@ -203,6 +204,65 @@ struct ZenoTracker {
     last_interval: Option<f64>,
     run_first: f64,
     run_len: usize,
+    /// The latest `ZENO_WINDOW + 1` intervals and the instants that end
+    /// them, oldest first.
+    window: std::collections::VecDeque<(f64, f64)>,
+}
+
+/// Intervals over which the geometric rate of a Zeno sequence must hold.
+const ZENO_WINDOW: usize = 16;
+
+/// The largest ratio of successive intervals that counts as geometric
+/// shrinking: a rate closer to 1 cannot be told from a divergent sequence
+/// (the harmonic intervals `1/k` have ratios `1 − 1/k`) within any window.
+const ZENO_MAX_RATIO: f64 = 0.999;
+
+/// How far the `1 − r` of the window's ratios may spread (largest over
+/// smallest): a geometric sequence's are equal up to the rounding of the
+/// event times; the harmonic's at the same `r` drift by `ZENO_WINDOW·(1 − r)`.
+const ZENO_RATE_SPREAD: f64 = 1.25;
+
+/// How far, as a fraction of the time still to go, the accumulation time
+/// estimated at the window's ends may differ.
+const ZENO_ACCUMULATION_DRIFT: f64 = 0.1;
+
+impl ZenoTracker {
+    /// Whether the window's intervals shrink geometrically: ratios below
+    /// [`ZENO_MAX_RATIO`], stable to [`ZENO_RATE_SPREAD`], with an
+    /// accumulation time that holds still; if so, that time and the
+    /// window's mean ratio.
+    fn geometric(&self) -> Option<(f64, f64)> {
+        if self.window.len() < ZENO_WINDOW + 1 {
+            return None;
+        }
+        let (mut q_lo, mut q_hi, mut r_sum) = (f64::INFINITY, 0.0f64, 0.0);
+        for k in 1..self.window.len() {
+            let r = self.window[k].0 / self.window[k - 1].0;
+            if !(r > 0.0 && r < ZENO_MAX_RATIO) {
+                return None;
+            }
+            q_lo = q_lo.min(1.0 - r);
+            q_hi = q_hi.max(1.0 - r);
+            r_sum += r;
+        }
+        if q_hi > ZENO_RATE_SPREAD * q_lo {
+            return None;
+        }
+        // t_k + Δ_k·r/(1 − r), with r from the two intervals that end at
+        // t_k: at the window's second interval and at its last.
+        let accumulation = |k: usize| {
+            let (d, t) = self.window[k];
+            let r = d / self.window[k - 1].0;
+            t + d * r / (1.0 - r)
+        };
+        let n = self.window.len() - 1;
+        let (early, late) = (accumulation(1), accumulation(n));
+        let to_go = late - self.window[1].1;
+        if !(to_go > 0.0) || (late - early).abs() > ZENO_ACCUMULATION_DRIFT * to_go {
+            return None;
+        }
+        Some((late, r_sum / n as f64))
+    }
 }
 
 struct Run<'a, M: HybridModel> {
@@ -254,6 +314,8 @@ struct Run<'a, M: HybridModel> {
     dense_segments: Vec<DenseSegment>,
     instant: Option<JumpInstant>,
     zeno: ZenoTracker,
+    /// Steps moved back to a zero inside a guard's band.
+    pauses: u64,
 }
 
 impl<'a, M: HybridModel> Run<'a, M> {
@@ -366,6 +428,9 @@ impl<'a, M: HybridModel> Run<'a, M> {
             method_switches: step_stats.method_switches,
             guard_evals: loc_stats.guard_evals + self.entry_guard_evals,
             root_iterations: loc_stats.root_iterations,
+            guard_enclosures: loc_stats.guard_enclosures,
+            crossings_recovered: loc_stats.candidates_disproved,
+            pauses: self.pauses,
             jumps: self.events.len() as u64,
             wall_s: clock.elapsed().as_secs_f64(),
         };
@@ -446,6 +511,7 @@ impl<'a, M: HybridModel> Run<'a, M> {
                     // A guard entered its band past zero at t_pause: step on
                     // from there, so that its event, if it leaves the band,
                     // is located at that zero.
+                    self.pauses += 1;
                     self.emit_samples(step.t_old, t_pause)?;
                     self.truncate_at(t_pause);
                     self.reread_guards()?;
@@ -842,9 +908,13 @@ impl<'a, M: HybridModel> Run<'a, M> {
         self.enter_mode()
     }
 
-    /// Called at each new jump instant: stops the run when the intervals
-    /// between instants have shrunk monotonically by `zeno_shrink` over at
-    /// least `zeno_min_intervals` intervals.
+    /// Called at each new jump instant: stops the run with `zeno` when the
+    /// intervals between instants have shrunk monotonically by
+    /// `zeno_shrink` over at least `zeno_min_intervals` intervals, *and*
+    /// geometrically over the last [`ZENO_WINDOW`] of them
+    /// ([`ZenoTracker::geometric`]), so that their sum converges: a run
+    /// whose intervals shrink without converging (harmonically, say) goes
+    /// on to its horizon or its jump limit.
     fn zeno_check(&mut self) -> Option<Outcome<M::Mode>> {
         let t = self.t();
         let z = &mut self.zeno;
@@ -857,21 +927,24 @@ impl<'a, M: HybridModel> Run<'a, M> {
                 z.run_first = interval;
             }
         }
-        let prev = z.last_interval.replace(interval);
+        z.last_interval = Some(interval);
+        z.window.push_back((interval, t));
+        if z.window.len() > ZENO_WINDOW + 1 {
+            z.window.pop_front();
+        }
         let ev = &self.options.events;
-        if z.run_len >= ev.zeno_min_intervals && interval <= ev.zeno_shrink * z.run_first {
-            let prev = prev.unwrap_or(interval);
-            let ratio = interval / prev;
-            let t_accumulation = t + interval * ratio / (1.0 - ratio);
+        if z.run_len >= ev.zeno_min_intervals.max(ZENO_WINDOW + 1) && interval <= ev.zeno_shrink * z.run_first {
+            let (t_accumulation, ratio) = z.geometric()?;
             let jumps = self.events.len() as u64;
             return Some(Outcome::Zeno {
                 t,
                 t_accumulation,
                 jumps,
                 message: format!(
-                    "Zeno behaviour: {} jump intervals shrank by {:.1e}; jumps accumulate near t = {}",
+                    "Zeno behaviour: {} jump intervals shrank by {:.1e}, lately by a steady ratio {:.4}; jumps accumulate near t = {}",
                     z.run_len,
                     interval / z.run_first,
+                    ratio,
                     t_accumulation
                 ),
             });

@@ -157,6 +157,14 @@ pub struct Stats {
     pub guard_evals: u64,
     /// Iterations of the root refinement.
     pub root_iterations: u64,
+    /// Interval enclosures of a mode's guard vector over a step or a piece
+    /// of one (models with `eval_guards_interval`).
+    pub guard_enclosures: u64,
+    /// Steps on which the interval search found a crossing that the samples
+    /// had missed.
+    pub crossings_recovered: u64,
+    /// Steps moved back to a zero that a guard crossed into its band.
+    pub pauses: u64,
     /// Jumps.
     pub jumps: u64,
     /// Wall-clock seconds of the run (not deterministic).
