@@ -375,9 +375,8 @@ impl Locator {
             Search::None => t_b,
             // The candidate's earliest bracket begins before its event
             // time; no guard may leave its band before that.
-            Search::Event { t, .. } | Search::Pause { t } => (t - root::time_tolerance(t_a, t_b)).max(t_a),
+            Search::Event { t, .. } | Search::Pause { t } => (t - root::time_tolerance(*t, *t)).max(t_a),
         };
-        let tol = root::time_tolerance(t_a, t_b);
         let mut budget = ENCLOSURE_BUDGET;
         let mut proved = true;
         for &i in &undecided {
@@ -390,7 +389,6 @@ impl Locator {
                 atol,
                 t_a,
                 t_limit,
-                tol,
                 &mut last_old,
                 &mut budget,
                 eval,
@@ -536,7 +534,7 @@ impl Locator {
         }
         self.screen_hopeful = all_clear;
         let end_row = m * ng;
-        self.conclude(set, t_a, t_b, end_row, eval)
+        self.conclude(set, t_b, end_row, eval)
     }
 
     /// The end of a search that has found its brackets: the event, or a
@@ -545,13 +543,11 @@ impl Locator {
     fn conclude<G: GuardEval>(
         &mut self,
         set: &mut GuardSet,
-        t_a: f64,
         t_b: f64,
         end_row: usize,
         eval: &mut G,
     ) -> Result<Search, NonFiniteGuard> {
         let ng = set.len();
-        let tol = root::time_tolerance(t_a, t_b);
         if self.brackets.is_empty() {
             if !self.pauses.is_empty() {
                 // The earliest zero a guard crossed into its band.
@@ -559,7 +555,7 @@ impl Locator {
                 let mut t_pause = f64::INFINITY;
                 for b in pauses.iter() {
                     if b.lo.0 < t_pause {
-                        let t_z = self.refine(set.kinds[b.guard], b, tol, eval)?;
+                        let t_z = self.refine(set.kinds[b.guard], b, root::time_tolerance(b.lo.0, b.hi.0), eval)?;
                         t_pause = t_pause.min(t_z);
                     }
                 }
@@ -581,18 +577,22 @@ impl Locator {
         let mut earliest = f64::INFINITY;
         // Taken out for the duration so that `refine` can borrow `self`.
         let mut brackets = std::mem::take(&mut self.brackets);
+        // Brackets are refined to the resolution at their own time, not at
+        // the step's end (a long step from near 0 would otherwise locate
+        // its events to the resolution at its far end).
+        let within = |earliest: f64| earliest + root::time_tolerance(earliest, earliest);
         for b in brackets.iter_mut() {
-            if b.lo.0 > earliest + tol {
+            if b.lo.0 > within(earliest) {
                 break;
             }
-            let t_i = self.refine(set.kinds[b.guard], b, tol, eval)?;
+            let t_i = self.refine(set.kinds[b.guard], b, root::time_tolerance(b.lo.0, b.hi.0), eval)?;
             earliest = earliest.min(t_i);
             b.root = Some(t_i);
         }
         let mut t_event = earliest;
         let mut fired = Vec::new();
         for b in &brackets {
-            if let Some(t_i) = b.root.filter(|&t_i| t_i <= earliest + tol) {
+            if let Some(t_i) = b.root.filter(|&t_i| t_i <= within(earliest)) {
                 fired.push(b.guard);
                 t_event = t_event.max(t_i);
             }
@@ -659,7 +659,6 @@ impl Locator {
                 value: self.samples[i],
             });
         }
-        let tol = root::time_tolerance(t_a, t_b);
         let mut budget = ENCLOSURE_BUDGET;
         for i in 0..ng {
             let kind = set.kinds[i];
@@ -673,19 +672,8 @@ impl Locator {
             // most steps: then only their end values are read.
             if may_leave(kind, side, atol, self.boxes[i]) {
                 loop {
-                    let exit = self.first_exit(
-                        i,
-                        kind,
-                        side,
-                        atol,
-                        from.0,
-                        t_b,
-                        tol,
-                        &mut last_old,
-                        &mut budget,
-                        eval,
-                        true,
-                    )?;
+                    let exit =
+                        self.first_exit(i, kind, side, atol, from.0, t_b, &mut last_old, &mut budget, eval, true)?;
                     let Some(exit) = exit else {
                         if budget == 0 {
                             return Ok(None);
@@ -731,7 +719,7 @@ impl Locator {
                 }
             }
         }
-        self.conclude(set, t_a, t_b, 0, eval).map(Some)
+        self.conclude(set, t_b, 0, eval).map(Some)
     }
 
     /// Guard `i` alone at `t`.
@@ -763,7 +751,6 @@ impl Locator {
         atol: f64,
         t_from: f64,
         t_to: f64,
-        tol: f64,
         last_old: &mut Option<(f64, f64)>,
         budget: &mut usize,
         eval: &mut G,
@@ -796,7 +783,7 @@ impl Locator {
                 continue;
             }
             let mid = lo + 0.5 * (hi - lo);
-            if hi - lo <= tol || mid <= lo || mid >= hi {
+            if hi - lo <= root::time_tolerance(lo, hi) || mid <= lo || mid >= hi {
                 let g = self.eval_one(i, hi, eval)?;
                 if beyond(kind, side, atol, g) {
                     return Ok(Some((hi, g)));

@@ -57,6 +57,13 @@ pub struct Guard {
     /// The zero band of a crossing: values with `|g| ≤ atol` count as zero.
     /// `None`: the run's `events.guard_atol`.
     pub atol: Option<f64>,
+    /// For a model without guard enclosures
+    /// ([`HybridModel::eval_guards_interval`]): the shortest time in which
+    /// the guard can cross zero and come back (half the period of
+    /// `sin(ω t)`, say). Steps in its mode are no longer than this, so that
+    /// sampling sees a guard that reads `t` along a flow the error estimate
+    /// does not limit. `None`: no bound.
+    pub time_scale: Option<f64>,
 }
 
 impl Guard {
@@ -66,6 +73,7 @@ impl Guard {
             name: name.into(),
             kind: GuardKind::JumpSet,
             atol: None,
+            time_scale: None,
         }
     }
 
@@ -75,7 +83,14 @@ impl Guard {
             name: name.into(),
             kind: GuardKind::Crossing(direction),
             atol: None,
+            time_scale: None,
         }
+    }
+
+    /// The same guard with a time scale `τ > 0` ([`Guard::time_scale`]).
+    pub fn with_time_scale(mut self, tau: f64) -> Self {
+        self.time_scale = Some(tau);
+        self
     }
 
     /// The same guard with its own zero band `atol ≥ 0` (for a guard in

@@ -751,6 +751,13 @@ impl<'a, M: HybridModel> Run<'a, M> {
             self.check_guard_values(t)?;
         }
         self.set.start_segment();
+        let time_scale = self
+            .guards
+            .iter()
+            .filter_map(|g| g.time_scale)
+            .filter(|tau| tau.is_finite() && *tau > 0.0)
+            .reduce(f64::min);
+        self.stepper.cap_steps(time_scale);
         self.time_event = self.model.time_event(&self.mode, t);
         match self.time_event {
             Some(t_event) if !t_event.is_finite() => Err(self.fail(SimError::InvalidTimeEvent { t, t_event })),

@@ -129,6 +129,9 @@ pub struct Stepper {
     rtol: Vec<f64>,
     atol: Vec<f64>,
     h_max: f64,
+    /// A further bound on the step of the current flow (a mode's guards'
+    /// time scales); infinite when none.
+    h_cap: f64,
     h0: Option<f64>,
     max_steps: u64,
     t: f64,
@@ -169,6 +172,7 @@ impl Stepper {
             rtol: control.rtol.expand(dim),
             atol: control.atol.expand(dim),
             h_max,
+            h_cap: f64::INFINITY,
             h0: control.h0,
             max_steps: control.max_steps,
             t: 0.0,
@@ -245,7 +249,7 @@ impl Stepper {
         }
         self.scheme.reset();
         let estimate = match (self.h, self.h0) {
-            (None, Some(h0)) => Some(h0.min(self.h_max)),
+            (None, Some(h0)) => Some(h0.min(self.h_max())),
             (None, None) => Some(f64::INFINITY),
             (Some(_), _) if self.scheme.estimate_step_at_restart() => Some(f64::INFINITY),
             (Some(_), _) => None,
@@ -255,6 +259,7 @@ impl Stepper {
                 given
             } else {
                 self.stats.rhs_evals += 1;
+                let h_max = self.h_max();
                 initial_step(
                     &mut |t: f64, y: &[f64], dy: &mut [f64]| sys.rhs(t, y, dy),
                     t,
@@ -265,7 +270,7 @@ impl Stepper {
                     &self.rtol,
                     &self.atol,
                     self.scheme.order(),
-                    self.h_max,
+                    h_max,
                 )
             };
             // At a restart, the smaller of the kept size and the estimate.
@@ -302,6 +307,21 @@ impl Stepper {
         self.h
     }
 
+    /// The longest step allowed now: the options' `h_max` and the current
+    /// flow's cap.
+    fn h_max(&self) -> f64 {
+        self.h_max.min(self.h_cap)
+    }
+
+    /// Bounds every step of the current flow by `h` (`None`: no bound
+    /// beyond `h_max`), until the next call.
+    pub fn cap_steps(&mut self, h: Option<f64>) {
+        self.h_cap = h.filter(|h| *h > 0.0).unwrap_or(f64::INFINITY);
+        if let Some(p) = self.h {
+            self.h = Some(p.min(self.h_max()));
+        }
+    }
+
     /// Caps the proposed size of the next step at `h` (> 0).
     pub fn limit_step(&mut self, h: f64) {
         if h > 0.0 {
@@ -325,7 +345,7 @@ impl Stepper {
         let mut h_prop = self
             .h
             .unwrap_or_else(|| 1e-6f64.max(1024.0 * f64::EPSILON * self.t.abs()))
-            .min(self.h_max);
+            .min(self.h_max());
         let mut why = Rejection::ErrorTest;
         let mut sys = Counted {
             inner: sys,
@@ -387,7 +407,7 @@ impl Stepper {
                     // A step shortened to hit t_stop says nothing against the
                     // longer step proposed before it: keep that proposal.
                     let next = if clipped { h_next.max(h_prop) } else { h_next };
-                    self.h = Some(next.min(self.h_max));
+                    self.h = Some(next.min(self.h_max()));
                     self.dense_valid = false;
                     let step = Step { t_old: t, t_new };
                     self.last_step = Some(step);

@@ -176,9 +176,6 @@ pub struct Stats {
 #[serde(tag = "kind", rename_all = "snake_case")]
 #[non_exhaustive]
 pub enum SimError {
-    /// The stepper failed.
-    #[error(transparent)]
-    Step(#[from] StepError),
     /// A state component or its derivative became non-finite: at once, in
     /// any stage of a trial step, without shrinking the step first.
     #[error("non-finite {what} of `{variable}` at t = {t} in mode {mode}")]
@@ -294,6 +291,12 @@ pub enum SimError {
         /// Jumps made.
         jumps: u64,
     },
+    /// The stepper failed. Serialized as the stepper's error itself (its
+    /// `kind` is the document's one `kind`, such as `step_limit`): a second
+    /// tag would repeat the key. Last, as serde wants untagged variants.
+    #[error(transparent)]
+    #[serde(untagged)]
+    Step(#[from] StepError),
 }
 
 /// How a run ended.

@@ -419,6 +419,8 @@ impl AutomatonFields {
                     name: name.clone().into(),
                     kind: *kind,
                     atol: spec.guard_atol,
+                    // The interval search needs no time scale.
+                    time_scale: None,
                 });
             } else {
                 modes[from].timed.push(k);
