@@ -697,14 +697,13 @@ impl<'a, M: HybridModel> Run<'a, M> {
         }
     }
 
-    /// The crossing guards whose zero is at the current instant, to within
-    /// the event-time resolution, on their way to the side where they fire:
-    /// at a time event, they take part in the choice of transition.
+    /// The guards whose zero is at the current instant, to within the
+    /// event-time resolution, on their way to the side where they fire (a
+    /// crossing, or a jump set about to hold): at a time event, they take
+    /// part in the choice of transition, as if located with it.
     fn crossing_now(&mut self) -> Vec<usize> {
         let n = self.set.len();
-        let near = (0..n).any(|i| {
-            matches!(self.set.kinds[i], GuardKind::Crossing(_)) && self.set.value[i].abs() <= self.set.atol[i]
-        });
+        let near = (0..n).any(|i| self.set.value[i].abs() <= self.set.atol[i]);
         if !near {
             return Vec::new();
         }
@@ -720,10 +719,7 @@ impl<'a, M: HybridModel> Run<'a, M> {
                     _ => return false,
                 };
                 let heading = (target == Side::High && d > 0.0) || (target == Side::Low && d < 0.0);
-                matches!(kind, GuardKind::Crossing(_))
-                    && triggers(kind, side, target)
-                    && heading
-                    && g.abs() <= 2.0 * d.abs() * resolution
+                triggers(kind, side, target) && heading && g.abs() <= 2.0 * d.abs() * resolution
             })
             .collect()
     }

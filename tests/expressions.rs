@@ -1,0 +1,116 @@
+//! The expression language reads as mathematics (and Python) writes it:
+//! a table of precedence and associativity cases, each evaluated by the
+//! automaton's compiler and by Python on the same string (`^` written `**`),
+//! and required to agree.
+
+use hybridsim::models::automaton::expr::{Expr, Names, Slot};
+use std::process::Command;
+
+struct Vars;
+
+impl Names for Vars {
+    fn resolve(&self, name: &str) -> Option<Slot> {
+        match name {
+            "x" => Some(Slot::State(0)),
+            "y" => Some(Slot::State(1)),
+            "a" => Some(Slot::Const(1.5)),
+            "b" => Some(Slot::Const(-0.75)),
+            "t" => Some(Slot::Time),
+            _ => None,
+        }
+    }
+}
+
+const X: f64 = 0.7;
+const Y: f64 = -1.3;
+const T: f64 = 2.25;
+
+const CASES: &[&str] = &[
+    "-2^2",
+    "-x^2",
+    "-(x)^2",
+    "(-x)^2",
+    "2^3^2",
+    "x^y^2",
+    "2^-1",
+    "2^-x^2",
+    "-2^-2",
+    "- -x",
+    "+x^2",
+    "8-4-2",
+    "8/4/2",
+    "x-y-a",
+    "x/y/a",
+    "x - y + a",
+    "x + y - a",
+    "x * y / a",
+    "x / y * a",
+    "1 + 2*3^2",
+    "2*-3",
+    "x*-y^2",
+    "-x*y",
+    "-x^2*y",
+    "a^2^0.5",
+    "exp(-((x - a)/b)^2)",
+    "exp(-t^2)",
+    "-a*x^2 + b*x - 1",
+    "sin(-x)^2",
+    "-sin(x)^2",
+    "2^(1/2)^2",
+    "x^-2",
+    "(x - y)^3 - -y^3",
+    "1e-3*x^2",
+    "-1.5e2^0.5",
+];
+
+/// Python's value of `text` with x, y, a, b, t bound.
+fn python_values(cases: &[&str]) -> Vec<f64> {
+    let mut program = String::from("from math import *\nx, y, a, b, t = ");
+    program.push_str(&format!("{X:?}, {Y:?}, 1.5, -0.75, {T:?}\n"));
+    for c in cases {
+        let py = c.replace('^', "**").replace("ln(", "log(");
+        program.push_str(&format!("print(repr(float({py})))\n"));
+    }
+    let out = Command::new("python3")
+        .arg("-c")
+        .arg(&program)
+        .output()
+        .expect("python3 is needed for this test (.ci/run installs it)");
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    String::from_utf8(out.stdout)
+        .unwrap()
+        .lines()
+        .map(|l| l.parse().unwrap())
+        .collect()
+}
+
+#[test]
+fn precedence_and_associativity_agree_with_python() {
+    let want = python_values(CASES);
+    for (c, w) in CASES.iter().zip(want) {
+        let e = Expr::compile(c, &Vars).unwrap_or_else(|e| panic!("{c}: {e}"));
+        let got = e.eval(T, &[X, Y]);
+        // Same tree, same operations: equal up to the last bits of libm.
+        assert!(
+            (got - w).abs() <= 4.0 * f64::EPSILON * w.abs(),
+            "{c}: hybridsim {got}, Python {w}"
+        );
+    }
+}
+
+#[test]
+fn interval_values_enclose_point_values_on_the_same_table() {
+    use hybridsim::engine::interval::Interval;
+    let mut stack = Vec::new();
+    for c in CASES {
+        let e = Expr::compile(c, &Vars).unwrap();
+        let boxes = [Interval::new(X - 0.01, X + 0.01), Interval::new(Y - 0.01, Y + 0.01)];
+        let enclosure = e.eval_interval(Interval::new(T - 0.01, T + 0.01), &boxes, &mut stack);
+        for k in 0..=10 {
+            let s = k as f64 / 10.0;
+            let (x, y, t) = (X - 0.01 + 0.02 * s, Y + 0.01 - 0.02 * s, T - 0.01 + 0.02 * s);
+            let v = e.eval(t.min(T + 0.01), &[x.min(X + 0.01), y.max(Y - 0.01)]);
+            assert!(enclosure.contains(v), "{c}: {v} outside {enclosure:?}");
+        }
+    }
+}
