@@ -258,7 +258,7 @@ impl ZenoTracker {
         let n = self.window.len() - 1;
         let (early, late) = (accumulation(1), accumulation(n));
         let to_go = late - self.window[1].1;
-        if !(to_go > 0.0) || (late - early).abs() > ZENO_ACCUMULATION_DRIFT * to_go {
+        if to_go.is_nan() || to_go <= 0.0 || (late - early).abs() > ZENO_ACCUMULATION_DRIFT * to_go {
             return None;
         }
         Some((late, r_sum / n as f64))
