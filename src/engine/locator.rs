@@ -281,6 +281,8 @@ pub struct Locator {
     end_side: Vec<Side>,
     /// Guard enclosures of the current piece.
     boxes: Vec<Interval>,
+    /// Guard enclosures of the whole step, for the full interval search.
+    root_boxes: Vec<Interval>,
     /// Pieces of the step still to search, latest first.
     pieces: Vec<(f64, f64)>,
     stats: LocatorStats,
@@ -302,6 +304,7 @@ impl Locator {
             pauses: Vec::new(),
             end_side: Vec::new(),
             boxes: Vec::new(),
+            root_boxes: Vec::new(),
             pieces: Vec::new(),
             stats: LocatorStats::default(),
         }
@@ -646,6 +649,15 @@ impl Locator {
         self.pauses.clear();
         self.end_side.clear();
         self.end_side.extend_from_slice(&set.side);
+        // The root enclosure (the pieces of an earlier search leave theirs
+        // in `boxes`).
+        let mut root_boxes = std::mem::take(&mut self.root_boxes);
+        root_boxes.resize(ng, Interval::ENTIRE);
+        let available = eval.enclose(t_a, t_b, &mut root_boxes);
+        self.root_boxes = root_boxes;
+        if !available {
+            return Ok(None);
+        }
         self.samples.resize(ng, 0.0);
         let mut end = std::mem::take(&mut self.samples);
         eval.eval(t_b, &mut end[..ng]);
@@ -670,7 +682,7 @@ impl Locator {
             let mut found = None;
             // The root enclosure proves most guards clear of their band on
             // most steps: then only their end values are read.
-            if may_leave(kind, side, atol, self.boxes[i]) {
+            if may_leave(kind, side, atol, self.root_boxes[i]) {
                 loop {
                     let exit =
                         self.first_exit(i, kind, side, atol, from.0, t_b, &mut last_old, &mut budget, eval, true)?;
