@@ -153,7 +153,7 @@ impl GuardSpec {
             1 => GuardSpec::TrigTime {
                 amp: r.uniform(0.2, 1.0),
                 w: r.uniform(0.5, 6.0),
-                phase: r.uniform(0.0, 6.28),
+                phase: r.uniform(0.0, std::f64::consts::TAU),
                 lin: [r.uniform(-0.3, 0.3), r.uniform(-0.5, 0.5), r.uniform(-0.5, 0.5)],
             },
             _ => GuardSpec::TrigState {
