@@ -147,8 +147,10 @@ pub fn simulate_with<M: HybridModel>(
         y_box: vec![Interval::ENTIRE; dim],
         g_ahead: Vec::new(),
         fired_now: Vec::new(),
-        kept: Vec::new(),
+        kept: Kept::default(),
         losers: Vec::new(),
+        enclosable: false,
+        g_box: Vec::new(),
         segment_start: t0,
         max_samples: options
             .output
@@ -189,12 +191,38 @@ struct JumpInstant {
 /// with a payload no arithmetic produces.
 const UNWRITTEN: f64 = f64::from_bits(0x7ff8_dead_beef_0001);
 
-/// A guard as the flow left it at a jump instant.
-struct KeptGuard {
-    name: Cow<'static, str>,
-    kind: GuardKind,
-    value: f64,
-    side: Side,
+/// The guards as the flow left them at a jump instant, before its first
+/// jump: their list (moved here by the first mode entry of the instant, so
+/// nothing is copied), values and sides.
+#[derive(Default)]
+struct Kept {
+    /// Whether the fields hold the current instant's guards.
+    active: bool,
+    /// Whether the next mode entry should move the guard list here.
+    take_list: bool,
+    guards: Vec<Guard>,
+    value: Vec<f64>,
+    side: Vec<Side>,
+    /// Scratch: the kept side of each guard of the new mode, if any.
+    scratch: Vec<Option<Side>>,
+}
+
+impl Kept {
+    /// The index of the kept guard that is guard `i` (`name`, `kind`) of
+    /// the new mode, with the value it had: the same index when the mode's
+    /// list is the same, as after a self-loop, else by name.
+    fn find(&self, i: usize, name: &str, kind: GuardKind, value: f64) -> Option<usize> {
+        if !self.active {
+            return None;
+        }
+        let same = |k: usize| self.guards[k].name == name && self.guards[k].kind == kind;
+        let k = if i < self.guards.len() && same(i) {
+            i
+        } else {
+            (0..self.guards.len()).find(|&k| same(k))?
+        };
+        unchanged(self.value[k], value).then_some(k)
+    }
 }
 
 /// Intervals between successive jump instants, for the Zeno test.
@@ -288,12 +316,16 @@ struct Run<'a, M: HybridModel> {
     g_ahead: Vec<f64>,
     /// Scratch: the interpolant's enclosure on a piece of a step.
     y_box: Vec<Interval>,
+    /// Whether the current mode's guards have interval enclosures.
+    enclosable: bool,
+    /// Scratch: guard enclosures.
+    g_box: Vec<Interval>,
     /// The guards (name, kind) that fired at the current instant.
     fired_now: Vec<(Cow<'static, str>, GuardKind)>,
     /// The guards of the flow that ended at the current instant, with their
     /// values and sides just before its first jump: a guard that did not
     /// fire and whose value the jumps left unchanged keeps its side.
-    kept: Vec<KeptGuard>,
+    kept: Kept,
     /// Crossings that were part of a jump's cause but that the model's
     /// transition did not act on ([`HybridModel::consumes`]).
     losers: Vec<(Cow<'static, str>, GuardKind)>,
@@ -478,6 +510,7 @@ impl<'a, M: HybridModel> Run<'a, M> {
                     y: &mut self.y_dense,
                     near: &mut self.y_near,
                     y_box: &mut self.y_box,
+                    enclosable: self.enclosable,
                 };
                 self.locator.search(&mut self.set, step.t_old, step.t_new, eval)
             };
@@ -528,7 +561,7 @@ impl<'a, M: HybridModel> Run<'a, M> {
                         self.keep_sides();
                         // Crossings at this very instant take part in its
                         // choice of transition, as when located with it.
-                        let crossing = self.crossing_now();
+                        let crossing = self.crossing_now()?;
                         if crossing.is_empty() {
                             self.fire(Cause::TimeEvent)?;
                         } else {
@@ -575,9 +608,9 @@ impl<'a, M: HybridModel> Run<'a, M> {
             return Err(self.fail(self.step_failure(e)));
         }
         if self.set.any_crossing() {
-            self.orient();
+            self.orient()?;
         }
-        self.kept.clear();
+        self.kept.active = false;
         self.losers.clear();
         self.fired_now.clear();
         Ok(())
@@ -588,7 +621,7 @@ impl<'a, M: HybridModel> Run<'a, M> {
     /// `δ = √ε·h` (`h` the proposed step; at least four event-time
     /// resolutions, so that `t + δ` is another time even far out on the
     /// axis): one guard evaluation.
-    fn guard_slopes(&mut self) {
+    fn guard_slopes(&mut self) -> Result<(), Outcome<M::Mode>> {
         let t = self.t();
         let h = self.stepper.h().unwrap_or(0.0).abs();
         let delta = (f64::EPSILON.sqrt() * h)
@@ -599,13 +632,22 @@ impl<'a, M: HybridModel> Run<'a, M> {
         for i in 0..y.len() {
             self.y_dense[i] = y[i] + delta * dy[i];
         }
-        self.g_ahead.resize(self.set.len(), 0.0);
+        self.g_ahead.clear();
+        self.g_ahead.resize(self.set.len(), UNWRITTEN);
         self.model
             .eval_guards(&self.mode, t + delta, &self.y_dense, &mut self.g_ahead);
         self.entry_guard_evals += 1;
+        if let Some(i) = self.g_ahead.iter().position(|g| g.to_bits() == UNWRITTEN.to_bits()) {
+            return Err(self.fail(SimError::GuardNotWritten {
+                t: t + delta,
+                guard: self.guards[i].name.to_string(),
+                mode: format!("{:?}", self.mode),
+            }));
+        }
         for (ahead, &now) in self.g_ahead.iter_mut().zip(&self.set.value) {
             *ahead = (*ahead - now) / delta;
         }
+        Ok(())
     }
 
     /// Sides at the start of a flow segment: a guard that did not fire at
@@ -613,9 +655,9 @@ impl<'a, M: HybridModel> Run<'a, M> {
     /// it had when the flow reached the instant (so its own crossing, however
     /// close, still fires); the others are oriented by [`GuardSet::orient`]
     /// from their slopes.
-    fn orient(&mut self) {
+    fn orient(&mut self) -> Result<(), Outcome<M::Mode>> {
         let t = self.t();
-        self.guard_slopes();
+        self.guard_slopes()?;
         let resolution = time_tolerance(t, t);
         let (guards, fired_now) = (&self.guards, &self.fired_now);
         let just_fired = |i: usize| {
@@ -623,25 +665,24 @@ impl<'a, M: HybridModel> Run<'a, M> {
                 .iter()
                 .any(|(n, k)| *n == guards[i].name && *k == guards[i].kind)
         };
-        let kept: Vec<Option<Side>> = (0..self.set.len())
-            .map(|i| {
-                if just_fired(i) {
-                    return None;
-                }
-                self.kept
-                    .iter()
-                    .find(|k| k.name == guards[i].name && k.kind == guards[i].kind)
-                    .filter(|k| unchanged(k.value, self.set.value[i]))
-                    .map(|k| k.side)
-            })
-            .collect();
+        let mut kept = std::mem::take(&mut self.kept.scratch);
+        kept.clear();
+        kept.extend((0..self.set.len()).map(|i| {
+            if just_fired(i) {
+                return None;
+            }
+            let k = self.kept.find(i, &guards[i].name, guards[i].kind, self.set.value[i])?;
+            Some(self.kept.side[k])
+        }));
         self.set.orient(&self.g_ahead, resolution, just_fired);
-        for (i, side) in kept.into_iter().enumerate() {
-            if let Some(side) = side {
+        for (i, side) in kept.iter().enumerate() {
+            if let Some(side) = *side {
                 self.set.side[i] = side;
             }
         }
-        self.kept.clear();
+        self.kept.scratch = kept;
+        self.kept.active = false;
+        Ok(())
     }
 
     /// Re-reads the guard values at the current point (after a truncation
@@ -686,31 +727,29 @@ impl<'a, M: HybridModel> Run<'a, M> {
     /// Keeps the guards' values and sides as the flow left them, before the
     /// first jump of an instant.
     fn keep_sides(&mut self) {
-        self.kept.clear();
-        for i in 0..self.set.len() {
-            self.kept.push(KeptGuard {
-                name: self.guards[i].name.clone(),
-                kind: self.guards[i].kind,
-                value: self.set.value[i],
-                side: self.set.side[i],
-            });
-        }
+        let k = &mut self.kept;
+        k.active = true;
+        k.take_list = true;
+        k.value.clear();
+        k.value.extend_from_slice(&self.set.value);
+        k.side.clear();
+        k.side.extend_from_slice(&self.set.side);
     }
 
     /// The guards whose zero is at the current instant, to within the
     /// event-time resolution, on their way to the side where they fire (a
     /// crossing, or a jump set about to hold): at a time event, they take
     /// part in the choice of transition, as if located with it.
-    fn crossing_now(&mut self) -> Vec<usize> {
+    fn crossing_now(&mut self) -> Result<Vec<usize>, Outcome<M::Mode>> {
         let n = self.set.len();
         let near = (0..n).any(|i| self.set.value[i].abs() <= self.set.atol[i]);
         if !near {
-            return Vec::new();
+            return Ok(Vec::new());
         }
-        self.guard_slopes();
+        self.guard_slopes()?;
         let t = self.t();
         let resolution = time_tolerance(t, t);
-        (0..n)
+        Ok((0..n)
             .filter(|&i| {
                 let (kind, g, d, side) = (self.set.kinds[i], self.set.value[i], self.g_ahead[i], self.set.side[i]);
                 let target = match side {
@@ -721,13 +760,19 @@ impl<'a, M: HybridModel> Run<'a, M> {
                 let heading = (target == Side::High && d > 0.0) || (target == Side::Low && d < 0.0);
                 triggers(kind, side, target) && heading && g.abs() <= 2.0 * d.abs() * resolution
             })
-            .collect()
+            .collect())
     }
 
     /// Reads the guards and the time event of the current mode at the
     /// current point.
     fn enter_mode(&mut self) -> Result<(), Outcome<M::Mode>> {
         let t = self.t();
+        if self.kept.take_list {
+            // The first entry of an instant: the flow's guard list is kept
+            // (moved, not copied) for the sides that persist.
+            std::mem::swap(&mut self.guards, &mut self.kept.guards);
+            self.kept.take_list = false;
+        }
         self.guards.clear();
         self.model.guards(&self.mode, &mut self.guards);
         self.set.kinds.clear();
@@ -747,6 +792,15 @@ impl<'a, M: HybridModel> Run<'a, M> {
             self.check_guard_values(t)?;
         }
         self.set.start_segment();
+        // Whether the model encloses this mode's guards: asked once, on the
+        // whole line (a model that does answers true whatever the box).
+        self.enclosable = !self.guards.is_empty() && {
+            self.y_box.fill(Interval::ENTIRE);
+            self.g_box.clear();
+            self.g_box.resize(self.guards.len(), Interval::ENTIRE);
+            self.model
+                .eval_guards_interval(&self.mode, Interval::ENTIRE, &self.y_box, &mut self.g_box)
+        };
         let time_scale = self
             .guards
             .iter()
@@ -789,15 +843,15 @@ impl<'a, M: HybridModel> Run<'a, M> {
     /// of the current mode with the value they had before it: they fire
     /// next, at the same instant.
     fn pending_losers(&mut self) -> Vec<usize> {
+        if self.losers.is_empty() {
+            return Vec::new();
+        }
         let losers = std::mem::take(&mut self.losers);
         (0..self.set.len())
             .filter(|&i| {
                 let (name, kind) = (&self.guards[i].name, self.guards[i].kind);
                 losers.iter().any(|(n, k)| n == name && *k == kind)
-                    && self
-                        .kept
-                        .iter()
-                        .any(|k| k.name == *name && k.kind == kind && unchanged(k.value, self.set.value[i]))
+                    && self.kept.find(i, name, kind, self.set.value[i]).is_some()
             })
             .collect()
     }
@@ -1063,6 +1117,8 @@ struct StepGuards<'a, M: HybridModel> {
     y: &'a mut Vec<f64>,
     near: &'a mut Vec<f64>,
     y_box: &'a mut Vec<Interval>,
+    /// Whether the mode's guards have enclosures (asked at mode entry).
+    enclosable: bool,
 }
 
 impl<M: HybridModel> GuardEval for StepGuards<'_, M> {
@@ -1081,6 +1137,9 @@ impl<M: HybridModel> GuardEval for StepGuards<'_, M> {
     }
 
     fn enclose(&mut self, t_lo: f64, t_hi: f64, g: &mut [Interval]) -> bool {
+        if !self.enclosable {
+            return false;
+        }
         let mut rhs = ModeFlow {
             model: self.model,
             mode: self.mode,
