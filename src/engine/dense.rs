@@ -15,6 +15,38 @@ use crate::engine::tableau::D;
 /// Most coefficient vectors (DOP853's eight).
 const MAX_COEFFICIENTS: usize = 8;
 
+/// `BERNSTEIN[n][j][k] = C(j, k)/C(n, k)`: the power basis to the Bernstein
+/// basis of degree `n ≤ 8` on `[0, 1]`.
+const BERNSTEIN: [[[f64; MAX_COEFFICIENTS + 1]; MAX_COEFFICIENTS + 1]; MAX_COEFFICIENTS + 1] = bernstein_table();
+
+const fn binomial(n: usize, k: usize) -> f64 {
+    let mut c = 1.0;
+    let mut i = 0;
+    while i < k {
+        c = c * (n - i) as f64 / (i + 1) as f64;
+        i += 1;
+    }
+    c
+}
+
+const fn bernstein_table() -> [[[f64; MAX_COEFFICIENTS + 1]; MAX_COEFFICIENTS + 1]; MAX_COEFFICIENTS + 1] {
+    let mut t = [[[0.0; MAX_COEFFICIENTS + 1]; MAX_COEFFICIENTS + 1]; MAX_COEFFICIENTS + 1];
+    let mut n = 0;
+    while n <= MAX_COEFFICIENTS {
+        let mut j = 0;
+        while j <= n {
+            let mut k = 0;
+            while k <= j {
+                t[n][j][k] = binomial(j, k) / binomial(n, k);
+                k += 1;
+            }
+            j += 1;
+        }
+        n += 1;
+    }
+    t
+}
+
 /// The interpolant of one step. Built by the stepper, read by the event
 /// locator and the output grid; it never calls the right-hand side.
 #[derive(Debug, Clone, Default)]
@@ -193,14 +225,20 @@ impl DenseOutput {
     /// Writes into `out` an enclosure of each component of the interpolant
     /// over `[t_lo, t_hi]` (inside the step): the range of its Bernstein
     /// coefficients on that piece, which contains the polynomial's range
-    /// (the convex-hull property), widened for rounding. The polynomial is
-    /// re-expanded in `s ∈ [0, 1]`, `θ = θ_lo + (θ_hi − θ_lo)·s`, by the
-    /// same nested form as [`DenseOutput::eval`] (each factor `θ` or `1 − θ`
-    /// is linear in `s`); the rounding of that expansion and of the
-    /// conversion is bounded by `8·(n + 2)²·ε` times the sum of the
-    /// coefficients' magnitudes, with `n` the degree, since every
-    /// intermediate is such a sum of products of factors in `[0, 1]`.
-    pub fn enclose(&self, t_lo: f64, t_hi: f64, out: &mut [Interval]) {
+    /// (the convex-hull property), widened for rounding. With `slope`, also
+    /// an enclosure of its time derivative there: the range of the
+    /// derivative's Bernstein coefficients `n·(b_{j+1} − b_j)`, over the
+    /// piece's length.
+    ///
+    /// The polynomial is re-expanded in `s ∈ [0, 1]`,
+    /// `θ = θ_lo + (θ_hi − θ_lo)·s`, by the same nested form as
+    /// [`DenseOutput::eval`] (each factor `θ` or `1 − θ` is linear in `s`,
+    /// with coefficients of magnitude summing to at most 1); the rounding of
+    /// that expansion and of the conversion is bounded by `8·(n + 2)²·ε`
+    /// times the sum of the coefficients' magnitudes, with `n` the degree,
+    /// since every intermediate is such a sum of products of factors in
+    /// `[0, 1]`.
+    pub fn enclose(&self, t_lo: f64, t_hi: f64, out: &mut [Interval], mut slope: Option<&mut [Interval]>) {
         const DEG_MAX: usize = MAX_COEFFICIENTS;
         let th_lo = (t_lo - self.t0) / self.h;
         let th_hi = if t_hi == self.t1 {
@@ -214,42 +252,82 @@ impl DenseOutput {
         let (b0, b1) = (1.0 - th_lo, -d);
         let m = self.len;
         for (i, o) in out.iter_mut().enumerate() {
-            // p(s) in the power basis, from the innermost coefficient out:
-            // p = c_{m−1}; p = c_k + f_k·p with f_k = θ for k even, θ' for odd.
             let mut p = [0.0f64; DEG_MAX + 1];
             let mut deg = 0usize;
             p[0] = self.r[m - 1][i];
             let mut magnitude = p[0].abs();
             for k in (0..m - 1).rev() {
                 let (f0, f1) = if k % 2 == 0 { (a0, a1) } else { (b0, b1) };
-                // p ← f0·p + f1·s·p, then add c_k.
+                // p ← (f0 + f1·s)·p + c_k, each new coefficient from the old
+                // ones alone (no chain through memory).
                 let mut q = [0.0f64; DEG_MAX + 1];
-                for j in 0..=deg {
-                    q[j] += f0 * p[j];
-                    q[j + 1] += f1 * p[j];
+                q[0] = f0 * p[0];
+                for j in 1..=deg + 1 {
+                    q[j] = f0 * p[j] + f1 * p[j - 1];
                 }
                 deg += 1;
-                q[0] += self.r[k][i];
-                magnitude += self.r[k][i].abs();
+                let c = self.r[k][i];
+                q[0] += c;
+                magnitude += c.abs();
                 p = q;
             }
             // Bernstein coefficients b_j = Σ_{k ≤ j} C(j,k)/C(n,k)·p_k.
             let n = deg;
+            let w = &BERNSTEIN[n];
+            let mut b = [0.0f64; DEG_MAX + 1];
             let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
-            for j in 0..=n {
-                let mut b = 0.0;
-                let mut c_jk = 1.0; // C(j, k)
-                let mut c_nk = 1.0; // C(n, k)
-                for (k, &pk) in p.iter().enumerate().take(j + 1) {
-                    b += c_jk / c_nk * pk;
-                    c_jk = c_jk * (j - k) as f64 / (k + 1) as f64;
-                    c_nk = c_nk * (n - k) as f64 / (k + 1) as f64;
+            for (j, bj) in b.iter_mut().enumerate().take(n + 1) {
+                let mut sum = 0.0;
+                for k in 0..=j {
+                    sum += w[j][k] * p[k];
                 }
-                lo = lo.min(b);
-                hi = hi.max(b);
+                *bj = sum;
+                lo = lo.min(sum);
+                hi = hi.max(sum);
             }
             let slack = 8.0 * ((n + 2) * (n + 2)) as f64 * f64::EPSILON * magnitude;
             *o = Interval::new(lo - slack, hi + slack);
+            if let Some(dy) = slope.as_deref_mut() {
+                let (mut dlo, mut dhi) = (f64::INFINITY, f64::NEG_INFINITY);
+                for j in 0..n {
+                    let v = n as f64 * (b[j + 1] - b[j]);
+                    dlo = dlo.min(v);
+                    dhi = dhi.max(v);
+                }
+                if n == 0 {
+                    (dlo, dhi) = (0.0, 0.0);
+                }
+                let dslack = 2.0 * n as f64 * slack * (1.0 + 4.0 * f64::EPSILON);
+                // dy/dt = (dp/ds)/(h·d).
+                let scale = Interval::point(self.h) * Interval::point(d);
+                dy[i] = Interval::new(dlo - dslack, dhi + dslack) / scale;
+            }
+        }
+    }
+
+    /// A wider, cheaper enclosure than [`DenseOutput::enclose`]: the nested
+    /// form `c0 + θ(c1 + θ'(c2 + …))` evaluated in interval arithmetic with
+    /// `θ` and `θ' = 1 − θ` the piece's intervals (exact for a linear
+    /// interpolant, wider by the curvature terms otherwise).
+    pub fn enclose_coarse(&self, t_lo: f64, t_hi: f64, out: &mut [Interval]) {
+        let th_lo = ((t_lo - self.t0) / self.h).clamp(0.0, 1.0);
+        let th_hi = if t_hi == self.t1 {
+            1.0
+        } else {
+            ((t_hi - self.t0) / self.h).clamp(0.0, 1.0)
+        };
+        // The rounding of θ itself: one ulp each way.
+        let theta = Interval::new(th_lo.next_down().max(0.0), th_hi.next_up().min(1.0));
+        let theta1 = Interval::new(1.0 - theta.hi, 1.0 - theta.lo);
+        let theta1 = Interval::new(theta1.lo.next_down().max(0.0), theta1.hi.next_up().min(1.0));
+        let m = self.len;
+        for (i, o) in out.iter_mut().enumerate() {
+            let mut acc = Interval::point(self.r[m - 1][i]);
+            for k in (0..m - 1).rev() {
+                let f = if k % 2 == 0 { theta } else { theta1 };
+                acc = Interval::point(self.r[k][i]) + f * acc;
+            }
+            *o = acc;
         }
     }
 

@@ -250,6 +250,19 @@ pub trait GuardEval {
     fn enclose(&mut self, _t_lo: f64, _t_hi: f64, _g: &mut [Interval]) -> bool {
         false
     }
+
+    /// A cheaper, wider [`GuardEval::enclose`] (the interpolant's nested
+    /// form in interval arithmetic rather than its Bernstein hull): what the
+    /// root of a step tries first. Default: the tight one.
+    fn enclose_coarse(&mut self, t_lo: f64, t_hi: f64, g: &mut [Interval]) -> bool {
+        self.enclose(t_lo, t_hi, g)
+    }
+
+    /// As [`GuardEval::enclose`], with enclosures of the guards' time
+    /// derivatives along the interpolant into `dg`; `false` if not offered.
+    fn enclose_slopes(&mut self, _t_lo: f64, _t_hi: f64, _g: &mut [Interval], _dg: &mut [Interval]) -> bool {
+        false
+    }
 }
 
 impl<F: FnMut(f64, &mut [f64])> GuardEval for F {
@@ -281,6 +294,13 @@ pub struct Locator {
     end_side: Vec<Side>,
     /// Guard enclosures of the current piece.
     boxes: Vec<Interval>,
+    /// Scratch of the proved search: guards the root leaves undecided, and
+    /// the set's values and sides at the step's start.
+    undecided: Vec<usize>,
+    start_value: Vec<f64>,
+    start_side: Vec<Side>,
+    /// Enclosures of the guards' time derivatives on the current piece.
+    slopes: Vec<Interval>,
     /// Guard enclosures of the whole step, for the full interval search.
     root_boxes: Vec<Interval>,
     /// Pieces of the step still to search, latest first.
@@ -304,6 +324,10 @@ impl Locator {
             pauses: Vec::new(),
             end_side: Vec::new(),
             boxes: Vec::new(),
+            undecided: Vec::new(),
+            start_value: Vec::new(),
+            start_side: Vec::new(),
+            slopes: Vec::new(),
             root_boxes: Vec::new(),
             pieces: Vec::new(),
             stats: LocatorStats::default(),
@@ -332,10 +356,18 @@ impl Locator {
         if !set.side.contains(&Side::Unknown) {
             self.boxes.resize(ng, Interval::ENTIRE);
             let mut boxes = std::mem::take(&mut self.boxes);
-            let available = eval.enclose(t_a, t_b, &mut boxes);
+            let available = eval.enclose_coarse(t_a, t_b, &mut boxes);
             self.boxes = boxes;
             if available {
                 self.stats.guard_enclosures += 1;
+                let clear = (0..ng).all(|i| !may_leave(set.kinds[i], set.side[i], set.atol[i], self.boxes[i]));
+                if !clear {
+                    // The tight enclosure decides.
+                    let mut boxes = std::mem::take(&mut self.boxes);
+                    eval.enclose(t_a, t_b, &mut boxes);
+                    self.boxes = boxes;
+                    self.stats.guard_enclosures += 1;
+                }
                 return self.search_proved(set, t_a, t_b, &mut eval);
             }
         }
@@ -357,13 +389,28 @@ impl Locator {
         eval: &mut G,
     ) -> Result<Search, NonFiniteGuard> {
         let ng = set.len();
-        let undecided: Vec<usize> = (0..ng)
-            .filter(|&i| may_leave(set.kinds[i], set.side[i], set.atol[i], self.boxes[i]))
-            .collect();
+        let mut undecided = std::mem::take(&mut self.undecided);
+        undecided.clear();
+        undecided.extend((0..ng).filter(|&i| may_leave(set.kinds[i], set.side[i], set.atol[i], self.boxes[i])));
+        let result = self.prove(set, t_a, t_b, eval, &undecided);
+        self.undecided = undecided;
+        result
+    }
+
+    /// [`Locator::search_proved`] for the guards `undecided` by the root.
+    fn prove<G: GuardEval>(
+        &mut self,
+        set: &mut GuardSet,
+        t_a: f64,
+        t_b: f64,
+        eval: &mut G,
+        undecided: &[usize],
+    ) -> Result<Search, NonFiniteGuard> {
         if undecided.is_empty() {
             // Clear: only the end values are read (and the pauses of guards
             // that end inside their band past zero).
-            return match self.search_enclosed(set, t_a, t_b, eval)? {
+            self.root_boxes.clone_from(&self.boxes);
+            return match self.search_enclosed(set, t_a, t_b, eval, false)? {
                 Some(found) => Ok(found),
                 None => {
                     self.stats.enclosure_fallbacks += 1;
@@ -371,8 +418,28 @@ impl Locator {
                 }
             };
         }
-        let start_value = set.value.clone();
-        let start_side = set.side.clone();
+        let mut start_value = std::mem::take(&mut self.start_value);
+        let mut start_side = std::mem::take(&mut self.start_side);
+        start_value.clone_from(&set.value);
+        start_side.clone_from(&set.side);
+        let result = self.prove_candidate(set, t_a, t_b, eval, undecided, &start_value, &start_side);
+        self.start_value = start_value;
+        self.start_side = start_side;
+        result
+    }
+
+    /// Samples a candidate and proves it (see [`Locator::search_proved`]).
+    #[allow(clippy::too_many_arguments)]
+    fn prove_candidate<G: GuardEval>(
+        &mut self,
+        set: &mut GuardSet,
+        t_a: f64,
+        t_b: f64,
+        eval: &mut G,
+        undecided: &[usize],
+        start_value: &[f64],
+        start_side: &[Side],
+    ) -> Result<Search, NonFiniteGuard> {
         let candidate = self.search_sampled(set, t_a, t_b, eval, false)?;
         let t_limit = match &candidate {
             Search::None => t_b,
@@ -382,7 +449,7 @@ impl Locator {
         };
         let mut budget = ENCLOSURE_BUDGET;
         let mut proved = true;
-        for &i in &undecided {
+        for &i in undecided {
             let mut last_old = None;
             let (kind, side, atol) = (set.kinds[i], start_side[i], set.atol[i]);
             let exit = self.first_exit(
@@ -406,9 +473,9 @@ impl Locator {
             return Ok(candidate);
         }
         self.stats.candidates_disproved += 1;
-        set.value.copy_from_slice(&start_value);
-        set.side.copy_from_slice(&start_side);
-        match self.search_enclosed(set, t_a, t_b, eval)? {
+        set.value.copy_from_slice(start_value);
+        set.side.copy_from_slice(start_side);
+        match self.search_enclosed(set, t_a, t_b, eval, true)? {
             Some(found) => Ok(found),
             None => {
                 self.stats.enclosure_fallbacks += 1;
@@ -643,20 +710,23 @@ impl Locator {
         t_a: f64,
         t_b: f64,
         eval: &mut G,
+        enclose_root: bool,
     ) -> Result<Option<Search>, NonFiniteGuard> {
         let ng = set.len();
         self.brackets.clear();
         self.pauses.clear();
         self.end_side.clear();
         self.end_side.extend_from_slice(&set.side);
-        // The root enclosure (the pieces of an earlier search leave theirs
-        // in `boxes`).
-        let mut root_boxes = std::mem::take(&mut self.root_boxes);
-        root_boxes.resize(ng, Interval::ENTIRE);
-        let available = eval.enclose(t_a, t_b, &mut root_boxes);
-        self.root_boxes = root_boxes;
-        if !available {
-            return Ok(None);
+        // The root enclosure, unless the caller has it in `root_boxes` (the
+        // pieces of an earlier search leave theirs in `boxes`).
+        if enclose_root {
+            let mut root_boxes = std::mem::take(&mut self.root_boxes);
+            root_boxes.resize(ng, Interval::ENTIRE);
+            let available = eval.enclose(t_a, t_b, &mut root_boxes);
+            self.root_boxes = root_boxes;
+            if !available {
+                return Ok(None);
+            }
         }
         self.samples.resize(ng, 0.0);
         let mut end = std::mem::take(&mut self.samples);
@@ -776,10 +846,52 @@ impl Locator {
             }
             *budget -= 1;
             let mut boxes = std::mem::take(&mut self.boxes);
-            let ok = eval.enclose(lo, hi, &mut boxes);
+            let mut slopes = std::mem::take(&mut self.slopes);
+            slopes.resize(boxes.len(), Interval::ENTIRE);
+            // With slopes, a monotone piece is decided at its ends.
+            let with_slopes = eval.enclose_slopes(lo, hi, &mut boxes, &mut slopes);
+            let ok = with_slopes || eval.enclose(lo, hi, &mut boxes);
             let b = if ok { boxes[i] } else { Interval::ENTIRE };
+            let slope = if with_slopes { slopes[i] } else { Interval::ENTIRE };
             self.boxes = boxes;
+            self.slopes = slopes;
             self.stats.guard_enclosures += 1;
+            if may_leave(kind, side, atol, b) && (slope.lo > 0.0 || slope.hi < 0.0) {
+                // Monotone on the piece: it leaves its band here exactly
+                // when its value at the end where it is farthest toward the
+                // other side does. That end is `hi` if it moves toward the
+                // other side (`lo` was passed already, and is no exit).
+                let toward = match side {
+                    Side::Low => slope.lo > 0.0,
+                    _ => slope.hi < 0.0,
+                };
+                if !toward {
+                    if track_zero {
+                        let g = self.eval_one(i, hi, eval)?;
+                        if side_of(kind, g, Side::Unknown, 0.0) == side {
+                            *last_old = Some((hi, g));
+                        }
+                    }
+                    continue;
+                }
+                let g = self.eval_one(i, hi, eval)?;
+                if beyond(kind, side, atol, g) {
+                    // The zero is on this piece if the guard is on the old
+                    // side at its start: the bracket's near end, for a
+                    // unique zero.
+                    if track_zero {
+                        let g_lo = self.eval_one(i, lo, eval)?;
+                        if side_of(kind, g_lo, Side::Unknown, 0.0) == side || g_lo == 0.0 {
+                            *last_old = Some((lo, g_lo));
+                        }
+                    }
+                    return Ok(Some((hi, g)));
+                }
+                if side_of(kind, g, Side::Unknown, 0.0) == side {
+                    *last_old = Some((hi, g));
+                }
+                continue;
+            }
             if !may_leave(kind, side, atol, b) {
                 if old_of_zero(kind, side, b) {
                     *last_old = Some((hi, f64::NAN));

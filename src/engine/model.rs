@@ -177,6 +177,26 @@ pub trait HybridModel {
         false
     }
 
+    /// As [`HybridModel::eval_guards_interval`], with `dy` an enclosure of
+    /// `dy/dt` over the same piece: writes also into `dg` an enclosure of
+    /// each guard's time derivative along it (forward differentiation in
+    /// interval arithmetic) and returns true. The locator takes a piece on
+    /// which a guard's derivative excludes 0 as monotone, and decides it
+    /// from the values at its ends instead of halving it further — what
+    /// keeps the search near a zero to a few pieces. Default: false.
+    fn eval_guard_slopes_interval(
+        &self,
+        mode: &Self::Mode,
+        t: Interval,
+        y: &[Interval],
+        dy: &[Interval],
+        g: &mut [Interval],
+        dg: &mut [Interval],
+    ) -> bool {
+        let _ = (mode, t, y, dy, g, dg);
+        false
+    }
+
     /// The instant of the next time event of `mode`, asked each time a mode
     /// is entered at time `t` and after each time event. An instant `≤ t`
     /// fires at once. Default: none.

@@ -145,6 +145,7 @@ pub fn simulate_with<M: HybridModel>(
         y_dense: vec![0.0; dim],
         y_near: vec![0.0; dim],
         y_box: vec![Interval::ENTIRE; dim],
+        dy_box: vec![Interval::ENTIRE; dim],
         g_ahead: Vec::new(),
         fired_now: Vec::new(),
         kept: Kept::default(),
@@ -314,8 +315,10 @@ struct Run<'a, M: HybridModel> {
     y_near: Vec<f64>,
     /// Scratch: guard values a small step ahead, for orienting crossings.
     g_ahead: Vec<f64>,
-    /// Scratch: the interpolant's enclosure on a piece of a step.
+    /// Scratch: the interpolant's enclosure on a piece of a step, and its
+    /// derivative's.
     y_box: Vec<Interval>,
+    dy_box: Vec<Interval>,
     /// Whether the current mode's guards have interval enclosures.
     enclosable: bool,
     /// Scratch: guard enclosures.
@@ -510,6 +513,7 @@ impl<'a, M: HybridModel> Run<'a, M> {
                     y: &mut self.y_dense,
                     near: &mut self.y_near,
                     y_box: &mut self.y_box,
+                    dy_box: &mut self.dy_box,
                     enclosable: self.enclosable,
                 };
                 self.locator.search(&mut self.set, step.t_old, step.t_new, eval)
@@ -1117,6 +1121,7 @@ struct StepGuards<'a, M: HybridModel> {
     y: &'a mut Vec<f64>,
     near: &'a mut Vec<f64>,
     y_box: &'a mut Vec<Interval>,
+    dy_box: &'a mut Vec<Interval>,
     /// Whether the mode's guards have enclosures (asked at mode entry).
     enclosable: bool,
 }
@@ -1147,10 +1152,46 @@ impl<M: HybridModel> GuardEval for StepGuards<'_, M> {
         let Some(dense) = self.stepper.dense(&mut rhs) else {
             return false;
         };
-        dense.enclose(t_lo, t_hi, self.y_box);
+        dense.enclose(t_lo, t_hi, self.y_box, None);
         g.fill(Interval::ENTIRE);
         self.model
             .eval_guards_interval(self.mode, Interval::new(t_lo, t_hi), self.y_box, g)
+    }
+
+    fn enclose_coarse(&mut self, t_lo: f64, t_hi: f64, g: &mut [Interval]) -> bool {
+        if !self.enclosable {
+            return false;
+        }
+        let mut rhs = ModeFlow {
+            model: self.model,
+            mode: self.mode,
+        };
+        let Some(dense) = self.stepper.dense(&mut rhs) else {
+            return false;
+        };
+        dense.enclose_coarse(t_lo, t_hi, self.y_box);
+        g.fill(Interval::ENTIRE);
+        self.model
+            .eval_guards_interval(self.mode, Interval::new(t_lo, t_hi), self.y_box, g)
+    }
+
+    fn enclose_slopes(&mut self, t_lo: f64, t_hi: f64, g: &mut [Interval], dg: &mut [Interval]) -> bool {
+        if !self.enclosable {
+            return false;
+        }
+        let mut rhs = ModeFlow {
+            model: self.model,
+            mode: self.mode,
+        };
+        let Some(dense) = self.stepper.dense(&mut rhs) else {
+            return false;
+        };
+        self.dy_box.resize(self.y_box.len(), Interval::ENTIRE);
+        dense.enclose(t_lo, t_hi, self.y_box, Some(self.dy_box));
+        g.fill(Interval::ENTIRE);
+        dg.fill(Interval::ENTIRE);
+        self.model
+            .eval_guard_slopes_interval(self.mode, Interval::new(t_lo, t_hi), self.y_box, self.dy_box, g, dg)
     }
 
     fn tangent_controls(&mut self, rows: &mut [f64]) -> bool {

@@ -325,6 +325,148 @@ pub fn eval_interval(ops: &[IntervalOp], t: Interval, y: &[Interval], stack: &mu
     stack.pop().unwrap_or(Interval::ENTIRE)
 }
 
+/// A value's enclosure and the enclosure of its time derivative along the
+/// flow: forward-mode differentiation over intervals.
+pub type Dual = (Interval, Interval);
+
+const ZERO: Interval = Interval { lo: 0.0, hi: 0.0 };
+const ONE: Interval = Interval { lo: 1.0, hi: 1.0 };
+
+/// Evaluates a resolved program over `t` and the box `y`, with `dy` the
+/// enclosure of `dy/dt` on the same piece: the value's enclosure and its
+/// time derivative's (`d/dt t = 1`). A derivative that does not exist on
+/// the box (a jump of `floor`, `abs` across 0) is the whole line.
+pub fn eval_interval_slope(
+    ops: &[IntervalOp],
+    t: Interval,
+    y: &[Interval],
+    dy: &[Interval],
+    stack: &mut Vec<Dual>,
+) -> Dual {
+    stack.clear();
+    for op in ops {
+        let v = match op {
+            IntervalOp::Value(v) => (*v, ZERO),
+            IntervalOp::State(i) => (
+                y.get(*i).copied().unwrap_or(Interval::ENTIRE),
+                dy.get(*i).copied().unwrap_or(Interval::ENTIRE),
+            ),
+            IntervalOp::Time => (t, ONE),
+            IntervalOp::Neg => {
+                let (a, da) = stack.pop().unwrap_or((Interval::ENTIRE, Interval::ENTIRE));
+                (-a, -da)
+            }
+            IntervalOp::Binary(c) => {
+                let (b, db) = stack.pop().unwrap_or((Interval::ENTIRE, Interval::ENTIRE));
+                let (a, da) = stack.pop().unwrap_or((Interval::ENTIRE, Interval::ENTIRE));
+                binary_slope(*c, (a, da), (b, db))
+            }
+            IntervalOp::Call(name, arity) => {
+                let b = if *arity == 2 { stack.pop() } else { None };
+                let a = stack.pop().unwrap_or((Interval::ENTIRE, Interval::ENTIRE));
+                call_slope(name, a, b)
+            }
+        };
+        stack.push(v);
+    }
+    stack.pop().unwrap_or((Interval::ENTIRE, Interval::ENTIRE))
+}
+
+fn binary_slope(c: char, (a, da): Dual, (b, db): Dual) -> Dual {
+    match c {
+        '+' => (a + b, da + db),
+        '-' => (a - b, da - db),
+        '*' => (a * b, da * b + a * db),
+        '/' => {
+            let q = a / b;
+            (q, (da - q * db) / b)
+        }
+        _ => {
+            let r = a.pow(b);
+            if db == ZERO && b.lo == b.hi {
+                // a^n: n·a^(n−1)·a'.
+                let n = b.lo;
+                (r, b * a.pow(Interval::point(n - 1.0)) * da)
+            } else {
+                // exp(b·ln a): r·(b'·ln a + b·a'/a).
+                (r, r * (db * a.ln() + b * da / a))
+            }
+        }
+    }
+}
+
+fn call_slope(name: &str, (a, da): Dual, b: Option<Dual>) -> Dual {
+    let v = Interval::apply(name, a, b.map(|b| b.0));
+    let f = |name: &str, x: Interval| Interval::apply(name, x, None);
+    let dv = match (name, b) {
+        ("sin", None) => f("cos", a) * da,
+        ("cos", None) => -(f("sin", a) * da),
+        ("tan", None) => (ONE + v * v) * da,
+        ("exp", None) => v * da,
+        ("ln" | "log", None) => da / a,
+        ("log2", None) => da / (a * Interval::around(std::f64::consts::LN_2)),
+        ("log10", None) => da / (a * Interval::around(std::f64::consts::LN_10)),
+        ("sqrt", None) => da / (Interval::point(2.0) * v),
+        ("cbrt", None) => da / (Interval::point(3.0) * v * v),
+        ("abs", None) => {
+            if a.lo > 0.0 {
+                da
+            } else if a.hi < 0.0 {
+                -da
+            } else {
+                let m = da.abs();
+                Interval::new(-m.hi, m.hi)
+            }
+        }
+        ("asin", None) => da / f("sqrt", ONE - a * a),
+        ("acos", None) => -(da / f("sqrt", ONE - a * a)),
+        ("atan", None) => da / (ONE + a * a),
+        ("sinh", None) => f("cosh", a) * da,
+        ("cosh", None) => f("sinh", a) * da,
+        ("tanh", None) => (ONE - v * v) * da,
+        ("asinh", None) => da / f("sqrt", a * a + ONE),
+        ("acosh", None) => da / f("sqrt", a * a - ONE),
+        ("atanh", None) => da / (ONE - a * a),
+        // Piecewise constant: a zero derivative where the value cannot jump.
+        ("floor" | "ceil" | "round" | "trunc" | "signum", None) => {
+            if v.lo == v.hi {
+                ZERO
+            } else {
+                Interval::ENTIRE
+            }
+        }
+        ("fract", None) => {
+            if a.lo.trunc() == a.hi.trunc() && a.lo * a.hi >= 0.0 {
+                da
+            } else {
+                Interval::ENTIRE
+            }
+        }
+        ("min", Some((bb, db))) => {
+            if a.hi < bb.lo {
+                da
+            } else if bb.hi < a.lo {
+                db
+            } else {
+                Interval::new(da.lo.min(db.lo), da.hi.max(db.hi))
+            }
+        }
+        ("max", Some((bb, db))) => {
+            if a.lo > bb.hi {
+                da
+            } else if bb.lo > a.hi {
+                db
+            } else {
+                Interval::new(da.lo.min(db.lo), da.hi.max(db.hi))
+            }
+        }
+        // atan2(a, x): (x·a' − a·x')/(a² + x²).
+        ("atan2", Some((x, dx))) => (x * da - a * dx) / (a * a + x * x),
+        _ => Interval::ENTIRE,
+    };
+    (v, dv)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

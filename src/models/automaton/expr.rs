@@ -419,6 +419,18 @@ impl Expr {
         ast::eval_interval(&self.interval, t, y, stack)
     }
 
+    /// [`Expr::eval_interval`] with the enclosure of its time derivative,
+    /// `dy` enclosing `dy/dt` on the same piece.
+    pub fn eval_interval_slope(
+        &self,
+        t: Interval,
+        y: &[Interval],
+        dy: &[Interval],
+        stack: &mut Vec<ast::Dual>,
+    ) -> ast::Dual {
+        ast::eval_interval_slope(&self.interval, t, y, dy, stack)
+    }
+
     /// The source text.
     pub fn text(&self) -> &str {
         &self.text

@@ -327,6 +327,45 @@ impl HybridModel for Automaton {
         true
     }
 
+    fn eval_guard_slopes_interval(
+        &self,
+        mode: &AutomatonMode,
+        t: Interval,
+        y: &[Interval],
+        dy: &[Interval],
+        g: &mut [Interval],
+        dg: &mut [Interval],
+    ) -> bool {
+        thread_local! {
+            static STACK: std::cell::RefCell<Vec<ast::Dual>> = const { std::cell::RefCell::new(Vec::new()) };
+        }
+        STACK.with(|stack| {
+            let stack = &mut stack.borrow_mut();
+            for ((gi, dgi), &e) in g.iter_mut().zip(dg.iter_mut()).zip(&self.modes[mode.index].guarded) {
+                let edge = &self.edges[e];
+                if let Some((ex, _)) = &edge.guard {
+                    let (v, dv) = ex.eval_interval_slope(t, y, dy, stack);
+                    (*gi, *dgi) = match edge.timing {
+                        Some(Timing::After(d)) => {
+                            // min(g, t − deadline), whose second part has slope 1.
+                            let clock = t - (Interval::point(mode.entered) + Interval::point(d));
+                            let one = Interval::point(1.0);
+                            if v.hi < clock.lo {
+                                (v, dv)
+                            } else if clock.hi < v.lo {
+                                (clock, one)
+                            } else {
+                                (v.min(clock), Interval::new(dv.lo.min(1.0), dv.hi.max(1.0)))
+                            }
+                        }
+                        _ => (v, dv),
+                    };
+                }
+            }
+        });
+        true
+    }
+
     fn time_event(&self, mode: &AutomatonMode, _t: f64) -> Option<f64> {
         let m = &self.modes[mode.index];
         m.timed.iter().map(|&e| self.instant(mode, e)).reduce(f64::min)
