@@ -6,7 +6,7 @@
 //! `^` from the left, so the text handed to it is this module's parse
 //! written back with the parentheses that make exmex read the same tree
 //! ([`Program::exmex_text`]). The same parse, as a postfix program, is
-//! what the interval screen evaluates ([`Program::eval_interval`]): one
+//! what the interval screen evaluates ([`eval_interval`], [`eval_interval_slope`]): one
 //! reading of the text for the values, the derivatives and the enclosures.
 //!
 //! The input is text that `expr::lex_check` has accepted (numbers, names,
