@@ -322,12 +322,25 @@ impl DenseOutput {
         let theta1 = Interval::new(theta1.lo.next_down().max(0.0), theta1.hi.next_up().min(1.0));
         let m = self.len;
         for (i, o) in out.iter_mut().enumerate() {
-            let mut acc = Interval::point(self.r[m - 1][i]);
+            // Both factors lie in [0, 1]: the product of [f_lo, f_hi] and
+            // [lo, hi] is spanned by f_lo·lo, f_hi·lo, f_lo·hi, f_hi·hi, of
+            // which the signs pick two. Plain arithmetic, with one bound on
+            // its rounding at the end: each of the m steps rounds a sum of
+            // magnitude at most Σ|c_k| twice.
+            let c = self.r[m - 1][i];
+            let (mut lo, mut hi) = (c, c);
+            let mut magnitude = c.abs();
             for k in (0..m - 1).rev() {
                 let f = if k % 2 == 0 { theta } else { theta1 };
-                acc = Interval::point(self.r[k][i]) + f * acc;
+                let ck = self.r[k][i];
+                magnitude += ck.abs();
+                let lo_f = if lo < 0.0 { f.hi * lo } else { f.lo * lo };
+                let hi_f = if hi > 0.0 { f.hi * hi } else { f.lo * hi };
+                lo = ck + lo_f;
+                hi = ck + hi_f;
             }
-            *o = acc;
+            let slack = 4.0 * m as f64 * f64::EPSILON * magnitude;
+            *o = Interval::new(lo - slack, hi + slack);
         }
     }
 
