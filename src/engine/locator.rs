@@ -907,7 +907,11 @@ impl Locator {
                 continue;
             }
             let mid = lo + 0.5 * (hi - lo);
-            if hi - lo <= root::time_tolerance(lo, hi) || mid <= lo || mid >= hi {
+            // A piece is a leaf at the resolution of its own time, or at
+            // what the interpolant itself resolves (θ to a few ε; near
+            // t = 0 the resolution alone would never be reached).
+            let leaf = root::time_tolerance(lo, hi).max(4.0 * f64::EPSILON * (t_to - t_from));
+            if hi - lo <= leaf || mid <= lo || mid >= hi {
                 let g = self.eval_one(i, hi, eval)?;
                 if beyond(kind, side, atol, g) {
                     return Ok(Some((hi, g)));
