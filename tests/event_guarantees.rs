@@ -2,6 +2,7 @@
 //! regression test against a closed form, on every integration method where
 //! the case is about locating events on a flow.
 
+#[macro_use]
 mod common;
 
 use common::{options, Closures};
@@ -13,34 +14,6 @@ use hybridsim::models::automaton::{Automaton, AutomatonMode};
 use hybridsim::{simulate, Outcome, SimError, SimOptions, Trace};
 use serde_json::{json, Value};
 use std::path::Path;
-
-macro_rules! on_every_method {
-    ($case:ident) => {
-        mod $case {
-            use hybridsim::engine::options::Method;
-            #[test]
-            fn dopri5() {
-                super::$case(Method::Dopri5)
-            }
-            #[test]
-            fn dop853() {
-                super::$case(Method::Dop853)
-            }
-            #[test]
-            fn radau5() {
-                super::$case(Method::Radau5)
-            }
-            #[test]
-            fn rodas5p() {
-                super::$case(Method::Rodas5p)
-            }
-            #[test]
-            fn auto() {
-                super::$case(Method::Auto)
-            }
-        }
-    };
-}
 
 /// The automaton of `doc`, run with `method` from its `t0`.
 fn run(method: Method, doc: Value) -> Trace<AutomatonMode> {

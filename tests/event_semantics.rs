@@ -2,6 +2,7 @@
 //! regression test against a closed form; the cases about locating events
 //! on a flow run on every integration method.
 
+#[macro_use]
 mod common;
 
 use common::{options, Closures};
@@ -21,36 +22,6 @@ fn options_for(method: Method, rtol: f64, atol: f64) -> SimOptions {
     let mut o = options(rtol, atol);
     o.step.method = method;
     o
-}
-
-/// One test per integration method for the case `fn $case(method: Method)`:
-/// the event guarantees hold whichever method takes the steps.
-macro_rules! on_every_method {
-    ($case:ident) => {
-        mod $case {
-            use hybridsim::engine::options::Method;
-            #[test]
-            fn dopri5() {
-                super::$case(Method::Dopri5)
-            }
-            #[test]
-            fn dop853() {
-                super::$case(Method::Dop853)
-            }
-            #[test]
-            fn radau5() {
-                super::$case(Method::Radau5)
-            }
-            #[test]
-            fn rodas5p() {
-                super::$case(Method::Rodas5p)
-            }
-            #[test]
-            fn auto() {
-                super::$case(Method::Auto)
-            }
-        }
-    };
 }
 
 /// A ball from `h0` at rest with restitution `e`, its floor a guard of

@@ -1111,6 +1111,57 @@ impl<M: HybridModel> System for ModeFlow<'_, M> {
     }
 }
 
+/// Which enclosure of the interpolant [`StepGuards::enclose_with`] takes.
+#[derive(Clone, Copy)]
+enum Enclosure {
+    /// The Bernstein hull.
+    Tight,
+    /// The nested form in interval arithmetic.
+    Coarse,
+}
+
+impl<M: HybridModel> StepGuards<'_, M> {
+    /// The guards' enclosures (and, with `dg`, their slopes') over
+    /// `[t_lo, t_hi]` on the step's interpolant, enclosed as `how` says.
+    fn enclose_with(
+        &mut self,
+        t_lo: f64,
+        t_hi: f64,
+        g: &mut [Interval],
+        dg: Option<&mut [Interval]>,
+        how: Enclosure,
+    ) -> bool {
+        if !self.enclosable {
+            return false;
+        }
+        let mut rhs = ModeFlow {
+            model: self.model,
+            mode: self.mode,
+        };
+        let Some(dense) = self.stepper.dense(&mut rhs) else {
+            return false;
+        };
+        let t = Interval::new(t_lo, t_hi);
+        g.fill(Interval::ENTIRE);
+        match (dg, how) {
+            (Some(dg), _) => {
+                self.dy_box.resize(self.y_box.len(), Interval::ENTIRE);
+                dense.enclose(t_lo, t_hi, self.y_box, Some(self.dy_box));
+                dg.fill(Interval::ENTIRE);
+                self.model
+                    .eval_guard_slopes_interval(self.mode, t, self.y_box, self.dy_box, g, dg)
+            }
+            (None, how) => {
+                match how {
+                    Enclosure::Tight => dense.enclose(t_lo, t_hi, self.y_box, None),
+                    Enclosure::Coarse => dense.enclose_coarse(t_lo, t_hi, self.y_box),
+                }
+                self.model.eval_guards_interval(self.mode, t, self.y_box, g)
+            }
+        }
+    }
+}
+
 /// The guards of one mode on the stepper's last step: sampled from its
 /// dense output (built on first use), screened from its end tangents.
 struct StepGuards<'a, M: HybridModel> {
@@ -1142,56 +1193,15 @@ impl<M: HybridModel> GuardEval for StepGuards<'_, M> {
     }
 
     fn enclose(&mut self, t_lo: f64, t_hi: f64, g: &mut [Interval]) -> bool {
-        if !self.enclosable {
-            return false;
-        }
-        let mut rhs = ModeFlow {
-            model: self.model,
-            mode: self.mode,
-        };
-        let Some(dense) = self.stepper.dense(&mut rhs) else {
-            return false;
-        };
-        dense.enclose(t_lo, t_hi, self.y_box, None);
-        g.fill(Interval::ENTIRE);
-        self.model
-            .eval_guards_interval(self.mode, Interval::new(t_lo, t_hi), self.y_box, g)
+        self.enclose_with(t_lo, t_hi, g, None, Enclosure::Tight)
     }
 
     fn enclose_coarse(&mut self, t_lo: f64, t_hi: f64, g: &mut [Interval]) -> bool {
-        if !self.enclosable {
-            return false;
-        }
-        let mut rhs = ModeFlow {
-            model: self.model,
-            mode: self.mode,
-        };
-        let Some(dense) = self.stepper.dense(&mut rhs) else {
-            return false;
-        };
-        dense.enclose_coarse(t_lo, t_hi, self.y_box);
-        g.fill(Interval::ENTIRE);
-        self.model
-            .eval_guards_interval(self.mode, Interval::new(t_lo, t_hi), self.y_box, g)
+        self.enclose_with(t_lo, t_hi, g, None, Enclosure::Coarse)
     }
 
     fn enclose_slopes(&mut self, t_lo: f64, t_hi: f64, g: &mut [Interval], dg: &mut [Interval]) -> bool {
-        if !self.enclosable {
-            return false;
-        }
-        let mut rhs = ModeFlow {
-            model: self.model,
-            mode: self.mode,
-        };
-        let Some(dense) = self.stepper.dense(&mut rhs) else {
-            return false;
-        };
-        self.dy_box.resize(self.y_box.len(), Interval::ENTIRE);
-        dense.enclose(t_lo, t_hi, self.y_box, Some(self.dy_box));
-        g.fill(Interval::ENTIRE);
-        dg.fill(Interval::ENTIRE);
-        self.model
-            .eval_guard_slopes_interval(self.mode, Interval::new(t_lo, t_hi), self.y_box, self.dy_box, g, dg)
+        self.enclose_with(t_lo, t_hi, g, Some(dg), Enclosure::Tight)
     }
 
     fn tangent_controls(&mut self, rows: &mut [f64]) -> bool {

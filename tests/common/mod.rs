@@ -4,6 +4,38 @@
 
 use hybridsim::engine::model::{Cause, Guard, HybridModel};
 
+/// One test per integration method for the case `fn $case(method: Method)`:
+/// the event guarantees hold whichever method takes the steps. (Used with
+/// `#[macro_use] mod common;`.)
+#[macro_export]
+macro_rules! on_every_method {
+    ($case:ident) => {
+        mod $case {
+            use hybridsim::engine::options::Method;
+            #[test]
+            fn dopri5() {
+                super::$case(Method::Dopri5)
+            }
+            #[test]
+            fn dop853() {
+                super::$case(Method::Dop853)
+            }
+            #[test]
+            fn radau5() {
+                super::$case(Method::Radau5)
+            }
+            #[test]
+            fn rodas5p() {
+                super::$case(Method::Rodas5p)
+            }
+            #[test]
+            fn auto() {
+                super::$case(Method::Auto)
+            }
+        }
+    };
+}
+
 pub mod family;
 pub mod problems;
 pub mod reference;
