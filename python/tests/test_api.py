@@ -165,23 +165,27 @@ def test_the_paper_exact_scenario_switches_five_times_and_sigma_ends_at_p_star()
     assert x_u[-1] < 0.05 * x_u[0]
 
 
-def test_the_gil_is_released_two_threads_take_about_the_time_of_one():
+def test_the_gil_is_released_while_a_run_goes_on():
+    # A run in a second thread; this thread keeps running Python meanwhile.
+    # With the GIL held for the run, this loop would stall for all of it;
+    # released, it never waits longer than a GIL switch. (A behaviour, not a
+    # speed: the earlier form of this test compared the wall time of two
+    # threads against one and failed on a loaded 2-core machine.)
     scenario = MODELS / "parking-exact.json"
     fields = {"t_end": 1000.0, "solver": {"rtol": 1e-12, "atol": 1e-14}, "output": {"steps": False}}
     hybridsim.run(scenario, **fields)  # warm up
-    t0 = time.perf_counter()
-    hybridsim.run(scenario, **fields)
-    one = time.perf_counter() - t0
-    threads = [threading.Thread(target=hybridsim.run, args=(scenario,), kwargs=fields) for _ in range(2)]
-    t0 = time.perf_counter()
-    for th in threads:
-        th.start()
-    for th in threads:
-        th.join()
-    two = time.perf_counter() - t0
-    assert one > 0.05, f"the run is too short to time: {one:.3f} s"
-    # Held GIL: 2× the time of one; released, on 2 cores: about 1×.
-    assert two < 1.5 * one, f"one run {one:.3f} s, two threads {two:.3f} s"
+    th = threading.Thread(target=hybridsim.run, args=(scenario,), kwargs=fields)
+    longest = 0.0
+    start = last = time.perf_counter()
+    th.start()
+    while th.is_alive():
+        now = time.perf_counter()
+        longest = max(longest, now - last)
+        last = now
+    th.join()
+    duration = last - start
+    assert duration > 0.05, f"the run is too short to watch: {duration:.3f} s"
+    assert longest < 0.5 * duration, f"this thread stalled {longest:.3f} s of a {duration:.3f} s run"
 
 
 def test_sweep_returns_records_in_run_order_independent_of_jobs():
