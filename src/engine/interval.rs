@@ -87,11 +87,6 @@ impl Interval {
         Interval::new(down(x), up(x))
     }
 
-    /// The hull of `self` and `x`.
-    pub fn hull(self, x: f64) -> Self {
-        Interval::new(self.lo.min(x), self.hi.max(x))
-    }
-
     /// Whether `x` lies in it.
     pub fn contains(self, x: f64) -> bool {
         self.lo <= x && x <= self.hi
