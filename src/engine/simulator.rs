@@ -16,7 +16,7 @@ use crate::engine::sink::{Discard, Sink, Tee};
 use crate::engine::stepper::StepError;
 use crate::engine::stepper::Stepper;
 use crate::engine::trace::{
-    DenseSegment, EventKind, EventRecord, Outcome, SampleKind, SimError, Stats, Trace, Trajectory,
+    DenseSegment, EventKind, EventRecord, GuardReport, Outcome, SampleKind, SimError, Stats, Trace, Trajectory,
 };
 use std::borrow::Cow;
 use std::time::Instant;
@@ -175,6 +175,9 @@ pub fn simulate_with<M: HybridModel>(
         instant: None,
         zeno: ZenoTracker::default(),
         pauses: 0,
+        tally: Vec::new(),
+        tally_slot: Vec::new(),
+        side_before: Vec::new(),
     };
     Ok(run.run())
 }
@@ -351,6 +354,12 @@ struct Run<'a, M: HybridModel> {
     zeno: ZenoTracker,
     /// Steps moved back to a zero inside a guard's band.
     pauses: u64,
+    /// Each guard's diagnostics, by name, and the slot of each guard of
+    /// the current mode in it.
+    tally: Vec<GuardReport>,
+    tally_slot: Vec<usize>,
+    /// Scratch: the sides before the current step.
+    side_before: Vec<Side>,
 }
 
 impl<'a, M: HybridModel> Run<'a, M> {
@@ -479,6 +488,7 @@ impl<'a, M: HybridModel> Run<'a, M> {
             outcome,
             j_final: self.j,
             mode_final: self.mode,
+            guards: self.tally,
         }
     }
 
@@ -502,6 +512,7 @@ impl<'a, M: HybridModel> Run<'a, M> {
                 Ok(step) => step,
                 Err(e) => return Err(self.fail(self.step_failure(e))),
             };
+            self.side_before.clone_from(&self.set.side);
             // The dense output is built only when guards read it.
             let search = if self.set.is_empty() {
                 Ok(Search::None)
@@ -554,6 +565,7 @@ impl<'a, M: HybridModel> Run<'a, M> {
                     self.reread_guards()?;
                 }
                 Ok(_) => {
+                    self.tally_step();
                     self.emit_samples(step.t_old, step.t_new)?;
                     if self.options.output.steps {
                         let (t, j) = (step.t_new, self.j);
@@ -796,6 +808,7 @@ impl<'a, M: HybridModel> Run<'a, M> {
             self.check_guard_values(t)?;
         }
         self.set.start_segment();
+        self.tally_mode();
         // Whether the model encloses this mode's guards: asked once, on the
         // whole line (a model that does answers true whatever the box).
         self.enclosable = !self.guards.is_empty() && {
@@ -816,6 +829,48 @@ impl<'a, M: HybridModel> Run<'a, M> {
         match self.time_event {
             Some(t_event) if !t_event.is_finite() => Err(self.fail(SimError::InvalidTimeEvent { t, t_event })),
             _ => Ok(()),
+        }
+    }
+
+    /// Finds each guard of the mode just entered in the diagnostics (by
+    /// name; a new name gets a new entry) and notes its value there.
+    fn tally_mode(&mut self) {
+        self.tally_slot.clear();
+        for (i, g) in self.guards.iter().enumerate() {
+            let slot = match self.tally.iter().position(|r| r.name == *g.name) {
+                Some(k) => k,
+                None => {
+                    self.tally.push(GuardReport {
+                        name: g.name.to_string(),
+                        kind: g.kind,
+                        steps: 0,
+                        crossed_other_way: 0,
+                        nearest: None,
+                    });
+                    self.tally.len() - 1
+                }
+            };
+            self.tally_slot.push(slot);
+            note_nearest(&mut self.tally[slot], self.set.value[i]);
+        }
+    }
+
+    /// Counts an accepted step in which no guard fired: a crossing guard
+    /// that changed side the way its kind ignores crossed the other way.
+    fn tally_step(&mut self) {
+        for (i, &slot) in self.tally_slot.iter().enumerate() {
+            let r = &mut self.tally[slot];
+            r.steps += 1;
+            note_nearest(r, self.set.value[i]);
+            let (before, now) = (self.side_before.get(i).copied(), self.set.side[i]);
+            if let (Some(before @ (Side::Low | Side::High)), Side::Low | Side::High) = (before, now) {
+                if before != now
+                    && matches!(self.set.kinds[i], GuardKind::Crossing(_))
+                    && !triggers(self.set.kinds[i], before, now)
+                {
+                    r.crossed_other_way += 1;
+                }
+            }
         }
     }
 
@@ -1222,6 +1277,13 @@ impl<M: HybridModel> GuardEval for StepGuards<'_, M> {
 
 /// Whether a guard's value is the one it had before a jump, to within
 /// the rounding of re-evaluating the same expression on the same state.
+/// Keeps the smallest `|g|` seen.
+fn note_nearest(r: &mut GuardReport, g: f64) {
+    if g.is_finite() {
+        r.nearest = Some(r.nearest.map_or(g.abs(), |n| n.min(g.abs())));
+    }
+}
+
 fn unchanged(before: f64, now: f64) -> bool {
     (now - before).abs() <= 4.0 * f64::EPSILON * before.abs().max(now.abs())
 }

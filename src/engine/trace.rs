@@ -404,6 +404,31 @@ pub struct Trace<M> {
     /// (else empty); read with [`Trace::at`].
     #[serde(skip)]
     pub dense: Vec<DenseSegment>,
+    /// What each guard did over the run, by name: the diagnostics of a
+    /// guard that never fires.
+    pub guards: Vec<GuardReport>,
+}
+
+/// What one guard (all guards of one name, over every mode that has it)
+/// did over a run, seen at the ends of the accepted steps: how close it
+/// came to zero, and how often a crossing guard changed side in the
+/// direction it does not watch (a falling crossing of a `rising` guard),
+/// which is no event. A guard that never fires and crossed the other way
+/// is most often written with the wrong sign.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct GuardReport {
+    /// The guard's name.
+    pub name: String,
+    /// Its kind.
+    pub kind: crate::engine::model::GuardKind,
+    /// Accepted steps during which it was watched.
+    pub steps: u64,
+    /// Changes of side that its kind ignores (always 0 for a jump set,
+    /// and for `either`).
+    pub crossed_other_way: u64,
+    /// The smallest `|g|` at a step's end or a mode entry (`null` if it
+    /// was never evaluated).
+    pub nearest: Option<f64>,
 }
 
 impl<M> Trace<M> {
@@ -473,6 +498,7 @@ impl<M> Trace<M> {
             y_final: self.y_final,
             mode_final: f(self.mode_final),
             dense: self.dense,
+            guards: self.guards,
         }
     }
 
