@@ -33,6 +33,10 @@ enum Command {
         /// Check the scenario and exit (0 valid, 2 not); run nothing.
         #[arg(long)]
         validate: bool,
+        /// Make the scenario's warnings (a parameter no expression reads, a
+        /// variable that never changes and is never read) errors.
+        #[arg(long)]
+        strict: bool,
         /// Write summary.json, events.json and trajectory.csv into this directory.
         #[arg(long, value_name = "DIR")]
         out: Option<PathBuf>,
@@ -127,9 +131,10 @@ fn main() -> ExitCode {
             scenario,
             set,
             validate,
+            strict,
             out,
             json,
-        } => run(&scenario, &set, validate, out.as_deref(), json),
+        } => run(&scenario, &set, validate, strict, out.as_deref(), json),
         Command::Sweep {
             sweep,
             out,
@@ -188,7 +193,22 @@ fn print_invalid(errors: Vec<serde_json::Value>) {
     let _ = print_out(&(serde_json::to_string_pretty(&doc).unwrap_or_default() + "\n"));
 }
 
-fn run(path: &std::path::Path, set: &[String], validate: bool, out: Option<&std::path::Path>, json: bool) -> ExitCode {
+/// Writes every line of `message` to stderr as `error: line`, so that each
+/// of a file's errors reads the same.
+fn say_errors(message: &str) {
+    for line in message.lines() {
+        say_err!("error: {line}");
+    }
+}
+
+fn run(
+    path: &std::path::Path,
+    set: &[String],
+    validate: bool,
+    strict: bool,
+    out: Option<&std::path::Path>,
+    json: bool,
+) -> ExitCode {
     let mut overrides = Vec::with_capacity(set.len());
     for arg in set {
         match hybridsim::io::overrides::parse(arg) {
@@ -204,10 +224,11 @@ fn run(path: &std::path::Path, set: &[String], validate: bool, out: Option<&std:
             }
         }
     }
-    let scenario = match scenario::load_with(path, &overrides) {
+    let loaded = scenario::load_with(path, &overrides).and_then(|s| if strict { s.strict() } else { Ok(s) });
+    let scenario = match loaded {
         Ok(s) => s,
         Err(e) => {
-            say_err!("error: {e}");
+            say_errors(&e.to_string());
             if json {
                 let file = e.file.display().to_string();
                 print_invalid(
@@ -221,14 +242,19 @@ fn run(path: &std::path::Path, set: &[String], validate: bool, out: Option<&std:
     };
     if validate {
         let text = if json {
-            serde_json::json!({"outcome": {"status": "valid"}}).to_string() + "\n"
+            let warnings: Vec<String> = scenario.warnings.iter().map(ToString::to_string).collect();
+            serde_json::json!({"outcome": {"status": "valid"}, "warnings": warnings}).to_string() + "\n"
         } else {
-            format!(
+            let mut text = format!(
                 "{}: valid ({}, {} states)\n",
                 path.display(),
                 scenario.model_name,
                 scenario.model.dim()
-            )
+            );
+            for w in &scenario.warnings {
+                text.push_str(&format!("  warning: {w}\n"));
+            }
+            text
         };
         return print_out(&text).err().unwrap_or(ExitCode::SUCCESS);
     }
@@ -288,7 +314,7 @@ fn sweep_cmd(
     let mut plan = match sweep::load(path) {
         Ok(p) => p,
         Err(e) => {
-            say_err!("error: {e}");
+            say_errors(&e.to_string());
             return ExitCode::from(2);
         }
     };

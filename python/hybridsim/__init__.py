@@ -200,24 +200,32 @@ class Result:
         return f"<hybridsim.Result {self.report.get('model')}: {self.status}, {len(self.events)} events, {len(self.t)} samples>"
 
 
-def run(scenario: Scenario, /, set: Optional[Mapping[str, Any]] = None, **fields: Any) -> Result:
+def run(
+    scenario: Scenario, /, set: Optional[Mapping[str, Any]] = None, *, strict: bool = False, **fields: Any
+) -> Result:
     """Runs a scenario: a path, a JSON string or a dict, with fields replaced
     (``t_end=100``, ``solver__rtol=1e-10``, ``set={"x0[0]": 1.5}``).
 
-    The GIL is released while the engine runs. Raises :class:`ScenarioError`
-    for bad input; a failed run is reported in ``Result.outcome``.
+    A replaced field that changes nothing (``parameters__Qpp`` where no
+    expression reads ``Qpp``) raises :class:`ScenarioError`; the scenario's
+    own warnings (an unused parameter) are in ``Result.report["warnings"]``,
+    and are errors with ``strict=True``. The GIL is released while the
+    engine runs. Raises :class:`ScenarioError` for bad input; a failed run is
+    reported in ``Result.outcome``.
     """
     kind, source, label = _source(scenario)
-    return Result(_hybridsim.run(kind, source, label, _overrides(set, fields)))
+    return Result(_hybridsim.run(kind, source, label, _overrides(set, fields), strict))
 
 
-def run_record(scenario: Scenario, /, set: Optional[Mapping[str, Any]] = None, **fields: Any) -> Dict[str, Any]:
+def run_record(
+    scenario: Scenario, /, set: Optional[Mapping[str, Any]] = None, *, strict: bool = False, **fields: Any
+) -> Dict[str, Any]:
     """Runs a scenario and returns what a sweep keeps of it (a ``runs.jsonl``
     record: ``set``, ``status``, ``jumps``, ``final``, ``fields``,
     ``stats``), for maps over a cluster (Dask) that should equal
-    :func:`sweep`."""
+    :func:`sweep`. ``strict`` as for :func:`run`."""
     kind, source, label = _source(scenario)
-    return json.loads(_hybridsim.run_record(kind, source, label, _overrides(set, fields)))
+    return json.loads(_hybridsim.run_record(kind, source, label, _overrides(set, fields), strict))
 
 
 class SweepResult(list):

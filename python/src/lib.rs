@@ -48,11 +48,13 @@ fn overrides(pairs: Vec<(String, String)>) -> PyResult<Vec<Override>> {
 
 /// Loads a scenario: `kind` "path" (a file) or "json" (text, reported as
 /// `label` in messages).
-fn load(kind: &str, source: &str, label: &str, overrides: &[Override]) -> PyResult<scenario::Scenario> {
+/// With `strict`, the scenario's warnings are errors (as `--strict`).
+fn load(kind: &str, source: &str, label: &str, overrides: &[Override], strict: bool) -> PyResult<scenario::Scenario> {
     let loaded = match kind {
         "path" => scenario::load_with(Path::new(source), overrides),
         _ => scenario::parse_with(Path::new(label), source.as_bytes(), overrides),
     };
+    let loaded = loaded.and_then(|s| if strict { s.strict() } else { Ok(s) });
     loaded.map_err(|e| ScenarioError::new_err(e.to_string()))
 }
 
@@ -122,6 +124,7 @@ fn dense_only(dense: Vec<hybridsim::engine::trace::DenseSegment>, t: f64) -> Tra
         y_final: Vec::new(),
         mode_final: (),
         dense,
+        guards: Vec::new(),
     }
 }
 
@@ -129,10 +132,17 @@ fn dense_only(dense: Vec<hybridsim::engine::trace::DenseSegment>, t: f64) -> Tra
 /// pairs. Bad input raises `ScenarioError`; a run that fails returns its
 /// outcome in the report.
 #[pyfunction]
-#[pyo3(signature = (kind, source, label, overrides))]
-fn run(py: Python<'_>, kind: &str, source: &str, label: &str, overrides: Vec<(String, String)>) -> PyResult<RunOutput> {
+#[pyo3(signature = (kind, source, label, overrides, strict=false))]
+fn run(
+    py: Python<'_>,
+    kind: &str,
+    source: &str,
+    label: &str,
+    overrides: Vec<(String, String)>,
+    strict: bool,
+) -> PyResult<RunOutput> {
     let ov = self::overrides(overrides)?;
-    let s = load(kind, source, label, &ov)?;
+    let s = load(kind, source, label, &ov, strict)?;
     let names = s.model.state_names();
     let dim_all = s.model.dim();
     let columns = s.components.clone();
@@ -205,16 +215,17 @@ fn run(py: Python<'_>, kind: &str, source: &str, label: &str, overrides: Vec<(St
 /// Runs a scenario and returns the record a sweep keeps of it (the line of
 /// `runs.jsonl`, with `run` 0 and `set` the overrides), as JSON text.
 #[pyfunction]
-#[pyo3(signature = (kind, source, label, overrides))]
+#[pyo3(signature = (kind, source, label, overrides, strict=false))]
 fn run_record(
     py: Python<'_>,
     kind: &str,
     source: &str,
     label: &str,
     overrides: Vec<(String, String)>,
+    strict: bool,
 ) -> PyResult<String> {
     let ov = self::overrides(overrides)?;
-    let s = load(kind, source, label, &ov)?;
+    let s = load(kind, source, label, &ov, strict)?;
     let set = ov.into_iter().map(|o| (o.path, o.value)).collect();
     py.detach(move || {
         let run = s.run_without_figures().map_err(|e| e.to_string())?;

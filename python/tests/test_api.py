@@ -261,3 +261,27 @@ def test_a_run_that_keeps_no_samples_has_empty_arrays_of_the_right_width():
     full = hybridsim.run(MODELS / "thermostat.json")
     assert r.t.shape == (0,) and r.y.shape == (0, full.y.shape[1])
     assert [e["t"] for e in r.events] == [e["t"] for e in full.events]
+
+
+TANK = MODELS / "automaton-sump-tank.json"
+
+
+def test_a_misspelt_parameter_keyword_raises_naming_it():
+    with pytest.raises(hybridsim.ScenarioError, match=r"parameters\.Qpp.*did you mean `Qp`"):
+        hybridsim.run(TANK, parameters__Qpp=0.02)
+    with pytest.raises(hybridsim.ScenarioError, match=r"Qpp"):
+        hybridsim.sweep(TANK, [{"path": "parameters.Qpp", "values": [0.02, 0.04]}])
+    # Spelt right, it is taken: the pump drains at (Qp - Qin)/A from h_high
+    # to h_low after starting at t = 50.
+    r = hybridsim.run(TANK, parameters__Qp=0.05)
+    stop = next(e for e in r.report["edges"] if e["name"] == "stop")
+    assert stop["first_t"] == pytest.approx(50 + 1.0 / 0.04, abs=1e-9)
+
+
+def test_warnings_are_reported_and_strict_makes_them_errors():
+    doc = json.loads(TANK.read_text())
+    doc["parameters"]["spare"] = 1.0
+    r = hybridsim.run(doc)
+    assert any("parameters.spare" in w for w in r.report["warnings"])
+    with pytest.raises(hybridsim.ScenarioError, match=r"parameters\.spare"):
+        hybridsim.run(doc, strict=True)

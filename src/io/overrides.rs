@@ -27,6 +27,39 @@ pub struct Override {
     pub value: Value,
 }
 
+impl Override {
+    /// The path in dotted form (`parameters.k`, `x0[1]`), whatever form it
+    /// was written in: what field errors name.
+    pub fn dotted(&self) -> String {
+        let mut out = String::new();
+        for step in &self.steps {
+            match step {
+                Step::Key(k) => {
+                    if !out.is_empty() {
+                        out.push('.');
+                    }
+                    out.push_str(k);
+                }
+                Step::Index(i) => out.push_str(&format!("[{i}]")),
+            }
+        }
+        out
+    }
+
+    /// Whether setting this path sets the field `field` or part of it, or
+    /// replaces an object or array that holds it.
+    pub fn touches(&self, field: &str) -> bool {
+        let path = self.dotted();
+        let within = |inner: &str, outer: &str| {
+            inner == outer
+                || inner
+                    .strip_prefix(outer)
+                    .is_some_and(|rest| rest.starts_with('.') || rest.starts_with('['))
+        };
+        within(&path, field) || within(field, &path)
+    }
+}
+
 /// Parses `PATH=VALUE`; the error says what is wrong with the argument.
 pub fn parse(arg: &str) -> Result<Override, String> {
     let (path, raw) = arg

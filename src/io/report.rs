@@ -223,7 +223,7 @@ fn build_with(scenario: &Scenario, run: ModelRun, figures: bool) -> Report {
     let ModelRun { mut trace, report } = run;
     let ModelReport {
         initial,
-        fields,
+        mut fields,
         final_fields,
         charts,
         human: model_human,
@@ -233,6 +233,16 @@ fn build_with(scenario: &Scenario, run: ModelRun, figures: bool) -> Report {
     let mut human = human(scenario, &trace, &names);
     for line in model_human {
         let _ = writeln!(human, "{line}");
+    }
+    // The scenario's warnings join the model's own, in `warnings`.
+    if !scenario.warnings.is_empty() {
+        let list = fields.entry("warnings").or_insert_with(|| Value::Array(Vec::new()));
+        if let Value::Array(list) = list {
+            for w in &scenario.warnings {
+                let _ = writeln!(human, "  warning: {w}");
+                list.push(Value::String(w.to_string()));
+            }
+        }
     }
     let stem = scenario
         .file

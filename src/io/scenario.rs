@@ -139,6 +139,9 @@ pub struct Scenario {
     /// `output.components`: the state components the trajectory CSV keeps,
     /// by index (default: all).
     pub components: Option<Vec<usize>>,
+    /// What the file holds that changes nothing (an unused parameter):
+    /// reported in the summary; [`Scenario::strict`] makes them errors.
+    pub warnings: Vec<FieldError>,
 }
 
 impl Scenario {
@@ -147,6 +150,25 @@ impl Scenario {
     pub fn setup<T: Any>(&self) -> Option<&T> {
         let any: &dyn Any = &*self.model;
         any.downcast_ref::<T>()
+    }
+
+    /// The scenario if it has no warnings, else its warnings as errors
+    /// (`--strict`).
+    pub fn strict(self) -> Result<Scenario, ScenarioError> {
+        if self.warnings.is_empty() {
+            return Ok(self);
+        }
+        let all = self
+            .warnings
+            .iter()
+            .map(|w| {
+                (
+                    Some(w.field.clone()),
+                    ScenarioErrorKind::Invalid(format!("{} (--strict)", w.message)),
+                )
+            })
+            .collect();
+        Err(ScenarioError::all(&self.file, all))
     }
 
     /// Simulates the scenario.
@@ -206,8 +228,10 @@ pub fn parse_with(file: &Path, bytes: &[u8], overrides: &[Override]) -> Result<S
         ($r:expr) => {
             match $r {
                 Ok(v) => v,
-                Err(e) => {
-                    field_error(e, &mut errors);
+                Err(all) => {
+                    for e in all {
+                        field_error(e, &mut errors);
+                    }
                     None
                 }
             }
@@ -223,7 +247,11 @@ pub fn parse_with(file: &Path, bytes: &[u8], overrides: &[Override]) -> Result<S
     // out here, resolved once the model is loaded.
     let (components, event_names): (Option<Vec<String>>, Option<Vec<String>>) = match map.get_mut("output") {
         Some(Value::Object(o)) => {
-            let prefix = |e: FieldError| FieldError::new(format!("output.{}", e.field), e.message);
+            let prefix = |all: Vec<FieldError>| {
+                all.into_iter()
+                    .map(|e| FieldError::new(format!("output.{}", e.field), e.message))
+                    .collect::<Vec<_>>()
+            };
             let components = keep!(take(o, "components").map_err(prefix));
             // `event_states` as a list of names; "all" and "none" stay.
             let names = if matches!(o.get("event_states"), Some(Value::Array(_))) {
@@ -302,6 +330,21 @@ pub fn parse_with(file: &Path, bytes: &[u8], overrides: &[Override]) -> Result<S
     );
     let mut selected = None;
     let mut options = options;
+    let mut warnings = Vec::new();
+    if let Some((_, model)) = &model {
+        // An override that sets a field the model never reads would change
+        // nothing: a misspelt `--set parameters.Qpp`, or a sweep that varies
+        // nothing, is an error at the override's path.
+        for w in model.unused_fields() {
+            match overrides.iter().find(|o| o.touches(&w.field)) {
+                Some(o) => errors.push((
+                    Some(o.path.clone()),
+                    ScenarioErrorKind::Invalid(format!("{}: setting it changes nothing", w.message)),
+                )),
+                None => warnings.push(w),
+            }
+        }
+    }
     if let Some((_, model)) = &model {
         let names = model.state_names();
         if let Some(wanted) = &components {
@@ -339,6 +382,7 @@ pub fn parse_with(file: &Path, bytes: &[u8], overrides: &[Override]) -> Result<S
             model_name: entry.name(),
             model: Arc::from(model),
             components: selected,
+            warnings,
         }),
         _ => Err(ScenarioError::all(file, errors)),
     }
@@ -369,18 +413,23 @@ fn resolve_states(
     idx
 }
 
-/// Removes `key` from `map` and deserializes it; errors carry the field path.
-fn take<T: DeserializeOwned>(map: &mut Map<String, Value>, key: &str) -> Result<Option<T>, FieldError> {
+/// Removes `key` from `map` and deserializes it; every error carries its
+/// field path (see [`strict::deserialize_recovering`]).
+fn take<T: DeserializeOwned>(map: &mut Map<String, Value>, key: &str) -> Result<Option<T>, Vec<FieldError>> {
     let Some(v) = map.remove(key) else { return Ok(None) };
-    serde_path_to_error::deserialize(strict::Strict(v))
-        .map(Some)
-        .map_err(|e| {
-            let inner = e.path().to_string();
-            let path = if inner == "." {
+    let (value, errors) = strict::deserialize_recovering::<T>(v, registry::MAX_ERRORS);
+    if errors.is_empty() {
+        return Ok(value);
+    }
+    Err(errors
+        .into_iter()
+        .map(|(path, message)| {
+            let field = if path == "." {
                 key.to_string()
             } else {
-                format!("{key}.{inner}")
+                format!("{key}.{path}")
             };
-            FieldError::new(path.replace(".[", "["), e.into_inner().to_string())
+            FieldError::new(field.replace(".[", "["), message)
         })
+        .collect())
 }

@@ -239,3 +239,173 @@ impl<'de> de::VariantAccess<'de> for StrictVariant {
         Strict(self.0).deserialize_struct("", fields, visitor)
     }
 }
+
+/// The outcome of [`deserialize_recovering`]: the value, if one could be
+/// built, and every error met on the way as `(field path, message)`.
+pub type Recovered<T> = (Option<T>, Vec<(String, String)>);
+
+/// Deserializes `value` strictly, collecting up to `max_errors` errors
+/// instead of stopping at the first, so that a file's schema mistakes are
+/// reported together with the model's own checks.
+///
+/// The recovery is a compiler's: an unknown key with a close known name
+/// (`gaurd`) is read as that name for the rest of the checks, any other
+/// unknown key is dropped, and a value of the wrong type is dropped (a
+/// required one ends the recovery, as nothing can stand in for it). The
+/// value built from a recovered document is returned with its errors, so
+/// that the caller can check the rest of the model; it must not be run.
+/// Paths are dotted (`edges[2].gaurd`), relative to `value`.
+pub fn deserialize_recovering<T: de::DeserializeOwned>(mut value: Value, max_errors: usize) -> Recovered<T> {
+    let mut errors: Vec<(String, String)> = Vec::new();
+    let mut dropped: Vec<Vec<PathStep>> = Vec::new();
+    loop {
+        let e = match serde_path_to_error::deserialize::<_, T>(Strict(value.clone())) {
+            Ok(t) => return (Some(t), errors),
+            Err(e) => e,
+        };
+        let steps: Vec<PathStep> = e
+            .path()
+            .iter()
+            .filter_map(|s| match s {
+                serde_path_to_error::Segment::Map { key } => Some(PathStep::Key(key.clone())),
+                serde_path_to_error::Segment::Seq { index } => Some(PathStep::Index(*index)),
+                _ => None,
+            })
+            .collect();
+        let message = e.into_inner().to_string();
+        if errors.len() >= max_errors {
+            return (None, errors);
+        }
+        if let Some((unknown, expected)) = unknown_field(&message) {
+            // The path names the object that holds the unknown key (or the
+            // key itself, depending on where serde noticed).
+            let mut object = steps.clone();
+            if object.last() == Some(&PathStep::Key(unknown.clone())) {
+                object.pop();
+            }
+            let mut field = object.clone();
+            field.push(PathStep::Key(unknown.clone()));
+            let hint = crate::models::registry::did_you_mean(&unknown, expected.iter().map(String::as_str));
+            let list = expected.iter().map(|k| format!("`{k}`")).collect::<Vec<_>>().join(", ");
+            errors.push((
+                dotted(&field),
+                format!("unknown field `{unknown}`{hint} (expected one of {list})"),
+            ));
+            let Some(Value::Object(map)) = at_mut(&mut value, &object) else {
+                return (None, errors);
+            };
+            let Some(v) = map.remove(&unknown) else {
+                return (None, errors);
+            };
+            // Read as the name it is close to, if that name is free.
+            let close = expected
+                .iter()
+                .filter(|k| !map.contains_key(k.as_str()))
+                .map(|k| (strsim::jaro_winkler(&unknown, k), k))
+                .filter(|(score, _)| *score >= 0.8)
+                .max_by(|a, b| a.0.total_cmp(&b.0));
+            if let Some((_, k)) = close {
+                map.insert(k.clone(), v);
+            }
+            continue;
+        }
+        if let Some(missing) = missing_field(&message) {
+            let mut field = steps.clone();
+            field.push(PathStep::Key(missing));
+            if dropped.contains(&field) {
+                // The value dropped for its type was required: its error
+                // stands for this one, and nothing can be built.
+                return (None, errors);
+            }
+            errors.push((dotted(&field), message));
+            return (None, errors);
+        }
+        let message = match message.strip_prefix("unknown variant ").map(quoted) {
+            Some(words) if !words.is_empty() => {
+                let hint = crate::models::registry::did_you_mean(&words[0], words[1..].iter().map(String::as_str));
+                let list = words[1..]
+                    .iter()
+                    .map(|k| format!("`{k}`"))
+                    .collect::<Vec<_>>()
+                    .join(", ");
+                format!("unknown value `{}`{hint} (expected one of {list})", words[0])
+            }
+            _ => message,
+        };
+        errors.push((dotted(&steps), message));
+        // Drop the value of the wrong type, if it is an object's field.
+        let Some((PathStep::Key(key), parent)) = steps.split_last() else {
+            return (None, errors);
+        };
+        let removed = match at_mut(&mut value, parent) {
+            Some(Value::Object(map)) => map.remove(key).is_some(),
+            _ => false,
+        };
+        if !removed {
+            return (None, errors);
+        }
+        dropped.push(steps.clone());
+    }
+}
+
+/// One step of a field path.
+#[derive(Debug, Clone, PartialEq, Eq)]
+enum PathStep {
+    Key(String),
+    Index(usize),
+}
+
+fn dotted(steps: &[PathStep]) -> String {
+    let mut out = String::new();
+    for s in steps {
+        match s {
+            PathStep::Key(k) => {
+                if !out.is_empty() {
+                    out.push('.');
+                }
+                out.push_str(k);
+            }
+            PathStep::Index(i) => out.push_str(&format!("[{i}]")),
+        }
+    }
+    if out.is_empty() {
+        ".".into()
+    } else {
+        out
+    }
+}
+
+fn at_mut<'a>(mut v: &'a mut Value, steps: &[PathStep]) -> Option<&'a mut Value> {
+    for s in steps {
+        v = match (s, v) {
+            (PathStep::Key(k), Value::Object(m)) => m.get_mut(k)?,
+            (PathStep::Index(i), Value::Array(a)) => a.get_mut(*i)?,
+            _ => return None,
+        };
+    }
+    Some(v)
+}
+
+/// The words between backticks in `text`, in order.
+fn quoted(text: &str) -> Vec<String> {
+    text.split('`').skip(1).step_by(2).map(str::to_string).collect()
+}
+
+/// serde's "unknown field `x`, expected one of `a`, `b`" (or "expected `a`
+/// or `b`", "expected `a`", "there are no fields"): the key and the known ones.
+fn unknown_field(message: &str) -> Option<(String, Vec<String>)> {
+    let rest = message.strip_prefix("unknown field ")?;
+    let mut words = quoted(rest);
+    if words.is_empty() {
+        return None;
+    }
+    let unknown = words.remove(0);
+    Some((unknown, words))
+}
+
+/// serde's "missing field `x`": the key.
+fn missing_field(message: &str) -> Option<String> {
+    message
+        .strip_prefix("missing field ")
+        .and_then(|r| quoted(r).into_iter().next())
+}

@@ -245,11 +245,8 @@ pub fn plan(path: &Path, doc: Value) -> Result<Plan, SweepError> {
     // A path that does not fit the base (an index past an array, a field
     // of a number) or a field the scenario does not know is the sweep
     // file's error, found before any run: check the first run's scenario.
-    let mut doc = plan.base.clone();
-    for (k, o) in plan.overrides(0).iter().enumerate() {
-        overrides::apply(&mut doc, o).map_err(|m| fail(&format!("vary[{k}].path"), m))?;
-    }
-    if let Err(e) = scenario::parse(&plan.base_file, &serde_json::to_vec(&doc).unwrap_or_default()) {
+    let base_bytes = serde_json::to_vec(&plan.base).unwrap_or_default();
+    if let Err(e) = scenario::parse_with(&plan.base_file, &base_bytes, &plan.overrides(0)) {
         let (field, kind) = e
             .errors()
             .next()
@@ -412,14 +409,10 @@ impl Plan {
             stats: None,
             wall_s: 0.0,
         };
-        let mut doc = self.base.clone();
-        for o in self.overrides(i) {
-            if let Err(m) = overrides::apply(&mut doc, &o) {
-                return invalid(format!("{}: {m}", o.path));
-            }
-        }
-        let bytes = serde_json::to_vec(&doc).unwrap_or_default();
-        let scenario = match scenario::parse(&self.base_file, &bytes) {
+        // The overrides go through the scenario loader, which refuses one
+        // that would change nothing.
+        let bytes = serde_json::to_vec(&self.base).unwrap_or_default();
+        let scenario = match scenario::parse_with(&self.base_file, &bytes, &self.overrides(i)) {
             Ok(s) => s,
             Err(e) => return invalid(first_error(&e)),
         };
@@ -543,6 +536,12 @@ pub struct Tally {
     pub points: Vec<(f64, f64, String)>,
     /// The first varied path, the figures' abscissa.
     pub x_name: Option<String>,
+    /// Per edge of an automaton (by name, in the order first met): its
+    /// firing count, first and last firing times over the runs.
+    pub edges: Vec<(String, [Vec<f64>; 3])>,
+    /// Per named final value (`final.values` of an automaton: variables
+    /// and outputs), over the runs.
+    pub finals: Vec<(String, Vec<f64>)>,
 }
 
 impl Tally {
@@ -560,6 +559,33 @@ impl Tally {
             self.last_switch_t.push(t);
         }
         self.sim_s += wall_s;
+        if let Some(edges) = rec["fields"]["edges"].as_array() {
+            for e in edges {
+                let Some(name) = e["name"].as_str() else { continue };
+                let k = match self.edges.iter().position(|(n, _)| n == name) {
+                    Some(k) => k,
+                    None => {
+                        self.edges.push((name.to_string(), Default::default()));
+                        self.edges.len() - 1
+                    }
+                };
+                let lists = &mut self.edges[k].1;
+                for (list, key) in lists.iter_mut().zip(["fired", "first_t", "last_t"]) {
+                    if let Some(v) = e[key].as_f64() {
+                        list.push(v);
+                    }
+                }
+            }
+        }
+        if let Some(values) = rec["final"]["values"].as_object() {
+            for (name, v) in values {
+                let Some(v) = v.as_f64() else { continue };
+                match self.finals.iter_mut().find(|(n, _)| n == name) {
+                    Some((_, list)) => list.push(v),
+                    None => self.finals.push((name.clone(), vec![v])),
+                }
+            }
+        }
         if let Some((name, v)) = rec["set"].as_object().and_then(|m| m.iter().next()) {
             self.x_name.get_or_insert_with(|| name.clone());
             let x = v.as_f64().or_else(|| v.get(0).and_then(Value::as_f64));
@@ -644,7 +670,18 @@ impl Tally {
 
     /// `summary.json`: counts by outcome, quantiles, and the timing.
     pub fn summary(&self, runs: usize, elapsed_s: f64, jobs: usize) -> Value {
-        json!({
+        let edges: Map<String, Value> = self
+            .edges
+            .iter()
+            .map(|(name, [fired, first, last])| {
+                (
+                    name.clone(),
+                    json!({"fired": quantiles(fired), "first_t": quantiles(first), "last_t": quantiles(last)}),
+                )
+            })
+            .collect();
+        let finals: Map<String, Value> = self.finals.iter().map(|(n, v)| (n.clone(), quantiles(v))).collect();
+        let mut doc = json!({
             "runs": runs,
             "by_status": self.by_status,
             "jumps": quantiles(&self.jumps),
@@ -655,7 +692,15 @@ impl Tally {
             "simulation_s": self.sim_s,
             "per_run_s": if runs > 0 { elapsed_s / runs as f64 } else { 0.0 },
             "runs_per_s": if elapsed_s > 0.0 { runs as f64 / elapsed_s } else { 0.0 },
-        })
+        });
+        // Only for models that report them (automata).
+        if !edges.is_empty() {
+            doc["edges"] = Value::Object(edges);
+        }
+        if !finals.is_empty() {
+            doc["final"] = Value::Object(finals);
+        }
+        doc
     }
 }
 

@@ -211,6 +211,14 @@ pub trait LoadedModel: Any + fmt::Debug + Send + Sync {
         Ok(run)
     }
 
+    /// The model's fields whose values change nothing (a parameter that no
+    /// expression reads, say), each at its field path. The scenario reports
+    /// them as warnings (`--strict`: errors), and an override that sets one
+    /// is an error: it would change nothing. Default: none.
+    fn unused_fields(&self) -> Vec<FieldError> {
+        Vec::new()
+    }
+
     /// As [`LoadedModel::run`], without the figures (for sweeps, which
     /// draw none per run). By default the same as `run`.
     fn run_without_figures(&self, t0: f64, t_end: f64, options: &SimOptions) -> Result<ModelRun, SetupError> {
@@ -381,26 +389,34 @@ pub fn to_fields<T: Serialize>(value: &T) -> Map<String, Value> {
     }
 }
 
-/// Deserializes the model's own fields; errors carry the field path (a
-/// missing or unknown field is named in serde's message itself).
-pub fn parse_fields<T: serde::de::DeserializeOwned>(fields: Value) -> Result<T, FieldError> {
-    // Structs only from objects, at any depth (see `io::strict`).
-    serde_path_to_error::deserialize(crate::io::strict::Strict(fields)).map_err(|e| {
-        let path = e.path().to_string();
-        let message = e.into_inner().to_string();
-        let field = if path == "." {
-            field_in_message(&message).unwrap_or_else(|| ".".into())
-        } else {
-            path
-        };
-        FieldError::new(field.replace(".[", "["), message)
-    })
+/// Deserializes the model's own fields; every schema error (an unknown or
+/// misspelt key, a wrong type, a missing field) is reported, each at its
+/// field path.
+pub fn parse_fields<T: serde::de::DeserializeOwned>(fields: Value) -> Result<T, FieldErrors> {
+    parse_fields_then(fields, Ok)
 }
 
-fn field_in_message(message: &str) -> Option<String> {
-    let start = message.find('`')? + 1;
-    let len = message[start..].find('`')?;
-    Some(message[start..start + len].to_string())
+/// Deserializes the model's own fields and validates them with `validate`,
+/// reporting the schema's errors and the model's together: when the schema
+/// errors could be recovered from (a misspelt key read as the name it is
+/// close to), `validate` still runs on the recovered fields and its errors
+/// join them, so that one pass names every mistake of a file.
+pub fn parse_fields_then<T: serde::de::DeserializeOwned, R>(
+    fields: Value,
+    validate: impl FnOnce(T) -> Result<R, FieldErrors>,
+) -> Result<R, FieldErrors> {
+    let (parsed, schema) = crate::io::strict::deserialize_recovering::<T>(fields, MAX_ERRORS);
+    let mut errors = FieldErrors(schema.into_iter().map(|(f, m)| FieldError::new(f, m)).collect());
+    if let Some(parsed) = parsed {
+        match validate(parsed) {
+            Ok(r) if errors.0.is_empty() => return Ok(r),
+            Ok(_) => {}
+            Err(FieldErrors(more)) => errors.0.extend(more),
+        }
+    }
+    errors.check()?;
+    // Unreachable: no value and no error. Reported rather than assumed.
+    Err(FieldError::new(".", "cannot be read").into())
 }
 
 /// `Ok` if `ok`, else "must be `expected`, found `value`" at `field`.

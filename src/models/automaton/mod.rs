@@ -8,6 +8,7 @@
 
 pub mod ast;
 pub mod expr;
+pub mod report;
 pub mod scenario;
 pub mod spec;
 
@@ -75,6 +76,9 @@ pub struct Mode {
 /// A validated automaton.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Automaton {
+    /// The document's fields that change nothing (unused parameters, inert
+    /// variables): warnings, and errors when an override sets them.
+    pub unused: Vec<crate::models::registry::FieldError>,
     /// Variable names, in state order.
     pub variables: Vec<String>,
     /// Initial values.

@@ -18,8 +18,8 @@ impl ScenarioModel for Entry {
     }
 
     fn load(&self, fields: Value, ctx: &LoadContext) -> Result<Box<dyn LoadedModel>, FieldErrors> {
-        let f: AutomatonFields = registry::parse_fields(fields)?;
-        Ok(Box::new(f.validate(ctx)?))
+        let automaton = registry::parse_fields_then(fields, |f: AutomatonFields| f.validate(ctx))?;
+        Ok(Box::new(automaton))
     }
 }
 
@@ -30,6 +30,10 @@ impl LoadedModel for Automaton {
 
     fn state_names(&self) -> Vec<String> {
         self.variables.clone()
+    }
+
+    fn unused_fields(&self) -> Vec<registry::FieldError> {
+        self.unused.clone()
     }
 
     fn run(&self, t0: f64, t_end: f64, options: &SimOptions) -> Result<ModelRun, SetupError> {
@@ -43,9 +47,10 @@ impl LoadedModel for Automaton {
         options: &SimOptions,
         stream: &mut dyn Sink<Value>,
     ) -> Result<ModelRun, SetupError> {
+        let trace = registry::run_erased_streaming(self, self.mode0(t0), t0, &self.init, t_end, options, stream)?;
         Ok(ModelRun {
-            trace: registry::run_erased_streaming(self, self.mode0(t0), t0, &self.init, t_end, options, stream)?,
-            report: Default::default(),
+            report: super::report::report(self, &trace),
+            trace,
         })
     }
 }

@@ -6,7 +6,8 @@ use super::expr::{is_identifier, is_reserved, Expr, Names, Slot};
 use super::{Automaton, Edge, Mode, Timing};
 use crate::engine::model::{Direction, Guard, GuardKind};
 use serde::Deserialize;
-use std::collections::{BTreeMap, HashMap};
+use std::cell::RefCell;
+use std::collections::{BTreeMap, BTreeSet, HashMap};
 use std::sync::Arc;
 
 /// The identifiers in an expression's text (for messages about names).
@@ -110,6 +111,9 @@ struct Scope<'a> {
     variables: &'a HashMap<&'a str, usize>,
     parameters: &'a BTreeMap<String, f64>,
     allow_state: bool,
+    /// Every parameter and variable some expression reads, for the check
+    /// that nothing in the file is a silent no-op.
+    read: &'a RefCell<BTreeSet<String>>,
 }
 
 impl Names for Scope<'_> {
@@ -118,10 +122,15 @@ impl Names for Scope<'_> {
             return self.allow_state.then_some(Slot::Time);
         }
         if let Some(&v) = self.parameters.get(name) {
+            self.read.borrow_mut().insert(name.to_string());
             return Some(Slot::Const(v));
         }
         if self.allow_state {
-            self.variables.get(name).map(|&i| Slot::State(i))
+            let slot = self.variables.get(name).map(|&i| Slot::State(i));
+            if slot.is_some() {
+                self.read.borrow_mut().insert(name.to_string());
+            }
+            slot
         } else {
             None
         }
@@ -197,15 +206,18 @@ impl AutomatonFields {
                 ));
             }
         }
+        let read = RefCell::new(BTreeSet::new());
         let scope = Scope {
             variables: &variables,
             parameters: &self.parameters,
             allow_state: true,
+            read: &read,
         };
         let constants = Scope {
             variables: &variables,
             parameters: &self.parameters,
             allow_state: false,
+            read: &read,
         };
         if self.modes.is_empty() {
             errors.push(FieldError::new("modes", "must hold at least one mode"));
@@ -268,10 +280,30 @@ impl AutomatonFields {
             if to.is_none() {
                 errors.push(unknown_mode("to", &spec.to));
             }
-            let name = spec
-                .name
-                .clone()
-                .unwrap_or_else(|| format!("{}->{}", spec.from, spec.to));
+            // Names label edges in the event log and the report. A name may
+            // be given to several edges (one transition from several modes);
+            // a default name shared by two edges gets its index.
+            let default_name = |k: usize| {
+                let s = &self.edges[k];
+                format!("{}->{}", s.from, s.to)
+            };
+            let name = match &spec.name {
+                Some(n) => n.clone(),
+                None => {
+                    let plain = default_name(k);
+                    let shared = (0..self.edges.len()).any(|o| {
+                        o != k
+                            && (self.edges[o].name.as_deref() == Some(plain.as_str())
+                                || (self.edges[o].name.is_none() && default_name(o) == plain))
+                    });
+                    if shared {
+                        format!("{plain} (edges[{k}])")
+                    } else {
+                        plain
+                    }
+                }
+            };
+
             // One trigger: a guard, a timer (`after` or `every`), or a
             // guarded timer (`after` and a jump-set `guard`: Stateflow's
             // `after(d) && cond`).
@@ -400,13 +432,12 @@ impl AutomatonFields {
             let mut reset = Vec::with_capacity(spec.reset.len());
             for (var, text) in &spec.reset {
                 let Some(&i) = variables.get(var.as_str()) else {
-                    {
-                        errors.push(FieldError::new(
-                            format!("edges[{k}].reset.{var}"),
-                            format!("reset of an unknown variable `{var}`"),
-                        ));
-                        continue;
-                    }
+                    let hint = did_you_mean(var, variables.keys().copied());
+                    errors.push(FieldError::new(
+                        format!("edges[{k}].reset.{var}"),
+                        format!("reset of an unknown variable `{var}`{hint}"),
+                    ));
+                    continue;
                 };
                 if let Some(ex) = errors.keep(compile(text, &scope, format!("edges[{k}].reset.{var}"))) {
                     reset.push((i, ex));
@@ -445,13 +476,51 @@ impl AutomatonFields {
             ));
         }
         errors.check()?;
+        let unused = self.unused(&read.into_inner());
         let initial = initial.unwrap_or(0);
         Ok(Automaton {
+            unused,
             variables: self.variables.iter().map(|v| v.name.clone()).collect(),
             init: self.variables.iter().map(|v| v.init).collect(),
             modes,
             edges,
             initial,
         })
+    }
+}
+
+impl AutomatonFields {
+    /// The fields that change nothing: parameters that no expression reads,
+    /// and variables that no flow or reset changes and no expression reads
+    /// (each a constant column). `read` holds the names expressions read.
+    fn unused(&self, read: &BTreeSet<String>) -> Vec<FieldError> {
+        let mut unused = Vec::new();
+        for name in self.parameters.keys() {
+            if !read.contains(name) {
+                let hint = did_you_mean(name, read.iter().map(String::as_str));
+                unused.push(FieldError::new(
+                    format!("parameters.{name}"),
+                    format!("no expression reads parameter `{name}`{hint}"),
+                ));
+            }
+        }
+        for (i, v) in self.variables.iter().enumerate() {
+            let zero_flow = |m: &ModeSpec| {
+                m.flow
+                    .get(&v.name)
+                    .is_none_or(|text| text.trim().parse::<f64>() == Ok(0.0))
+            };
+            let reset = self.edges.iter().any(|e| e.reset.contains_key(&v.name));
+            if !read.contains(&v.name) && !reset && self.modes.iter().all(zero_flow) {
+                unused.push(FieldError::new(
+                    format!("variables[{i}]"),
+                    format!(
+                        "variable `{}` never changes (its flow is 0 in every mode and no edge resets it) and no expression reads it",
+                        v.name
+                    ),
+                ));
+            }
+        }
+        unused
     }
 }
