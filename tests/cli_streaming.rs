@@ -227,7 +227,11 @@ fn a_model_without_run_streaming_streams_its_samples_after_the_run() {
                     v
                 })
                 .unwrap(),
-            &hybridsim::models::registry::LoadContext { t0: 0.0, t_end: 200.0 },
+            &hybridsim::models::registry::LoadContext {
+                t0: 0.0,
+                t_end: 200.0,
+                dir: None,
+            },
         )
         .unwrap();
     let model = OnlyRun(loaded);

@@ -114,3 +114,55 @@ fn interval_values_enclose_point_values_on_the_same_table() {
         }
     }
 }
+
+#[test]
+fn the_postfix_evaluator_of_tables_agrees_with_exmex_on_every_function() {
+    let functions = [
+        "abs(y)",
+        "signum(y)",
+        "signum(x - x)",
+        "sin(x)",
+        "cos(x)",
+        "tan(x)",
+        "asin(x)",
+        "acos(x)",
+        "atan(y)",
+        "sinh(y)",
+        "cosh(y)",
+        "tanh(y)",
+        "asinh(y)",
+        "acosh(a)",
+        "atanh(x)",
+        "floor(y)",
+        "round(y)",
+        "ceil(y)",
+        "trunc(y)",
+        "fract(y)",
+        "exp(y)",
+        "sqrt(a)",
+        "cbrt(y)",
+        "ln(a)",
+        "log(a)",
+        "log2(a)",
+        "log10(a)",
+        "atan2(x, y)",
+        "min(x, y)",
+        "max(x, y)",
+        "PI * x",
+        "E^x",
+        "TAU + t",
+        "π - τ",
+    ];
+    for c in CASES.iter().chain(&functions) {
+        let e = Expr::compile(c, &Vars).unwrap();
+        for (t, x, y) in [(T, X, Y), (0.5, -0.3, 2.5), (-1.0, 0.9, -0.2)] {
+            let (a, b) = (e.eval(t, &[x, y]), e.eval_postfix(t, &[x, y]));
+            assert!(
+                a.to_bits() == b.to_bits()
+                    || (a - b).abs() <= 4.0 * f64::EPSILON * a.abs()
+                    || (a.is_nan() && b.is_nan()),
+                "{c} at t = {t}, x = {x}, y = {y}: exmex {a}, postfix {b}"
+            );
+        }
+    }
+}

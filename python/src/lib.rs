@@ -143,8 +143,8 @@ fn run(
 ) -> PyResult<RunOutput> {
     let ov = self::overrides(overrides)?;
     let s = load(kind, source, label, &ov, strict)?;
-    let names = s.model.state_names();
-    let dim_all = s.model.dim();
+    let names = s.model.column_names();
+    let dim_all = names.len();
     let columns = s.components.clone();
     // The simulation and the report, without the GIL.
     let built = py.detach(move || -> Result<_, String> {

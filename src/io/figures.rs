@@ -51,6 +51,10 @@ pub struct Chart {
     pub equal_aspect: bool,
     /// Draw the series' points as dots, not lines (a scatter plot).
     pub scatter: bool,
+    /// When not empty, the figure is these charts stacked, one above the
+    /// other on a shared abscissa (one panel per state, say), and this
+    /// chart's own series are not drawn.
+    pub panels: Vec<Chart>,
 }
 
 /// A chart that cannot be drawn.

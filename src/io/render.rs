@@ -13,6 +13,9 @@ fn color(c: Rgb) -> RGBColor {
 
 const SIZE: (u32, u32) = (960, 600);
 
+/// The height of one panel of a stacked figure, in pixels.
+const PANEL_HEIGHT: u32 = 300;
+
 fn register_font() {
     static ONCE: Once = Once::new();
     ONCE.call_once(|| {
@@ -24,6 +27,9 @@ fn register_font() {
 impl Chart {
     /// Renders the chart as an SVG document and a PNG image.
     pub fn render(&self) -> Result<(String, Vec<u8>), FigureError> {
+        if !self.panels.is_empty() {
+            return Chart::render_stack(&self.panels);
+        }
         register_font();
         let fail = |message: String| FigureError {
             title: self.title.clone(),
@@ -44,12 +50,22 @@ impl Chart {
         Ok((svg, encode_png(&rgb, SIZE).map_err(fail)?))
     }
 
+    /// Renders charts stacked one above the other, each a panel of
+    /// [`PANEL_HEIGHT`].
+    pub fn render_stack(charts: &[Chart]) -> Result<(String, Vec<u8>), FigureError> {
+        Chart::render_grid(charts, 1, (SIZE.0, PANEL_HEIGHT))
+    }
+
     /// Renders several charts side by side (`cols` per row) as one figure.
     pub fn render_panels(charts: &[Chart], cols: usize) -> Result<(String, Vec<u8>), FigureError> {
+        Chart::render_grid(charts, cols, SIZE)
+    }
+
+    fn render_grid(charts: &[Chart], cols: usize, cell: (u32, u32)) -> Result<(String, Vec<u8>), FigureError> {
         register_font();
         let cols = cols.max(1);
         let rows = charts.len().div_ceil(cols).max(1);
-        let size = (SIZE.0 * cols as u32, SIZE.1 * rows as u32);
+        let size = (cell.0 * cols as u32, cell.1 * rows as u32);
         let title = charts.iter().map(|c| c.title.as_str()).collect::<Vec<_>>().join(" | ");
         let fail = |message: String| FigureError {
             title: title.clone(),

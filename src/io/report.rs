@@ -228,7 +228,7 @@ fn build_with(scenario: &Scenario, run: ModelRun, figures: bool) -> Report {
         charts,
         human: model_human,
     } = report;
-    let names = scenario.model.state_names();
+    let names = scenario.model.column_names();
     let initial = initial.map(|m| EventEntry::initial(scenario.t0, m));
     let mut human = human(scenario, &trace, &names);
     for line in model_human {
@@ -255,7 +255,9 @@ fn build_with(scenario: &Scenario, run: ModelRun, figures: bool) -> Report {
         // the figures of its events.
         let mut c = Vec::new();
         if !trace.trajectory.is_empty() {
-            c.push(("states".into(), states_chart(&trace, &names)));
+            let all: Vec<usize> = (0..names.len()).collect();
+            let columns = scenario.components.as_deref().unwrap_or(&all);
+            c.push(("states".into(), states_chart(&trace, &names, columns)));
         }
         if let Some(m) = modes_chart(scenario.t0, &trace) {
             c.push(("modes".into(), m));
@@ -270,6 +272,9 @@ fn build_with(scenario: &Scenario, run: ModelRun, figures: bool) -> Report {
     // Titles name the scenario, so that a figure read on its own says what it shows.
     for (_, c) in &mut charts {
         c.title = format!("{stem}: {}", c.title);
+        if let Some(first) = c.panels.first_mut() {
+            first.title = format!("{stem}: {}", first.title);
+        }
     }
     let summary = Summary {
         scenario: scenario.file.display().to_string(),
@@ -324,25 +329,77 @@ impl Report {
     }
 }
 
-/// Every state component against `t`, with the jump instants marked.
-fn states_chart(trace: &Trace<JsonMode>, names: &[String]) -> Chart {
+/// At most this many columns get a panel each; more are grouped by the
+/// order of magnitude of their values.
+const PANELS: usize = 8;
+
+/// The drawn columns (`output.components`, default all: states, then
+/// outputs) against `t`, a panel per column — or, for many columns, per
+/// group of columns of one order of magnitude, so that a clock of 0–140 does
+/// not flatten a level of 1–2 —, with the jump instants marked on each.
+fn states_chart(trace: &Trace<JsonMode>, names: &[String], columns: &[usize]) -> Chart {
     let tr = &trace.trajectory;
+    let columns: Vec<usize> = columns.iter().copied().filter(|&i| i < tr.dim).collect();
+    let series = |i: usize, color: usize| Series {
+        name: names.get(i).cloned().unwrap_or_else(|| format!("y{i}")),
+        // Thinned as built: the figure shows no more, and a long run's
+        // samples are not copied whole.
+        points: thin_by(tr.len(), MAX_POINTS, |k| (tr.t[k], tr.y_at(k)[i])),
+        color: PALETTE[color % PALETTE.len()],
+        width: 2,
+    };
+    let groups: Vec<Vec<usize>> = if columns.len() <= PANELS {
+        columns.iter().map(|&i| vec![i]).collect()
+    } else {
+        let magnitude = |i: usize| {
+            let m = (0..tr.len())
+                .map(|k| tr.y_at(k)[i].abs())
+                .filter(|v| v.is_finite())
+                .fold(0.0, f64::max);
+            if m > 0.0 {
+                m.log10().floor() as i32
+            } else {
+                i32::MIN
+            }
+        };
+        let mut groups: Vec<(i32, Vec<usize>)> = Vec::new();
+        for &i in &columns {
+            let m = magnitude(i);
+            match groups.iter_mut().find(|(g, _)| *g == m) {
+                Some((_, list)) => list.push(i),
+                None => groups.push((m, vec![i])),
+            }
+        }
+        groups.into_iter().map(|(_, list)| list).collect()
+    };
+    let panels = groups
+        .iter()
+        .map(|group| {
+            let label = group
+                .iter()
+                .map(|&i| names.get(i).cloned().unwrap_or_else(|| format!("y{i}")))
+                .collect::<Vec<_>>()
+                .join(", ");
+            Chart {
+                title: label.clone(),
+                x_label: "t".into(),
+                y_label: label,
+                series: group
+                    .iter()
+                    .enumerate()
+                    .map(|(c, &i)| series(i, if group.len() == 1 { i } else { c }))
+                    .collect(),
+                markers: trace.events.iter().map(|e| e.t).collect(),
+                marker_name: format!("jump ({})", trace.events.len()),
+                ..Chart::default()
+            }
+        })
+        .collect();
     Chart {
         title: "state against t".into(),
         x_label: "t".into(),
         y_label: "state".into(),
-        series: (0..tr.dim)
-            .map(|i| Series {
-                name: names.get(i).cloned().unwrap_or_else(|| format!("y{i}")),
-                // Thinned as built: the figure shows no more, and a long
-                // run's samples are not copied whole.
-                points: thin_by(tr.len(), MAX_POINTS, |k| (tr.t[k], tr.y_at(k)[i])),
-                color: PALETTE[i % PALETTE.len()],
-                width: 2,
-            })
-            .collect(),
-        markers: trace.events.iter().map(|e| e.t).collect(),
-        marker_name: format!("jump ({})", trace.events.len()),
+        panels,
         ..Chart::default()
     }
 }
@@ -570,11 +627,11 @@ pub fn run_into_dir(scenario: &Scenario, dir: &std::path::Path) -> Result<Report
     use crate::io::publish::Staging;
     let staging = Staging::new(dir)?;
     let file = staging.create("trajectory.csv")?;
-    let names = scenario.model.state_names();
+    let names = scenario.model.column_names();
     let columns = scenario
         .components
         .clone()
-        .unwrap_or_else(|| (0..scenario.model.dim()).collect());
+        .unwrap_or_else(|| (0..names.len()).collect());
     let w = io::BufWriter::with_capacity(1 << 20, crate::io::publish::DurableFile::new(file));
     let mut csv = crate::io::csv::CsvThread::new(w, &names, &columns)?.stop_when(Staging::interrupted);
     let run = scenario

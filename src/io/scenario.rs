@@ -317,8 +317,15 @@ pub fn parse_with(file: &Path, bytes: &[u8], overrides: &[Override]) -> Result<S
             entry
         }
     };
-    let model = entry.and_then(
-        |entry| match entry.load(Value::Object(map), &LoadContext { t0, t_end }) {
+    let model = entry.and_then(|entry| {
+        match entry.load(
+            Value::Object(map),
+            &LoadContext {
+                t0,
+                t_end,
+                dir: file.parent(),
+            },
+        ) {
             Ok(model) => Some((entry, model)),
             Err(FieldErrors(all)) => {
                 for e in all {
@@ -326,8 +333,8 @@ pub fn parse_with(file: &Path, bytes: &[u8], overrides: &[Override]) -> Result<S
                 }
                 None
             }
-        },
-    );
+        }
+    });
     let mut selected = None;
     let mut options = options;
     let mut warnings = Vec::new();
@@ -346,12 +353,26 @@ pub fn parse_with(file: &Path, bytes: &[u8], overrides: &[Override]) -> Result<S
         }
     }
     if let Some((_, model)) = &model {
-        let names = model.state_names();
+        // The trajectory's columns are the states and the outputs; an
+        // event keeps states only.
         if let Some(wanted) = &components {
-            selected = Some(resolve_states(&names, wanted, "output.components", &mut errors));
+            let names = model.column_names();
+            selected = Some(resolve_states(
+                &names,
+                wanted,
+                "output.components",
+                "column",
+                &mut errors,
+            ));
         }
         if let Some(wanted) = &event_names {
-            let idx = resolve_states(&names, wanted, "output.event_states", &mut errors);
+            let idx = resolve_states(
+                &model.state_names(),
+                wanted,
+                "output.event_states",
+                "state",
+                &mut errors,
+            );
             options.output.event_states = crate::engine::options::EventStates::Components(idx);
         }
     }
@@ -394,6 +415,7 @@ fn resolve_states(
     names: &[String],
     wanted: &[String],
     field: &str,
+    what: &str,
     errors: &mut Vec<(Option<String>, ScenarioErrorKind)>,
 ) -> Vec<usize> {
     let mut idx = Vec::with_capacity(wanted.len());
@@ -403,7 +425,7 @@ fn resolve_states(
             None => errors.push((
                 Some(format!("{field}[{k}]")),
                 ScenarioErrorKind::Invalid(format!(
-                    "no state is named `{w}`{}; the states are {}",
+                    "no {what} is named `{w}`{}; the {what}s are {}",
                     registry::did_you_mean(w, names.iter().map(String::as_str)),
                     names.iter().take(12).cloned().collect::<Vec<_>>().join(", ")
                 )),

@@ -122,14 +122,17 @@ pub fn did_you_mean<'a>(word: &str, known: impl IntoIterator<Item = &'a str>) ->
 
 /// What the common fields of a scenario tell a model while it loads.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct LoadContext {
+pub struct LoadContext<'a> {
     /// The start time `t0`.
     pub t0: f64,
     /// The end time `t_end`.
     pub t_end: f64,
+    /// The directory of the scenario file, against which the files it
+    /// names (an input's CSV) are read; `None`: the working directory.
+    pub dir: Option<&'a std::path::Path>,
 }
 
-impl LoadContext {
+impl LoadContext<'_> {
     /// The shortest delay or period a model may ask for: a thousand times
     /// the event-time resolution at the run's largest `|t|`, so that its
     /// instants stay distinct.
@@ -209,6 +212,20 @@ pub trait LoadedModel: Any + fmt::Debug + Send + Sync {
             };
         }
         Ok(run)
+    }
+
+    /// The names of the model's outputs: signals computed from the state
+    /// (an automaton's `outputs`) that follow the state components in the
+    /// trajectory's samples, the CSV and the figures. Default: none.
+    fn output_names(&self) -> Vec<String> {
+        Vec::new()
+    }
+
+    /// The trajectory's columns: the state components, then the outputs.
+    fn column_names(&self) -> Vec<String> {
+        let mut names = self.state_names();
+        names.extend(self.output_names());
+        names
     }
 
     /// The model's fields whose values change nothing (a parameter that no

@@ -291,6 +291,9 @@ pub enum IntervalOp {
     Binary(char),
     /// A function of one or two arguments.
     Call(&'static str, usize),
+    /// A lookup table applied to the value on top of the stack (an input
+    /// is one applied to `t`).
+    Table(std::sync::Arc<super::tables::Table>),
 }
 
 /// Evaluates a resolved program over the intervals `t` and `y`, on the
@@ -319,10 +322,89 @@ pub fn eval_interval(ops: &[IntervalOp], t: Interval, y: &[Interval], stack: &mu
                 let a = stack.pop().unwrap_or(Interval::ENTIRE);
                 Interval::apply(name, a, b)
             }
+            IntervalOp::Table(table) => table.enclose(stack.pop().unwrap_or(Interval::ENTIRE)),
         };
         stack.push(v);
     }
     stack.pop().unwrap_or(Interval::ENTIRE)
+}
+
+/// Evaluates a resolved program at the point `(t, y)` (its values are
+/// points), on the scratch stack `stack`: how expressions that read tables
+/// or inputs are evaluated, which exmex cannot express. The functions are
+/// those of `f64`, as exmex's are.
+pub fn eval_point(ops: &[IntervalOp], t: f64, y: &[f64], stack: &mut Vec<f64>) -> f64 {
+    stack.clear();
+    for op in ops {
+        let v = match op {
+            IntervalOp::Value(v) => {
+                // A constant such as π is kept as the interval around it;
+                // its midpoint is the rounded value.
+                if v.lo == v.hi {
+                    v.lo
+                } else {
+                    0.5 * v.lo + 0.5 * v.hi
+                }
+            }
+            IntervalOp::State(i) => y.get(*i).copied().unwrap_or(f64::NAN),
+            IntervalOp::Time => t,
+            IntervalOp::Neg => -stack.pop().unwrap_or(f64::NAN),
+            IntervalOp::Binary(c) => {
+                let b = stack.pop().unwrap_or(f64::NAN);
+                let a = stack.pop().unwrap_or(f64::NAN);
+                match c {
+                    '+' => a + b,
+                    '-' => a - b,
+                    '*' => a * b,
+                    '/' => a / b,
+                    _ => a.powf(b),
+                }
+            }
+            IntervalOp::Call(name, arity) => {
+                let b = if *arity == 2 { stack.pop() } else { None };
+                let a = stack.pop().unwrap_or(f64::NAN);
+                call_point(name, a, b.unwrap_or(f64::NAN))
+            }
+            IntervalOp::Table(table) => table.eval(stack.pop().unwrap_or(f64::NAN)),
+        };
+        stack.push(v);
+    }
+    stack.pop().unwrap_or(f64::NAN)
+}
+
+/// The functions of expressions at a point.
+fn call_point(name: &str, a: f64, b: f64) -> f64 {
+    match name {
+        "abs" => a.abs(),
+        "signum" => a.signum(),
+        "sin" => a.sin(),
+        "cos" => a.cos(),
+        "tan" => a.tan(),
+        "asin" => a.asin(),
+        "acos" => a.acos(),
+        "atan" => a.atan(),
+        "sinh" => a.sinh(),
+        "cosh" => a.cosh(),
+        "tanh" => a.tanh(),
+        "asinh" => a.asinh(),
+        "acosh" => a.acosh(),
+        "atanh" => a.atanh(),
+        "floor" => a.floor(),
+        "round" => a.round(),
+        "ceil" => a.ceil(),
+        "trunc" => a.trunc(),
+        "fract" => a.fract(),
+        "exp" => a.exp(),
+        "sqrt" => a.sqrt(),
+        "cbrt" => a.cbrt(),
+        "ln" | "log" => a.ln(),
+        "log2" => a.log2(),
+        "log10" => a.log10(),
+        "atan2" => a.atan2(b),
+        "min" => a.min(b),
+        "max" => a.max(b),
+        _ => f64::NAN,
+    }
 }
 
 /// A value's enclosure and the enclosure of its time derivative along the
@@ -365,6 +447,13 @@ pub fn eval_interval_slope(
                 let b = if *arity == 2 { stack.pop() } else { None };
                 let a = stack.pop().unwrap_or((Interval::ENTIRE, Interval::ENTIRE));
                 call_slope(name, a, b)
+            }
+            IntervalOp::Table(table) => {
+                let (a, da) = stack.pop().unwrap_or((Interval::ENTIRE, Interval::ENTIRE));
+                // d/dt table(a) = table'(a)·a'; a constant argument (da = 0)
+                // gives 0 even across a held jump.
+                let dv = if da == ZERO { ZERO } else { table.slope(a) * da };
+                (table.enclose(a), dv)
             }
         };
         stack.push(v);

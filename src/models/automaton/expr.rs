@@ -5,6 +5,7 @@
 //! into a fixed array here).
 
 use super::ast::{self, IntervalOp, Op, Program};
+use super::tables::Table;
 use crate::engine::interval::Interval;
 use exmex::prelude::*;
 use std::collections::HashMap;
@@ -86,6 +87,20 @@ pub trait Names {
         let _ = name;
         String::new()
     }
+
+    /// The lookup table called `name`, if there is one (called as a
+    /// function of one argument).
+    fn table(&self, name: &str) -> Option<Arc<Table>> {
+        let _ = name;
+        None
+    }
+
+    /// The input named `name`, if there is one (a table of `t`, read as a
+    /// name).
+    fn input(&self, name: &str) -> Option<Arc<Table>> {
+        let _ = name;
+        None
+    }
 }
 
 /// An expression that cannot be used, with the character position (from 0)
@@ -113,7 +128,10 @@ impl std::error::Error for ExprError {}
 #[derive(Clone)]
 pub struct Expr {
     text: String,
-    ex: FlatEx<f64>,
+    /// exmex's compiled form; `None` for an expression that reads a table
+    /// or an input, which is evaluated from [`Expr::interval`]'s program
+    /// at points ([`ast::eval_point`]).
+    ex: Option<FlatEx<f64>>,
     slots: Vec<Slot>,
     /// Numbers and names in the text.
     operands: usize,
@@ -212,7 +230,11 @@ fn lex_check(text: &str, names: &dyn Names) -> Result<(String, Vec<f64>, usize),
                 return err("unmatched `)`".into(), i);
             };
             if let Some(name) = call {
-                let arity = if BINARY.contains(&name.as_str()) { 2 } else { 1 };
+                let arity = if BINARY.contains(&name.as_str()) && names.table(&name).is_none() {
+                    2
+                } else {
+                    1
+                };
                 if commas + 1 != arity {
                     return err(
                         format!(
@@ -299,10 +321,14 @@ fn lex_check(text: &str, names: &dyn Names) -> Result<(String, Vec<f64>, usize),
             after_operand = !called;
             if called {
                 pending_call = Some(word.clone());
-                if !FUNCTIONS.contains(&word.as_str()) {
-                    return err(format!("unknown function `{word}`"), start);
+                if !FUNCTIONS.contains(&word.as_str()) && names.table(&word).is_none() {
+                    let hint = names.suggest(&word);
+                    return err(format!("unknown function `{word}`{hint}"), start);
                 }
-            } else if !CONSTANTS.contains(&word.as_str()) && names.resolve(&word).is_none() {
+            } else if !CONSTANTS.contains(&word.as_str())
+                && names.resolve(&word).is_none()
+                && names.input(&word).is_none()
+            {
                 let hint = names.suggest(&word);
                 return err(format!("unknown variable or parameter `{word}`{hint}"), start);
             }
@@ -377,6 +403,25 @@ impl Expr {
             position: None,
         })?;
         let interval = resolve_interval(&program, &literals, names);
+        if interval.iter().any(|op| matches!(op, IntervalOp::Table(_))) {
+            // Tables and inputs are no functions exmex knows: evaluated
+            // natively, differentiated by finite differences.
+            let slots = interval
+                .iter()
+                .filter_map(|op| match op {
+                    IntervalOp::State(i) => Some(Slot::State(*i)),
+                    IntervalOp::Time => Some(Slot::Time),
+                    _ => None,
+                })
+                .collect();
+            return Ok(Expr {
+                text: text.to_string(),
+                ex: None,
+                slots,
+                operands,
+                interval: Arc::new(interval),
+            });
+        }
         let ex = exmex::parse::<f64>(&program.exmex_text()).map_err(|e| {
             // exmex's messages end in debug dumps of its operators; keep the
             // sentence. (The lexer's grammar checks come first and carry
@@ -405,7 +450,7 @@ impl Expr {
         }
         Ok(Expr {
             text: text.to_string(),
-            ex,
+            ex: Some(ex),
             slots,
             operands,
             interval: Arc::new(interval),
@@ -429,6 +474,14 @@ impl Expr {
         stack: &mut Vec<ast::Dual>,
     ) -> ast::Dual {
         ast::eval_interval_slope(&self.interval, t, y, dy, stack)
+    }
+
+    /// The value at `(t, y)` from the postfix program that the interval
+    /// screen reads, by this crate's own evaluator: how an expression that
+    /// reads a table or an input is evaluated ([`Expr::eval`] does so for
+    /// them); for the others it must agree with exmex, which tests check.
+    pub fn eval_postfix(&self, t: f64, y: &[f64]) -> f64 {
+        ast::eval_point(&self.interval, t, y, &mut Vec::new())
     }
 
     /// The source text.
@@ -481,7 +534,10 @@ impl Expr {
                 position: None,
             }));
         }
-        let ex = match derivative(&self.ex, var)? {
+        let Some(own) = &self.ex else {
+            return Some(Err(not_differentiable("it reads a lookup table or an input")));
+        };
+        let ex = match derivative(own, var)? {
             Ok(ex) => ex,
             Err(e) => return Some(Err(e)),
         };
@@ -492,7 +548,7 @@ impl Expr {
         }
         Some(Ok(Some(Expr {
             text: format!("d({})/d#{component}", self.text),
-            ex,
+            ex: Some(ex),
             slots: self.slots.clone(),
             operands: self.operands,
             // A derivative is evaluated at points only.
@@ -504,6 +560,12 @@ impl Expr {
     /// a non-finite error naming the place).
     #[inline]
     pub fn eval(&self, t: f64, y: &[f64]) -> f64 {
+        let Some(ex) = &self.ex else {
+            thread_local! {
+                static STACK: std::cell::RefCell<Vec<f64>> = const { std::cell::RefCell::new(Vec::new()) };
+            }
+            return STACK.with(|stack| ast::eval_point(&self.interval, t, y, &mut stack.borrow_mut()));
+        };
         let value = |s: &Slot| match *s {
             Slot::State(i) => y[i],
             Slot::Const(v) => v,
@@ -514,12 +576,12 @@ impl Expr {
             for (b, s) in buf.iter_mut().zip(&self.slots) {
                 *b = value(s);
             }
-            self.ex.eval(&buf[..self.slots.len()]).unwrap_or(f64::NAN)
+            ex.eval(&buf[..self.slots.len()]).unwrap_or(f64::NAN)
         } else {
             // More names than the stack buffer holds: one allocation per
             // evaluation.
             let buf: Vec<f64> = self.slots.iter().map(value).collect();
-            self.ex.eval(&buf).unwrap_or(f64::NAN)
+            ex.eval(&buf).unwrap_or(f64::NAN)
         }
     }
 }
@@ -541,33 +603,46 @@ fn constant(name: &str) -> Option<f64> {
 /// value; a name that does not resolve (none does, after `lex_check`)
 /// proves nothing.
 fn resolve_interval(program: &Program, literals: &[f64], names: &dyn Names) -> Vec<IntervalOp> {
-    program
-        .ops
-        .iter()
-        .map(|op| match op {
+    let mut ops = Vec::with_capacity(program.ops.len());
+    for op in &program.ops {
+        let resolved = match op {
             Op::Number(x) => IntervalOp::Value(Interval::point(*x)),
             Op::Name(n) => {
                 if let Some(v) = constant(n) {
-                    return IntervalOp::Value(Interval::around(v));
+                    ops.push(IntervalOp::Value(Interval::around(v)));
+                    continue;
                 }
                 if let Some(k) = n.strip_prefix("__k").and_then(|k| k.parse::<usize>().ok()) {
                     if let Some(&v) = literals.get(k) {
-                        return IntervalOp::Value(Interval::point(v));
+                        ops.push(IntervalOp::Value(Interval::point(v)));
+                        continue;
                     }
                 }
                 match names.resolve(n) {
                     Some(Slot::State(i)) => IntervalOp::State(i),
                     Some(Slot::Const(v)) => IntervalOp::Value(Interval::point(v)),
                     Some(Slot::Time) => IntervalOp::Time,
-                    None => IntervalOp::Value(Interval::ENTIRE),
+                    // An input: its table applied to `t`.
+                    None => match names.input(n) {
+                        Some(table) => {
+                            ops.push(IntervalOp::Time);
+                            IntervalOp::Table(table)
+                        }
+                        None => IntervalOp::Value(Interval::ENTIRE),
+                    },
                 }
             }
             Op::Neg => IntervalOp::Neg,
             Op::Binary(c) => IntervalOp::Binary(*c),
-            Op::Call(name, arity) => IntervalOp::Call(
-                FUNCTIONS.iter().copied().find(|f| f == name).unwrap_or("unknown"),
-                *arity,
-            ),
-        })
-        .collect()
+            Op::Call(name, arity) => match names.table(name) {
+                Some(table) => IntervalOp::Table(table),
+                None => IntervalOp::Call(
+                    FUNCTIONS.iter().copied().find(|f| f == name).unwrap_or("unknown"),
+                    *arity,
+                ),
+            },
+        };
+        ops.push(resolved);
+    }
+    ops
 }

@@ -8,9 +8,11 @@
 
 pub mod ast;
 pub mod expr;
+pub mod outputs;
 pub mod report;
 pub mod scenario;
 pub mod spec;
+pub mod tables;
 
 use crate::engine::interval::Interval;
 use crate::engine::model::{Cause, Guard, GuardKind, HybridModel};
@@ -50,6 +52,16 @@ pub struct Edge {
     pub priority: i64,
     /// Taking it ends the run.
     pub terminal: bool,
+    /// For a timed edge from `*`: its global clock (an index into
+    /// [`AutomatonMode::clocks`]), which counts from `t0` across every
+    /// change of mode instead of from entry into `from`.
+    pub clock: Option<usize>,
+    /// For an edge to `*`: taking it keeps the mode (no re-entry, so the
+    /// mode's own timers keep counting); only its resets apply.
+    pub stay: bool,
+    /// The index of the document's edge this one comes from (an edge from
+    /// `*` gives one per mode).
+    pub spec: usize,
 }
 
 /// A compiled mode.
@@ -71,6 +83,9 @@ pub struct Mode {
     pub guards: Vec<Guard>,
     /// Edges with a timing leaving this mode.
     pub timed: Vec<usize>,
+    /// The outputs' expressions in this mode, in [`Automaton::outputs`]
+    /// order.
+    pub outputs: Vec<Expr>,
 }
 
 /// A validated automaton.
@@ -89,6 +104,16 @@ pub struct Automaton {
     pub edges: Vec<Edge>,
     /// Index of the initial mode.
     pub initial: usize,
+    /// Number of global clocks (timed edges from `*`).
+    pub clocks: usize,
+    /// The outputs' names.
+    pub outputs: Vec<String>,
+    /// Each document edge's name, `from` and `to` as written (`*`
+    /// included), by document index ([`Edge::spec`]).
+    pub written: Vec<[String; 3]>,
+    /// The breakpoints of the inputs, ascending: time events, so that no
+    /// step crosses a kink or a step of an input.
+    pub breaks: Vec<f64>,
 }
 
 /// The automaton's discrete state: the mode, when it was entered, and how
@@ -103,6 +128,11 @@ pub struct AutomatonMode {
     pub entered: f64,
     /// Periods elapsed for `every` self-loops.
     pub ticks: u64,
+    /// The run's start, from which global clocks count.
+    pub t0: f64,
+    /// Firings of each global clock so far (edges from `*` with `after` or
+    /// `every`); empty for automata without one.
+    pub clocks: Vec<u64>,
 }
 
 /// `"name"` (entered at t, k periods): what error messages show.
@@ -177,28 +207,60 @@ fn assemble(
 impl Automaton {
     /// The initial mode, entered at `t0`.
     pub fn mode0(&self, t0: f64) -> AutomatonMode {
-        self.enter(self.initial, t0)
+        AutomatonMode {
+            index: self.initial,
+            name: self.modes[self.initial].name.clone(),
+            entered: t0,
+            ticks: 0,
+            t0,
+            clocks: vec![0; self.clocks],
+        }
     }
 
-    fn enter(&self, index: usize, t: f64) -> AutomatonMode {
+    /// Mode `index` entered at `t` from `from` (global clocks carry on).
+    fn enter(&self, from: &AutomatonMode, index: usize, t: f64) -> AutomatonMode {
         AutomatonMode {
             index,
             name: self.modes[index].name.clone(),
             entered: t,
             ticks: 0,
+            t0: from.t0,
+            clocks: from.clocks.clone(),
+        }
+    }
+
+    /// When the timer of `edge` started counting: the entry into its mode,
+    /// or `t0` for a global clock.
+    fn timer_origin(&self, mode: &AutomatonMode, edge: usize) -> f64 {
+        match self.edges[edge].clock {
+            Some(_) => mode.t0,
+            None => mode.entered,
         }
     }
 
     fn instant(&self, mode: &AutomatonMode, edge: usize) -> f64 {
-        if self.edges[edge].guard.is_some() {
+        let e = &self.edges[edge];
+        if e.guard.is_some() {
             // A guarded timer fires through its guard, not as a time event.
             return f64::INFINITY;
         }
-        match self.edges[edge].timing {
-            Some(Timing::After(d)) => mode.entered + d,
-            Some(Timing::Every(p)) => mode.entered + (mode.ticks + 1) as f64 * p,
+        // Periods so far: of the global clock, or of the mode's self-loop.
+        let (origin, done) = match e.clock {
+            Some(c) => (mode.t0, mode.clocks[c]),
+            None => (mode.entered, mode.ticks),
+        };
+        match e.timing {
+            Some(Timing::After(_)) if e.clock.is_some() && done > 0 => f64::INFINITY,
+            Some(Timing::After(d)) => origin + d,
+            // k·p from the origin, never a sum of periods (no drift).
+            Some(Timing::Every(p)) => origin + (done + 1) as f64 * p,
             None => f64::INFINITY,
         }
+    }
+
+    /// The first input breakpoint after `t`.
+    fn next_break(&self, t: f64) -> Option<f64> {
+        self.breaks.get(self.breaks.partition_point(|&b| b <= t)).copied()
     }
 
     /// The edge to take among `candidates`: highest priority, then the one
@@ -246,7 +308,7 @@ impl Automaton {
                 let v = ex.eval_interval(t, y, stack);
                 *gi = match edge.timing {
                     Some(Timing::After(d)) => {
-                        let deadline = Interval::point(mode.entered) + Interval::point(d);
+                        let deadline = Interval::point(self.timer_origin(mode, e)) + Interval::point(d);
                         v.min(t - deadline)
                     }
                     _ => v,
@@ -263,13 +325,18 @@ impl Automaton {
         for ((i, _), v) in e.reset.iter().zip(values) {
             y[*i] = v;
         }
-        match e.timing {
-            Some(Timing::Every(_)) if e.to == e.from => AutomatonMode {
+        let mut next = match e.timing {
+            _ if e.stay => mode.clone(),
+            Some(Timing::Every(_)) if e.to == e.from && e.clock.is_none() => AutomatonMode {
                 ticks: mode.ticks + 1,
                 ..mode.clone()
             },
-            _ => self.enter(e.to, t),
+            _ => self.enter(mode, e.to, t),
+        };
+        if let Some(c) = e.clock {
+            next.clocks[c] += 1;
         }
+        next
     }
 }
 
@@ -314,7 +381,7 @@ impl HybridModel for Automaton {
             if let Some((ex, _)) = &edge.guard {
                 *gi = match edge.timing {
                     // A guarded timer: the jump set {g ≥ 0 and t ≥ deadline}.
-                    Some(Timing::After(d)) => ex.eval(t, y).min(t - (mode.entered + d)),
+                    Some(Timing::After(d)) => ex.eval(t, y).min(t - (self.timer_origin(mode, e) + d)),
                     _ => ex.eval(t, y),
                 };
             }
@@ -352,7 +419,7 @@ impl HybridModel for Automaton {
                     (*gi, *dgi) = match edge.timing {
                         Some(Timing::After(d)) => {
                             // min(g, t − deadline), whose second part has slope 1.
-                            let clock = t - (Interval::point(mode.entered) + Interval::point(d));
+                            let clock = t - (Interval::point(self.timer_origin(mode, e)) + Interval::point(d));
                             let one = Interval::point(1.0);
                             if v.hi < clock.lo {
                                 (v, dv)
@@ -370,9 +437,10 @@ impl HybridModel for Automaton {
         true
     }
 
-    fn time_event(&self, mode: &AutomatonMode, _t: f64) -> Option<f64> {
+    fn time_event(&self, mode: &AutomatonMode, t: f64) -> Option<f64> {
         let m = &self.modes[mode.index];
-        m.timed.iter().map(|&e| self.instant(mode, e)).reduce(f64::min)
+        let edges = m.timed.iter().map(|&e| self.instant(mode, e));
+        edges.chain(self.next_break(t)).reduce(f64::min)
     }
 
     fn jump(&self, mode: &AutomatonMode, cause: Cause<'_>, t: f64, y: &mut [f64]) -> AutomatonMode {
@@ -405,7 +473,10 @@ impl HybridModel for Automaton {
     }
 
     fn label(&self, from: &AutomatonMode, _to: &AutomatonMode, cause: Cause<'_>, t: f64) -> Option<Cow<'static, str>> {
-        let edge = self.chosen(from, cause, t)?;
-        Some(Cow::Owned(self.edges[edge].name.clone()))
+        match self.chosen(from, cause, t) {
+            Some(edge) => Some(Cow::Owned(self.edges[edge].name.clone())),
+            // No edge: the time event of an input's breakpoint.
+            None => (!self.breaks.is_empty()).then_some(Cow::Borrowed("input")),
+        }
     }
 }

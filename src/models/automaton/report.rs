@@ -50,19 +50,22 @@ fn trigger(kind: Option<GuardKind>, timing: Option<Timing>) -> &'static str {
     }
 }
 
-/// The edges' reports of a finished run.
+/// The edges' reports of a finished run, one per edge of the document (an
+/// edge from `*` counts its firings from every mode).
 pub fn edge_reports(a: &Automaton, trace: &Trace<JsonMode>) -> Vec<EdgeReport> {
     let mut out: Vec<EdgeReport> = a
-        .edges
+        .written
         .iter()
-        .map(|e| {
-            let kind = e.guard.as_ref().map(|(_, k)| *k);
-            let guard = kind.and_then(|_| trace.guards.iter().find(|g| g.name == e.name));
+        .enumerate()
+        .map(|(k, [name, from, to])| {
+            let e = a.edges.iter().find(|e| e.spec == k);
+            let kind = e.and_then(|e| e.guard.as_ref().map(|(_, k)| *k));
+            let guard = kind.and_then(|_| trace.guards.iter().find(|g| g.name == *name));
             EdgeReport {
-                name: e.name.clone(),
-                from: a.modes[e.from].name.to_string(),
-                to: a.modes[e.to].name.to_string(),
-                trigger: trigger(kind, e.timing),
+                name: name.clone(),
+                from: from.clone(),
+                to: to.clone(),
+                trigger: trigger(kind, e.and_then(|e| e.timing)),
                 fired: 0,
                 first_t: None,
                 last_t: None,
@@ -79,10 +82,11 @@ pub fn edge_reports(a: &Automaton, trace: &Trace<JsonMode>) -> Vec<EdgeReport> {
         // Edges may share a name (one transition from several modes): the
         // mode left tells them apart.
         let from = ev.from.as_str();
-        if let Some(r) = out
-            .iter_mut()
-            .find(|r| r.name == label && (r.from == "*" || Some(r.from.as_str()) == from))
-        {
+        let edge = a
+            .edges
+            .iter()
+            .find(|e| e.name == label && Some(&*a.modes[e.from].name) == from);
+        if let Some(r) = edge.and_then(|e| out.get_mut(e.spec)) {
             r.fired += 1;
             r.first_t.get_or_insert(ev.t);
             r.last_t = Some(ev.t);
@@ -125,13 +129,26 @@ pub fn report(a: &Automaton, trace: &Trace<JsonMode>) -> ModelReport {
     }
     let mut fields = serde_json::Map::new();
     fields.insert("edges".into(), serde_json::to_value(&edges).unwrap_or(Value::Null));
-    // The final point by name, for sweep records and their quantiles.
-    let values: serde_json::Map<String, Value> = a
+    // The final point by name, outputs included, for sweep records and
+    // their quantiles.
+    let mut values: serde_json::Map<String, Value> = a
         .variables
         .iter()
         .zip(&trace.y_final)
         .map(|(n, v)| (n.clone(), serde_json::json!(v)))
         .collect();
+    if !a.outputs.is_empty() && trace.y_final.len() == a.variables.len() {
+        let m = a
+            .modes
+            .iter()
+            .position(|m| Some(&*m.name) == trace.mode_final.as_str())
+            .unwrap_or(a.initial);
+        let mut out = vec![0.0; a.outputs.len()];
+        a.eval_outputs(m, trace.t_final, &trace.y_final, &mut out);
+        for (n, v) in a.outputs.iter().zip(out) {
+            values.insert(n.clone(), serde_json::json!(v));
+        }
+    }
     let mut final_fields = serde_json::Map::new();
     final_fields.insert("values".into(), Value::Object(values));
     ModelReport {

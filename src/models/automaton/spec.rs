@@ -3,6 +3,7 @@
 //! position in the expression; the loader never panics.
 
 use super::expr::{is_identifier, is_reserved, Expr, Names, Slot};
+use super::tables::{Interpolation, Table};
 use super::{Automaton, Edge, Mode, Timing};
 use crate::engine::model::{Direction, Guard, GuardKind};
 use serde::Deserialize;
@@ -32,6 +33,72 @@ pub struct AutomatonFields {
     pub edges: Vec<EdgeSpec>,
     /// Name of the initial mode.
     pub initial_mode: String,
+    /// Named outputs `{name: expression}`, in every mode unless a mode
+    /// defines its own.
+    #[serde(default)]
+    pub outputs: BTreeMap<String, String>,
+    /// Lookup tables, called in expressions as functions: `valve(h)`.
+    #[serde(default)]
+    pub tables: BTreeMap<String, TableSpec>,
+    /// Inputs: tables of the time, read in expressions as names; their
+    /// breakpoints are time events.
+    #[serde(default)]
+    pub inputs: BTreeMap<String, InputSpec>,
+}
+
+/// How a table interpolates.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum InterpolationName {
+    /// Straight lines between breakpoints.
+    #[default]
+    Linear,
+    /// Each value held up to the next breakpoint.
+    Hold,
+}
+
+impl From<InterpolationName> for Interpolation {
+    fn from(i: InterpolationName) -> Self {
+        match i {
+            InterpolationName::Linear => Interpolation::Linear,
+            InterpolationName::Hold => Interpolation::Hold,
+        }
+    }
+}
+
+/// A lookup table: breakpoints `x` (strictly increasing) and values `y`.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TableSpec {
+    /// Breakpoints.
+    pub x: Vec<f64>,
+    /// Values.
+    pub y: Vec<f64>,
+    /// `linear` (default) or `hold`.
+    #[serde(default)]
+    pub interpolation: InterpolationName,
+}
+
+/// An input: inline (`t` and `value`) or a column of a CSV file (`csv`,
+/// `column`; the file's first column is the time).
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct InputSpec {
+    /// Times (inline).
+    #[serde(default)]
+    pub t: Option<Vec<f64>>,
+    /// Values (inline).
+    #[serde(default)]
+    pub value: Option<Vec<f64>>,
+    /// A CSV file with a header line, relative to the scenario file.
+    #[serde(default)]
+    pub csv: Option<String>,
+    /// The CSV column (default: the second, when the file has two).
+    #[serde(default)]
+    pub column: Option<String>,
+    /// `linear` (default) or `hold`.
+    #[serde(default)]
+    pub interpolation: InterpolationName,
 }
 
 /// A variable and its initial value.
@@ -52,6 +119,9 @@ pub struct ModeSpec {
     pub name: String,
     /// `{variable: expression}` for `d variable / dt`.
     pub flow: BTreeMap<String, String>,
+    /// This mode's definitions of outputs (over the global ones).
+    #[serde(default)]
+    pub outputs: BTreeMap<String, String>,
 }
 
 /// How a guard triggers.
@@ -75,9 +145,10 @@ pub struct EdgeSpec {
     /// A name for the event log (default `from->to`).
     #[serde(default)]
     pub name: Option<String>,
-    /// Source mode.
+    /// Source mode; `*`: every mode (but the target, for a guarded edge),
+    /// and then `after`/`every` are global clocks counting from `t0`.
     pub from: String,
-    /// Target mode.
+    /// Target mode; `*`: stay in the mode left (only the resets apply).
     pub to: String,
     /// The guard expression `g(t, y)`.
     #[serde(default)]
@@ -114,6 +185,12 @@ struct Scope<'a> {
     /// Every parameter and variable some expression reads, for the check
     /// that nothing in the file is a silent no-op.
     read: &'a RefCell<BTreeSet<String>>,
+    /// The outputs' names, and whether this expression may read them (an
+    /// output's own definition may not: it reads the state).
+    outputs: &'a BTreeSet<String>,
+    allow_outputs: bool,
+    tables: &'a BTreeMap<String, Arc<Table>>,
+    inputs: &'a BTreeMap<String, Arc<Table>>,
 }
 
 impl Names for Scope<'_> {
@@ -124,6 +201,10 @@ impl Names for Scope<'_> {
         if let Some(&v) = self.parameters.get(name) {
             self.read.borrow_mut().insert(name.to_string());
             return Some(Slot::Const(v));
+        }
+        if self.allow_outputs && self.outputs.contains(name) {
+            // Checked as written; compiled with its definition in place.
+            return Some(Slot::Const(0.0));
         }
         if self.allow_state {
             let slot = self.variables.get(name).map(|&i| Slot::State(i));
@@ -136,12 +217,45 @@ impl Names for Scope<'_> {
         }
     }
 
+    fn table(&self, name: &str) -> Option<Arc<Table>> {
+        let t = self.tables.get(name).cloned();
+        if t.is_some() {
+            self.read.borrow_mut().insert(name.to_string());
+        }
+        t
+    }
+
+    fn input(&self, name: &str) -> Option<Arc<Table>> {
+        let t = self.allow_state.then(|| self.inputs.get(name).cloned()).flatten();
+        if t.is_some() {
+            self.read.borrow_mut().insert(name.to_string());
+        }
+        t
+    }
+
     fn suggest(&self, name: &str) -> String {
+        if self.inputs.contains_key(name) && !self.allow_state {
+            return "; inputs depend on the time, and this takes parameters only".into();
+        }
+        if self.outputs.contains(name) {
+            return if self.allow_state {
+                "; outputs cannot read other outputs".into()
+            } else {
+                "; outputs depend on the state, and this takes parameters only".into()
+            };
+        }
         let parameters = self.parameters.keys().map(String::as_str);
+        let tables = self.tables.keys().map(String::as_str);
         if self.allow_state {
-            did_you_mean(name, parameters.chain(self.variables.keys().copied()))
+            let more = self
+                .variables
+                .keys()
+                .copied()
+                .chain(self.inputs.keys().map(String::as_str));
+            let outputs = self.outputs.iter().map(String::as_str).filter(|_| self.allow_outputs);
+            did_you_mean(name, parameters.chain(tables).chain(more).chain(outputs))
         } else {
-            did_you_mean(name, parameters)
+            did_you_mean(name, parameters.chain(tables))
         }
     }
 }
@@ -207,26 +321,82 @@ impl AutomatonFields {
             }
         }
         let read = RefCell::new(BTreeSet::new());
-        let scope = Scope {
+        let output_names: BTreeSet<String> = self
+            .outputs
+            .keys()
+            .chain(self.modes.iter().flat_map(|m| m.outputs.keys()))
+            .cloned()
+            .collect();
+        for name in &output_names {
+            let field = if self.outputs.contains_key(name) {
+                format!("outputs.{name}")
+            } else {
+                let m = self
+                    .modes
+                    .iter()
+                    .position(|m| m.outputs.contains_key(name))
+                    .unwrap_or(0);
+                format!("modes[{m}].outputs.{name}")
+            };
+            errors.keep(check_name(name, field.clone(), "output"));
+            if variables.contains_key(name.as_str()) || self.parameters.contains_key(name) {
+                errors.push(FieldError::new(
+                    field,
+                    format!("`{name}` is already a variable or a parameter"),
+                ));
+            }
+        }
+        let (tables, inputs) = self.tables_and_inputs(ctx, &variables, &output_names, &mut errors);
+        // Expressions of the model, which may read outputs; outputs'
+        // definitions, which may not; and constants (parameters only).
+        let with_outputs = Scope {
             variables: &variables,
             parameters: &self.parameters,
             allow_state: true,
             read: &read,
+            outputs: &output_names,
+            allow_outputs: true,
+            tables: &tables,
+            inputs: &inputs,
+        };
+        let scope = Scope {
+            allow_outputs: false,
+            ..with_outputs
         };
         let constants = Scope {
-            variables: &variables,
-            parameters: &self.parameters,
             allow_state: false,
-            read: &read,
+            ..scope
         };
+        // An expression in mode `m`: checked as written (positions and
+        // names), then compiled with the mode's outputs written out.
+        let compile_in = |text: &str, m: usize, field: String| -> Result<Expr, FieldError> {
+            let checked = compile(text, &with_outputs, field.clone())?;
+            if !names_in(text).any(|n| output_names.contains(n)) {
+                return Ok(checked);
+            }
+            let def = |name: &str| {
+                self.modes[m]
+                    .outputs
+                    .get(name)
+                    .or_else(|| self.outputs.get(name))
+                    .map(String::as_str)
+            };
+            compile(&super::outputs::inline(text, &def), &scope, field)
+        };
+        for (name, text) in &self.outputs {
+            errors.keep(compile(text, &scope, format!("outputs.{name}")));
+        }
         if self.modes.is_empty() {
             errors.push(FieldError::new("modes", "must hold at least one mode"));
         }
         let mut mode_index: HashMap<&str, usize> = HashMap::new();
         let mut modes = Vec::with_capacity(self.modes.len());
         for (m, spec) in self.modes.iter().enumerate() {
-            if spec.name.is_empty() {
-                errors.push(FieldError::new(format!("modes[{m}].name"), "must not be empty"));
+            if spec.name.is_empty() || spec.name == "*" {
+                errors.push(FieldError::new(
+                    format!("modes[{m}].name"),
+                    "must not be empty or `*` (which edges use for every mode)",
+                ));
             }
             if mode_index.insert(spec.name.as_str(), m).is_some() {
                 errors.push(FieldError::new(
@@ -252,8 +422,36 @@ impl AutomatonFields {
                     ));
                     continue;
                 };
-                if let Some(ex) = errors.keep(compile(text, &scope, format!("modes[{m}].flow.{}", v.name))) {
+                if let Some(ex) = errors.keep(compile_in(text, m, format!("modes[{m}].flow.{}", v.name))) {
                     flow.push(ex);
+                }
+            }
+            let mut outputs = Vec::with_capacity(output_names.len());
+            for name in &output_names {
+                let own = spec.outputs.get(name);
+                let Some(text) = own.or_else(|| self.outputs.get(name)) else {
+                    errors.push(FieldError::new(
+                        format!("modes[{m}].outputs"),
+                        format!(
+                            "mode `{}` has no definition of output `{name}` (give one here, or one for every mode in `outputs`)",
+                            spec.name
+                        ),
+                    ));
+                    continue;
+                };
+                let field = if own.is_some() {
+                    format!("modes[{m}].outputs.{name}")
+                } else {
+                    format!("outputs.{name}")
+                };
+                // The global definitions were checked once, above.
+                let compiled = if own.is_some() {
+                    errors.keep(compile(text, &scope, field))
+                } else {
+                    Expr::compile(text, &scope).ok()
+                };
+                if let Some(ex) = compiled {
+                    outputs.push(ex);
                 }
             }
             modes.push(Mode {
@@ -263,23 +461,37 @@ impl AutomatonFields {
                 guarded: Vec::new(),
                 guards: Vec::new(),
                 timed: Vec::new(),
+                outputs,
             });
         }
         let mut edges = Vec::with_capacity(self.edges.len());
+        let mut clocks = 0usize;
+        let mut written = Vec::with_capacity(self.edges.len());
         for (k, spec) in self.edges.iter().enumerate() {
             let field = |f: &str| format!("edges[{k}].{f}");
             let unknown_mode = |f: &str, name: &str| {
                 let hint = did_you_mean(name, mode_index.keys().copied());
                 FieldError::new(field(f), format!("unknown mode `{name}`{hint}"))
             };
+            let (any_from, any_to) = (spec.from == "*", spec.to == "*");
             let from = mode_index.get(spec.from.as_str()).copied();
             let to = mode_index.get(spec.to.as_str()).copied();
-            if from.is_none() {
+            if from.is_none() && !any_from {
                 errors.push(unknown_mode("from", &spec.from));
             }
-            if to.is_none() {
+            if to.is_none() && !any_to {
                 errors.push(unknown_mode("to", &spec.to));
             }
+            // The modes this edge leaves: one, or every mode (a guarded
+            // edge from `*` not its own target, where it would fire again).
+            let sources: Vec<usize> = match from {
+                Some(f) => vec![f],
+                None if any_from => (0..self.modes.len())
+                    .filter(|&m| spec.guard.is_none() || any_to || Some(m) != to)
+                    .collect(),
+                None => Vec::new(),
+            };
+            let first_source = sources.first().copied().unwrap_or(0);
             // Names label edges in the event log and the report. A name may
             // be given to several edges (one transition from several modes);
             // a default name shared by two edges gets its index.
@@ -374,8 +586,8 @@ impl AutomatonFields {
                             continue;
                         }
                     }
-                    match errors.keep(compile(text, &scope, field("guard"))) {
-                        Some(ex) => Some((ex, kind)),
+                    match errors.keep(compile_in(text, first_source, field("guard"))) {
+                        Some(ex) => Some((text, kind, ex)),
                         None => continue,
                     }
                 }
@@ -439,33 +651,70 @@ impl AutomatonFields {
                     ));
                     continue;
                 };
-                if let Some(ex) = errors.keep(compile(text, &scope, format!("edges[{k}].reset.{var}"))) {
-                    reset.push((i, ex));
+                if errors
+                    .keep(compile_in(text, first_source, format!("edges[{k}].reset.{var}")))
+                    .is_some()
+                {
+                    reset.push((i, text));
                 }
             }
-            let (Some(from), Some(to)) = (from, to) else { continue };
-            if let Some((_, kind)) = &guard {
-                modes[from].guarded.push(k);
-                modes[from].guards.push(Guard {
-                    name: name.clone().into(),
-                    kind: *kind,
-                    atol: spec.guard_atol,
-                    // The interval search needs no time scale.
-                    time_scale: None,
-                });
-            } else {
-                modes[from].timed.push(k);
+            written.push([name.clone(), spec.from.clone(), spec.to.clone()]);
+            if (from.is_none() && !any_from) || (to.is_none() && !any_to) {
+                continue;
             }
-            edges.push(Edge {
-                name,
-                from,
-                to,
-                guard,
-                timing,
-                reset,
-                priority: spec.priority,
-                terminal: spec.terminal,
+            // A timer on an edge from `*` is a global clock.
+            let clock = (any_from && timing.is_some()).then(|| {
+                clocks += 1;
+                clocks - 1
             });
+            for &f in &sources {
+                // Each mode's own copy reads that mode's outputs; the first
+                // compiled without error above, the others read the same
+                // names.
+                let mode_field = |at: String| format!("{at} (in mode `{}`)", self.modes[f].name);
+                let guard = match &guard {
+                    Some((_, kind, ex)) if f == first_source => Some((ex.clone(), *kind)),
+                    Some((text, kind, _)) => match errors.keep(compile_in(text, f, mode_field(field("guard")))) {
+                        Some(ex) => Some((ex, *kind)),
+                        None => continue,
+                    },
+                    None => None,
+                };
+                let mut compiled_reset = Vec::with_capacity(reset.len());
+                for (i, text) in &reset {
+                    let at = mode_field(format!("edges[{k}].reset.{}", self.variables[*i].name));
+                    if let Some(ex) = errors.keep(compile_in(text, f, at)) {
+                        compiled_reset.push((*i, ex));
+                    }
+                }
+                let reset = compiled_reset;
+                let index = edges.len();
+                if let Some((_, kind)) = &guard {
+                    modes[f].guarded.push(index);
+                    modes[f].guards.push(Guard {
+                        name: name.clone().into(),
+                        kind: *kind,
+                        atol: spec.guard_atol,
+                        // The interval search needs no time scale.
+                        time_scale: None,
+                    });
+                } else {
+                    modes[f].timed.push(index);
+                }
+                edges.push(Edge {
+                    name: name.clone(),
+                    from: f,
+                    to: to.unwrap_or(f),
+                    guard,
+                    timing,
+                    reset,
+                    priority: spec.priority,
+                    terminal: spec.terminal,
+                    clock,
+                    stay: any_to,
+                    spec: k,
+                });
+            }
         }
         let initial = mode_index.get(self.initial_mode.as_str()).copied();
         if initial.is_none() {
@@ -476,7 +725,16 @@ impl AutomatonFields {
             ));
         }
         errors.check()?;
-        let unused = self.unused(&read.into_inner());
+        let read = read.into_inner();
+        let unused = self.unused(&read);
+        // The breakpoints of the inputs read are the run's time events.
+        let mut breaks: Vec<f64> = inputs
+            .iter()
+            .filter(|(name, _)| read.contains(name.as_str()))
+            .flat_map(|(_, t)| t.breakpoints().iter().copied())
+            .collect();
+        breaks.sort_by(f64::total_cmp);
+        breaks.dedup();
         let initial = initial.unwrap_or(0);
         Ok(Automaton {
             unused,
@@ -485,11 +743,71 @@ impl AutomatonFields {
             modes,
             edges,
             initial,
+            clocks,
+            outputs: output_names.into_iter().collect(),
+            written,
+            breaks,
         })
     }
 }
 
 impl AutomatonFields {
+    /// The tables and the inputs, read and checked (names, points, CSV
+    /// files); errors go to `errors`.
+    fn tables_and_inputs(
+        &self,
+        ctx: &LoadContext,
+        variables: &HashMap<&str, usize>,
+        outputs: &BTreeSet<String>,
+        errors: &mut FieldErrors,
+    ) -> (BTreeMap<String, Arc<Table>>, BTreeMap<String, Arc<Table>>) {
+        let taken =
+            |name: &str| variables.contains_key(name) || self.parameters.contains_key(name) || outputs.contains(name);
+        let mut tables = BTreeMap::new();
+        for (name, spec) in &self.tables {
+            let field = format!("tables.{name}");
+            errors.keep(check_name(name, field.clone(), "table"));
+            if taken(name) {
+                errors.push(FieldError::new(
+                    &*field,
+                    format!("`{name}` is already a variable, parameter or output"),
+                ));
+            }
+            let table = Table::new(name, spec.x.clone(), spec.y.clone(), spec.interpolation.into(), false)
+                .map_err(|m| FieldError::new(&*field, format!("table `{name}` {m}")));
+            if let Some(t) = errors.keep(table) {
+                tables.insert(name.clone(), Arc::new(t));
+            }
+        }
+        let mut inputs = BTreeMap::new();
+        for (name, spec) in &self.inputs {
+            let field = format!("inputs.{name}");
+            errors.keep(check_name(name, field.clone(), "input"));
+            if taken(name) || self.tables.contains_key(name) {
+                errors.push(FieldError::new(
+                    &*field,
+                    format!("`{name}` is already a variable, parameter, output or table"),
+                ));
+            }
+            let points = match (&spec.t, &spec.value, &spec.csv) {
+                (Some(t), Some(v), None) => Ok((t.clone(), v.clone())),
+                (None, None, Some(file)) => super::tables::read_csv_column(ctx.dir, file, spec.column.as_deref())
+                    .map_err(|m| FieldError::new(format!("{field}.csv"), m)),
+                _ => Err(FieldError::new(
+                    &*field,
+                    "give `t` and `value` (inline), or `csv` (a file whose first column is the time) with an optional `column`",
+                )),
+            };
+            let Some((t, v)) = errors.keep(points) else { continue };
+            let table = Table::new(name, t, v, spec.interpolation.into(), true)
+                .map_err(|m| FieldError::new(&*field, format!("input `{name}` {m}")));
+            if let Some(t) = errors.keep(table) {
+                inputs.insert(name.clone(), Arc::new(t));
+            }
+        }
+        (tables, inputs)
+    }
+
     /// The fields that change nothing: parameters that no expression reads,
     /// and variables that no flow or reset changes and no expression reads
     /// (each a constant column). `read` holds the names expressions read.
@@ -502,6 +820,17 @@ impl AutomatonFields {
                     format!("parameters.{name}"),
                     format!("no expression reads parameter `{name}`{hint}"),
                 ));
+            }
+        }
+        let tables = self.tables.keys().map(|n| ("tables", n));
+        for (section, name) in tables.chain(self.inputs.keys().map(|n| ("inputs", n))) {
+            {
+                if !read.contains(name) {
+                    unused.push(FieldError::new(
+                        format!("{section}.{name}"),
+                        format!("no expression reads `{name}`"),
+                    ));
+                }
             }
         }
         for (i, v) in self.variables.iter().enumerate() {
