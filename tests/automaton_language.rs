@@ -561,3 +561,26 @@ fn many_columns_share_panels_by_order_of_magnitude() {
         states.panels.iter().map(|p| &p.y_label).collect::<Vec<_>>()
     );
 }
+
+#[test]
+fn the_readme_guide_shows_what_the_command_prints() {
+    let readme = std::fs::read_to_string(repo("README.md")).unwrap();
+    let at = readme
+        .find("hybridsim run models/automaton-sump-tank.json\n")
+        .expect("the guide's command");
+    let block = &readme[at..];
+    let start = block.find("```text\n").unwrap() + "```text\n".len();
+    let shown = &block[start..start + block[start..].find("```").unwrap()];
+    let out = Command::new(env!("CARGO_BIN_EXE_hybridsim"))
+        .current_dir(repo(""))
+        .args(["run", "models/automaton-sump-tank.json"])
+        .output()
+        .unwrap();
+    let printed = String::from_utf8_lossy(&out.stdout);
+    for line in shown.lines().filter(|l| !l.contains('…')) {
+        assert!(
+            printed.lines().any(|p| p == line),
+            "README line not printed: {line:?}\n{printed}"
+        );
+    }
+}

@@ -158,7 +158,8 @@ class Result:
         return y
 
     def plot(self, ax=None, components: Optional[Iterable[Union[int, str]]] = None):
-        """The states against t with the jumps marked (matplotlib)."""
+        """The columns (states, then outputs) against t with the jumps marked
+        (matplotlib): the first 12, or ``components`` (names or indices)."""
         try:
             import matplotlib.pyplot as plt
         except ImportError as e:  # pragma: no cover - depends on the environment
@@ -168,7 +169,14 @@ class Result:
         if components is None:
             idx = list(range(self.y.shape[1]))[:12]
         else:
-            idx = [self.state_names.index(c) if isinstance(c, str) else int(c) for c in components]
+            idx = []
+            for c in components:
+                if isinstance(c, str):
+                    if c not in self.state_names:
+                        raise ValueError(f"no column is named {c!r}; the columns are {', '.join(self.state_names)}")
+                    idx.append(self.state_names.index(c))
+                else:
+                    idx.append(int(c))
         for i in idx:
             ax.plot(self.t, self.y[:, i], label=self.state_names[i] if i < len(self.state_names) else f"y{i}")
         for k, e in enumerate(self.events):

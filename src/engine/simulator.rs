@@ -176,8 +176,8 @@ pub fn simulate_with<M: HybridModel>(
         zeno: ZenoTracker::default(),
         pauses: 0,
         tally: Vec::new(),
-        tally_slot: Vec::new(),
-        side_before: Vec::new(),
+        segment_tally: Vec::new(),
+        segment_steps: 0,
     };
     Ok(run.run())
 }
@@ -357,9 +357,18 @@ struct Run<'a, M: HybridModel> {
     /// Each guard's diagnostics, by name, and the slot of each guard of
     /// the current mode in it.
     tally: Vec<GuardReport>,
-    tally_slot: Vec<usize>,
-    /// Scratch: the sides before the current step.
-    side_before: Vec<Side>,
+    /// The counters of the current mode's guards (`guards`), and its
+    /// accepted steps.
+    segment_tally: Vec<SegmentTally>,
+    segment_steps: u64,
+}
+
+/// One guard's diagnostics over the current flow segment.
+#[derive(Debug, Clone, Copy)]
+struct SegmentTally {
+    nearest: f64,
+    crossed_other_way: u64,
+    side: Side,
 }
 
 impl<'a, M: HybridModel> Run<'a, M> {
@@ -456,6 +465,7 @@ impl<'a, M: HybridModel> Run<'a, M> {
             (Err(e), Outcome::Completed { .. }) => self.output_failed(self.t(), &e),
             (_, o) => o,
         };
+        self.tally_fold();
         let step_stats = self.stepper.stats();
         let loc_stats = self.locator.stats();
         let stats = Stats {
@@ -512,7 +522,6 @@ impl<'a, M: HybridModel> Run<'a, M> {
                 Ok(step) => step,
                 Err(e) => return Err(self.fail(self.step_failure(e))),
             };
-            self.side_before.clone_from(&self.set.side);
             // The dense output is built only when guards read it.
             let search = if self.set.is_empty() {
                 Ok(Search::None)
@@ -783,6 +792,7 @@ impl<'a, M: HybridModel> Run<'a, M> {
     /// current point.
     fn enter_mode(&mut self) -> Result<(), Outcome<M::Mode>> {
         let t = self.t();
+        self.tally_fold();
         if self.kept.take_list {
             // The first entry of an instant: the flow's guard list is kept
             // (moved, not copied) for the sides that persist.
@@ -832,11 +842,30 @@ impl<'a, M: HybridModel> Run<'a, M> {
         }
     }
 
-    /// Finds each guard of the mode just entered in the diagnostics (by
-    /// name; a new name gets a new entry) and notes its value there.
+    /// Starts the diagnostics of the mode just entered: the segment's
+    /// own counters, from the guards' values at entry. (Per step only these
+    /// are touched; they join the run's, by name, when the mode is left.)
     fn tally_mode(&mut self) {
-        self.tally_slot.clear();
-        for (i, g) in self.guards.iter().enumerate() {
+        self.segment_tally.clear();
+        self.segment_tally.extend(
+            self.set
+                .value
+                .iter()
+                .zip(&self.set.side)
+                .map(|(g, &side)| SegmentTally {
+                    nearest: g.abs(),
+                    crossed_other_way: 0,
+                    side,
+                }),
+        );
+        self.segment_steps = 0;
+    }
+
+    /// Adds the segment's counters to the run's diagnostics, by guard name
+    /// (a new name gets a new entry): called before the mode's guard list
+    /// is replaced, and at the end of the run.
+    fn tally_fold(&mut self) {
+        for (g, seg) in self.guards.iter().zip(&self.segment_tally) {
             let slot = match self.tally.iter().position(|r| r.name == *g.name) {
                 Some(k) => k,
                 None => {
@@ -850,26 +879,33 @@ impl<'a, M: HybridModel> Run<'a, M> {
                     self.tally.len() - 1
                 }
             };
-            self.tally_slot.push(slot);
-            note_nearest(&mut self.tally[slot], self.set.value[i]);
+            let r = &mut self.tally[slot];
+            r.steps += self.segment_steps;
+            r.crossed_other_way += seg.crossed_other_way;
+            if seg.nearest.is_finite() {
+                r.nearest = Some(r.nearest.map_or(seg.nearest, |n| n.min(seg.nearest)));
+            }
         }
+        self.segment_tally.clear();
     }
 
     /// Counts an accepted step in which no guard fired: a crossing guard
     /// that changed side the way its kind ignores crossed the other way.
     fn tally_step(&mut self) {
-        for (i, &slot) in self.tally_slot.iter().enumerate() {
-            let r = &mut self.tally[slot];
-            r.steps += 1;
-            note_nearest(r, self.set.value[i]);
-            let (before, now) = (self.side_before.get(i).copied(), self.set.side[i]);
-            if let (Some(before @ (Side::Low | Side::High)), Side::Low | Side::High) = (before, now) {
-                if before != now
-                    && matches!(self.set.kinds[i], GuardKind::Crossing(_))
-                    && !triggers(self.set.kinds[i], before, now)
+        self.segment_steps += 1;
+        let set = &self.set;
+        for (i, seg) in self.segment_tally.iter_mut().enumerate() {
+            let (g, now) = (set.value[i], set.side[i]);
+            seg.nearest = seg.nearest.min(g.abs());
+            if now != seg.side {
+                if let (Side::Low | Side::High, Side::Low | Side::High, GuardKind::Crossing(_)) =
+                    (seg.side, now, set.kinds[i])
                 {
-                    r.crossed_other_way += 1;
+                    if !triggers(set.kinds[i], seg.side, now) {
+                        seg.crossed_other_way += 1;
+                    }
                 }
+                seg.side = now;
             }
         }
     }
@@ -1277,13 +1313,6 @@ impl<M: HybridModel> GuardEval for StepGuards<'_, M> {
 
 /// Whether a guard's value is the one it had before a jump, to within
 /// the rounding of re-evaluating the same expression on the same state.
-/// Keeps the smallest `|g|` seen.
-fn note_nearest(r: &mut GuardReport, g: f64) {
-    if g.is_finite() {
-        r.nearest = Some(r.nearest.map_or(g.abs(), |n| n.min(g.abs())));
-    }
-}
-
 fn unchanged(before: f64, now: f64) -> bool {
     (now - before).abs() <= 4.0 * f64::EPSILON * before.abs().max(now.abs())
 }

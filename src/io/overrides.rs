@@ -31,19 +31,7 @@ impl Override {
     /// The path in dotted form (`parameters.k`, `x0[1]`), whatever form it
     /// was written in: what field errors name.
     pub fn dotted(&self) -> String {
-        let mut out = String::new();
-        for step in &self.steps {
-            match step {
-                Step::Key(k) => {
-                    if !out.is_empty() {
-                        out.push('.');
-                    }
-                    out.push_str(k);
-                }
-                Step::Index(i) => out.push_str(&format!("[{i}]")),
-            }
-        }
-        out
+        dotted(&self.steps)
     }
 
     /// Whether setting this path sets the field `field` or part of it, or
@@ -58,6 +46,23 @@ impl Override {
         };
         within(&path, field) || within(field, &path)
     }
+}
+
+/// `steps` as a dotted path: `parameters.k`, `x0[1]`, `edges[2].guard`.
+pub fn dotted(steps: &[Step]) -> String {
+    let mut out = String::new();
+    for step in steps {
+        match step {
+            Step::Key(k) => {
+                if !out.is_empty() {
+                    out.push('.');
+                }
+                out.push_str(k);
+            }
+            Step::Index(i) => out.push_str(&format!("[{i}]")),
+        }
+    }
+    out
 }
 
 /// Parses `PATH=VALUE`; the error says what is wrong with the argument.

@@ -50,8 +50,8 @@ impl Chart {
         Ok((svg, encode_png(&rgb, SIZE).map_err(fail)?))
     }
 
-    /// Renders charts stacked one above the other, each a panel of
-    /// [`PANEL_HEIGHT`].
+    /// Renders charts stacked one above the other, each a panel 300 pixels
+    /// high.
     pub fn render_stack(charts: &[Chart]) -> Result<(String, Vec<u8>), FigureError> {
         Chart::render_grid(charts, 1, (SIZE.0, PANEL_HEIGHT))
     }

@@ -346,7 +346,7 @@ pub fn parse_with(file: &Path, bytes: &[u8], overrides: &[Override]) -> Result<S
             match overrides.iter().find(|o| o.touches(&w.field)) {
                 Some(o) => errors.push((
                     Some(o.path.clone()),
-                    ScenarioErrorKind::Invalid(format!("{}: setting it changes nothing", w.message)),
+                    ScenarioErrorKind::Invalid(format!("setting it changes nothing: {}", w.message)),
                 )),
                 None => warnings.push(w),
             }

@@ -8,6 +8,7 @@
 //! a struct is expected, at any depth. Both report through serde's error
 //! type, so `serde_path_to_error` names the field.
 
+use crate::io::overrides::Step;
 use serde::de::{self, DeserializeSeed, Deserializer, IntoDeserializer, MapAccess, SeqAccess, Visitor};
 use serde_json::{Map, Value};
 use std::fmt;
@@ -257,18 +258,18 @@ pub type Recovered<T> = (Option<T>, Vec<(String, String)>);
 /// Paths are dotted (`edges[2].gaurd`), relative to `value`.
 pub fn deserialize_recovering<T: de::DeserializeOwned>(mut value: Value, max_errors: usize) -> Recovered<T> {
     let mut errors: Vec<(String, String)> = Vec::new();
-    let mut dropped: Vec<Vec<PathStep>> = Vec::new();
+    let mut dropped: Vec<Vec<Step>> = Vec::new();
     loop {
         let e = match serde_path_to_error::deserialize::<_, T>(Strict(value.clone())) {
             Ok(t) => return (Some(t), errors),
             Err(e) => e,
         };
-        let steps: Vec<PathStep> = e
+        let steps: Vec<Step> = e
             .path()
             .iter()
             .filter_map(|s| match s {
-                serde_path_to_error::Segment::Map { key } => Some(PathStep::Key(key.clone())),
-                serde_path_to_error::Segment::Seq { index } => Some(PathStep::Index(*index)),
+                serde_path_to_error::Segment::Map { key } => Some(Step::Key(key.clone())),
+                serde_path_to_error::Segment::Seq { index } => Some(Step::Index(*index)),
                 _ => None,
             })
             .collect();
@@ -280,11 +281,11 @@ pub fn deserialize_recovering<T: de::DeserializeOwned>(mut value: Value, max_err
             // The path names the object that holds the unknown key (or the
             // key itself, depending on where serde noticed).
             let mut object = steps.clone();
-            if object.last() == Some(&PathStep::Key(unknown.clone())) {
+            if object.last() == Some(&Step::Key(unknown.clone())) {
                 object.pop();
             }
             let mut field = object.clone();
-            field.push(PathStep::Key(unknown.clone()));
+            field.push(Step::Key(unknown.clone()));
             let hint = crate::models::registry::did_you_mean(&unknown, expected.iter().map(String::as_str));
             let list = expected.iter().map(|k| format!("`{k}`")).collect::<Vec<_>>().join(", ");
             errors.push((
@@ -311,7 +312,7 @@ pub fn deserialize_recovering<T: de::DeserializeOwned>(mut value: Value, max_err
         }
         if let Some(missing) = missing_field(&message) {
             let mut field = steps.clone();
-            field.push(PathStep::Key(missing));
+            field.push(Step::Key(missing));
             if dropped.contains(&field) {
                 // The value dropped for its type was required: its error
                 // stands for this one, and nothing can be built.
@@ -334,7 +335,7 @@ pub fn deserialize_recovering<T: de::DeserializeOwned>(mut value: Value, max_err
         };
         errors.push((dotted(&steps), message));
         // Drop the value of the wrong type, if it is an object's field.
-        let Some((PathStep::Key(key), parent)) = steps.split_last() else {
+        let Some((Step::Key(key), parent)) = steps.split_last() else {
             return (None, errors);
         };
         let removed = match at_mut(&mut value, parent) {
@@ -348,26 +349,9 @@ pub fn deserialize_recovering<T: de::DeserializeOwned>(mut value: Value, max_err
     }
 }
 
-/// One step of a field path.
-#[derive(Debug, Clone, PartialEq, Eq)]
-enum PathStep {
-    Key(String),
-    Index(usize),
-}
-
-fn dotted(steps: &[PathStep]) -> String {
-    let mut out = String::new();
-    for s in steps {
-        match s {
-            PathStep::Key(k) => {
-                if !out.is_empty() {
-                    out.push('.');
-                }
-                out.push_str(k);
-            }
-            PathStep::Index(i) => out.push_str(&format!("[{i}]")),
-        }
-    }
+/// A dotted path, `.` for the document itself.
+fn dotted(steps: &[Step]) -> String {
+    let out = crate::io::overrides::dotted(steps);
     if out.is_empty() {
         ".".into()
     } else {
@@ -375,11 +359,11 @@ fn dotted(steps: &[PathStep]) -> String {
     }
 }
 
-fn at_mut<'a>(mut v: &'a mut Value, steps: &[PathStep]) -> Option<&'a mut Value> {
+fn at_mut<'a>(mut v: &'a mut Value, steps: &[Step]) -> Option<&'a mut Value> {
     for s in steps {
         v = match (s, v) {
-            (PathStep::Key(k), Value::Object(m)) => m.get_mut(k)?,
-            (PathStep::Index(i), Value::Array(a)) => a.get_mut(*i)?,
+            (Step::Key(k), Value::Object(m)) => m.get_mut(k)?,
+            (Step::Index(i), Value::Array(a)) => a.get_mut(*i)?,
             _ => return None,
         };
     }

@@ -476,6 +476,16 @@ impl Expr {
         ast::eval_interval_slope(&self.interval, t, y, dy, stack)
     }
 
+    /// [`Expr::eval`] of an expression that reads a table or an input: out
+    /// of line, so that exmex's path stays as small as it was.
+    #[inline(never)]
+    fn eval_native(&self, t: f64, y: &[f64]) -> f64 {
+        thread_local! {
+            static STACK: std::cell::RefCell<Vec<f64>> = const { std::cell::RefCell::new(Vec::new()) };
+        }
+        STACK.with(|stack| ast::eval_point(&self.interval, t, y, &mut stack.borrow_mut()))
+    }
+
     /// The value at `(t, y)` from the postfix program that the interval
     /// screen reads, by this crate's own evaluator: how an expression that
     /// reads a table or an input is evaluated ([`Expr::eval`] does so for
@@ -561,10 +571,7 @@ impl Expr {
     #[inline]
     pub fn eval(&self, t: f64, y: &[f64]) -> f64 {
         let Some(ex) = &self.ex else {
-            thread_local! {
-                static STACK: std::cell::RefCell<Vec<f64>> = const { std::cell::RefCell::new(Vec::new()) };
-            }
-            return STACK.with(|stack| ast::eval_point(&self.interval, t, y, &mut stack.borrow_mut()));
+            return self.eval_native(t, y);
         };
         let value = |s: &Slot| match *s {
             Slot::State(i) => y[i],

@@ -77,16 +77,18 @@ pub fn edge_reports(a: &Automaton, trace: &Trace<JsonMode>) -> Vec<EdgeReport> {
             }
         })
         .collect();
+    // Edges may share a name (one transition from several modes): the mode
+    // left tells them apart. (The first edge of a name and mode wins, as
+    // it does when the automaton picks one.)
+    let mut by_label: std::collections::HashMap<(&str, &str), usize> = std::collections::HashMap::new();
+    for e in &a.edges {
+        by_label.entry((&e.name, &a.modes[e.from].name)).or_insert(e.spec);
+    }
     for ev in &trace.events {
-        let Some(label) = ev.label.as_deref() else { continue };
-        // Edges may share a name (one transition from several modes): the
-        // mode left tells them apart.
-        let from = ev.from.as_str();
-        let edge = a
-            .edges
-            .iter()
-            .find(|e| e.name == label && Some(&*a.modes[e.from].name) == from);
-        if let Some(r) = edge.and_then(|e| out.get_mut(e.spec)) {
+        let (Some(label), Some(from)) = (ev.label.as_deref(), ev.from.as_str()) else {
+            continue;
+        };
+        if let Some(r) = by_label.get(&(label, from)).and_then(|&k| out.get_mut(k)) {
             r.fired += 1;
             r.first_t.get_or_insert(ev.t);
             r.last_t = Some(ev.t);

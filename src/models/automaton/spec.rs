@@ -824,13 +824,11 @@ impl AutomatonFields {
         }
         let tables = self.tables.keys().map(|n| ("tables", n));
         for (section, name) in tables.chain(self.inputs.keys().map(|n| ("inputs", n))) {
-            {
-                if !read.contains(name) {
-                    unused.push(FieldError::new(
-                        format!("{section}.{name}"),
-                        format!("no expression reads `{name}`"),
-                    ));
-                }
+            if !read.contains(name) {
+                unused.push(FieldError::new(
+                    format!("{section}.{name}"),
+                    format!("no expression reads `{name}`"),
+                ));
             }
         }
         for (i, v) in self.variables.iter().enumerate() {
