@@ -108,7 +108,7 @@ fn parse_error_is_named_with_its_position() {
 fn unknown_function_is_named_with_its_position() {
     let mut d = base();
     d["modes"][0]["flow"]["h"] = json!("2 * sinh2(v)");
-    assert!(error_of(d).contains("unknown function `sinh2` at position 4"));
+    assert!(error_of(d).contains("unknown function `sinh2`; did you mean `sinh`? at position 4"));
 }
 
 #[test]

@@ -584,3 +584,18 @@ fn the_readme_guide_shows_what_the_command_prints() {
         );
     }
 }
+
+#[test]
+fn a_misspelt_function_or_table_gets_a_suggestion() {
+    let mut doc = tank();
+    doc["tables"] = json!({"valve": {"x": [0, 1], "y": [0, 1]}});
+    doc["modes"][0]["flow"]["h"] = json!("valv(h) + sinn(h)");
+    let file = write(&doc, "functions.json");
+    let err = stderr(&hybridsim(&["run", file.to_str().unwrap()]));
+    // The first unknown function of an expression is reported.
+    assert!(err.contains("unknown function `valv`; did you mean `valve`?"), "{err}");
+    doc["modes"][0]["flow"]["h"] = json!("valve(h) + sinn(h)");
+    let file = write(&doc, "functions2.json");
+    let err = stderr(&hybridsim(&["run", file.to_str().unwrap()]));
+    assert!(err.contains("unknown function `sinn`; did you mean `sin`?"), "{err}");
+}

@@ -95,6 +95,11 @@ pub trait Names {
         None
     }
 
+    /// The names of the tables (for suggestions).
+    fn table_names(&self) -> Vec<String> {
+        Vec::new()
+    }
+
     /// The input named `name`, if there is one (a table of `t`, read as a
     /// name).
     fn input(&self, name: &str) -> Option<Arc<Table>> {
@@ -322,7 +327,9 @@ fn lex_check(text: &str, names: &dyn Names) -> Result<(String, Vec<f64>, usize),
             if called {
                 pending_call = Some(word.clone());
                 if !FUNCTIONS.contains(&word.as_str()) && names.table(&word).is_none() {
-                    let hint = names.suggest(&word);
+                    let tables = names.table_names();
+                    let known = FUNCTIONS.iter().copied().chain(tables.iter().map(String::as_str));
+                    let hint = crate::models::registry::did_you_mean(&word, known);
                     return err(format!("unknown function `{word}`{hint}"), start);
                 }
             } else if !CONSTANTS.contains(&word.as_str())

@@ -53,7 +53,7 @@ pub struct Edge {
     /// Taking it ends the run.
     pub terminal: bool,
     /// For a timed edge from `*`: its global clock (an index into
-    /// [`AutomatonMode::clocks`]), which counts from `t0` across every
+    /// [`Clocks::fired`]), which counts from `t0` across every
     /// change of mode instead of from entry into `from`.
     pub clock: Option<usize>,
     /// For an edge to `*`: taking it keeps the mode (no re-entry, so the
@@ -128,11 +128,18 @@ pub struct AutomatonMode {
     pub entered: f64,
     /// Periods elapsed for `every` self-loops.
     pub ticks: u64,
-    /// The run's start, from which global clocks count.
+    /// The global clocks (edges from `*` with `after` or `every`); `None`
+    /// for automata without one, so that their modes stay small.
+    pub clocks: Option<Box<Clocks>>,
+}
+
+/// The state of an automaton's global clocks.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Clocks {
+    /// The run's start, from which they count.
     pub t0: f64,
-    /// Firings of each global clock so far (edges from `*` with `after` or
-    /// `every`); empty for automata without one.
-    pub clocks: Vec<u64>,
+    /// Firings of each so far.
+    pub fired: Vec<u64>,
 }
 
 /// `"name"` (entered at t, k periods): what error messages show.
@@ -212,8 +219,12 @@ impl Automaton {
             name: self.modes[self.initial].name.clone(),
             entered: t0,
             ticks: 0,
-            t0,
-            clocks: vec![0; self.clocks],
+            clocks: (self.clocks > 0).then(|| {
+                Box::new(Clocks {
+                    t0,
+                    fired: vec![0; self.clocks],
+                })
+            }),
         }
     }
 
@@ -224,7 +235,6 @@ impl Automaton {
             name: self.modes[index].name.clone(),
             entered: t,
             ticks: 0,
-            t0: from.t0,
             clocks: from.clocks.clone(),
         }
     }
@@ -232,9 +242,9 @@ impl Automaton {
     /// When the timer of `edge` started counting: the entry into its mode,
     /// or `t0` for a global clock.
     fn timer_origin(&self, mode: &AutomatonMode, edge: usize) -> f64 {
-        match self.edges[edge].clock {
-            Some(_) => mode.t0,
-            None => mode.entered,
+        match (self.edges[edge].clock, &mode.clocks) {
+            (Some(_), Some(clocks)) => clocks.t0,
+            _ => mode.entered,
         }
     }
 
@@ -245,9 +255,9 @@ impl Automaton {
             return f64::INFINITY;
         }
         // Periods so far: of the global clock, or of the mode's self-loop.
-        let (origin, done) = match e.clock {
-            Some(c) => (mode.t0, mode.clocks[c]),
-            None => (mode.entered, mode.ticks),
+        let (origin, done) = match (e.clock, &mode.clocks) {
+            (Some(c), Some(clocks)) => (clocks.t0, clocks.fired[c]),
+            _ => (mode.entered, mode.ticks),
         };
         match e.timing {
             Some(Timing::After(_)) if e.clock.is_some() && done > 0 => f64::INFINITY,
@@ -334,7 +344,9 @@ impl Automaton {
             _ => self.enter(mode, e.to, t),
         };
         if let Some(c) = e.clock {
-            next.clocks[c] += 1;
+            if let Some(clocks) = &mut next.clocks {
+                clocks.fired[c] += 1;
+            }
         }
         next
     }

@@ -225,6 +225,10 @@ impl Names for Scope<'_> {
         t
     }
 
+    fn table_names(&self) -> Vec<String> {
+        self.tables.keys().cloned().collect()
+    }
+
     fn input(&self, name: &str) -> Option<Arc<Table>> {
         let t = self.allow_state.then(|| self.inputs.get(name).cloned()).flatten();
         if t.is_some() {
