@@ -119,9 +119,19 @@ fn out_dir_gets_summary_events_and_trajectory() {
         .collect();
     assert_eq!(
         names.len(),
-        9,
-        "summary, events, trajectory and the states, modes and hybrid-time figures: {names:?}"
+        10,
+        "summary, events, trajectory, the states, modes and hybrid-time figures and the manifest: {names:?}"
     );
+    // The manifest lists every other file: what a later run may replace.
+    let mut listed: Vec<String> = std::fs::read_to_string(dir.join(".hybridsim-output"))
+        .unwrap()
+        .lines()
+        .map(str::to_string)
+        .collect();
+    listed.sort();
+    let mut others: Vec<String> = names.into_iter().filter(|n| n != ".hybridsim-output").collect();
+    others.sort();
+    assert_eq!(listed, others);
 }
 
 #[test]

@@ -30,12 +30,13 @@ fn names(dir: &Path) -> Vec<String> {
     v
 }
 
-/// An earlier output: a summary.json that says "old", an events.json that
-/// is a directory (which blocked the old per-file renames), and a stray file.
+/// An earlier output, as a version before the manifest wrote it: a
+/// summary.json that says "old", an events.json, a figure.
 fn earlier_output(out: &Path) {
-    std::fs::create_dir_all(out.join("events.json")).unwrap();
+    std::fs::create_dir_all(out).unwrap();
     std::fs::write(out.join("summary.json"), "old").unwrap();
-    std::fs::write(out.join("stray.txt"), "old").unwrap();
+    std::fs::write(out.join("events.json"), "old").unwrap();
+    std::fs::write(out.join("states.svg"), "old").unwrap();
 }
 
 #[test]
@@ -51,6 +52,7 @@ fn an_earlier_output_is_replaced_whole() {
     assert_eq!(
         names(&out),
         [
+            ".hybridsim-output",
             "events.json",
             "hybrid_time.png",
             "hybrid_time.svg",
@@ -69,6 +71,60 @@ fn an_earlier_output_is_replaced_whole() {
 }
 
 #[test]
+fn an_output_with_a_file_or_directory_of_the_users_is_left_alone() {
+    let root = scratch("users-file");
+    let out = root.join("out");
+    let run = |out: &Path| {
+        bin()
+            .args(["run", scenario().to_str().unwrap(), "--out", out.to_str().unwrap()])
+            .output()
+            .unwrap()
+    };
+    assert_eq!(run(&out).status.code(), Some(0));
+    let written = names(&out);
+    // hybridsim's own output is replaced, again and again.
+    assert_eq!(run(&out).status.code(), Some(0));
+    assert_eq!(names(&out), written);
+    // A note of the user's in it, or a directory of theirs: refused with
+    // exit 1 naming it, and nothing touched.
+    for (entry, make) in [("notes.txt", false), ("mine/data.csv", true)] {
+        let path = out.join(entry);
+        if make {
+            std::fs::create_dir_all(path.parent().unwrap()).unwrap();
+        }
+        std::fs::write(&path, "keep me").unwrap();
+        let summary = std::fs::read(out.join("summary.json")).unwrap();
+        let o = run(&out);
+        assert_eq!(o.status.code(), Some(1), "{entry}");
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(
+            err.contains(&format!("holds `{entry}`, which hybridsim did not write")),
+            "{err}"
+        );
+        assert_eq!(std::fs::read_to_string(&path).unwrap(), "keep me");
+        assert_eq!(
+            std::fs::read(out.join("summary.json")).unwrap(),
+            summary,
+            "nothing touched"
+        );
+        assert_eq!(names(&root), ["out"]);
+        if make {
+            std::fs::remove_dir_all(path.parent().unwrap()).unwrap();
+        } else {
+            std::fs::remove_file(&path).unwrap();
+        }
+    }
+    // The same for an older output, which has no manifest.
+    let old = root.join("old");
+    earlier_output(&old);
+    std::fs::write(old.join("stray.txt"), "keep me").unwrap();
+    let o = run(&old);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("holds `stray.txt`"));
+    assert_eq!(std::fs::read_to_string(old.join("summary.json")).unwrap(), "old");
+}
+
+#[test]
 fn a_directory_that_is_not_an_output_is_left_alone() {
     let root = scratch("foreign");
     let out = root.join("mine");
@@ -79,7 +135,7 @@ fn a_directory_that_is_not_an_output_is_left_alone() {
         .output()
         .unwrap();
     assert_eq!(o.status.code(), Some(1));
-    assert!(String::from_utf8_lossy(&o.stderr).contains("holds no earlier output"));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("holds `notes.txt`, which hybridsim did not write"));
     assert_eq!(names(&out), ["notes.txt"]);
     assert_eq!(names(&root), ["mine"]);
 }

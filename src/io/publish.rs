@@ -6,7 +6,9 @@
 //! another run cannot be written through), synced, and the directory is then
 //! renamed into place. An existing output directory is moved aside first
 //! and deleted only once the new one is in place; if anything fails it is
-//! put back. SIGINT and SIGTERM while writing remove the temporary directory
+//! put back. Only a directory that holds nothing but what hybridsim wrote
+//! there (its [`MANIFEST`]) is replaced: a user's file in it stops the run
+//! before anything is touched. SIGINT and SIGTERM while writing remove the temporary directory
 //! before the process ends; temporaries left by runs that were killed
 //! outright (SIGKILL) are removed by the next run into the same place.
 
@@ -18,9 +20,79 @@ use std::sync::atomic::{AtomicBool, Ordering};
 /// Files of an output directory: paths relative to it, and their bytes.
 pub type Files<'a> = Vec<(String, crate::io::report::Content<'a>)>;
 
-/// The marker of an output directory this program wrote: only such a
-/// directory (or an empty one) is replaced.
+/// The list of the files an output directory holds, one relative path per
+/// line, written into it last: what a later run may replace. Anything else
+/// in the directory is someone else's, and the directory is left alone.
+pub const MANIFEST: &str = ".hybridsim-output";
+
+/// The marker of an output directory written before [`MANIFEST`] existed.
 const MARKERS: [&str; 2] = ["summary.json", "fig4.json"];
+
+/// The top-level files such an older output holds (and its `*.svg`,
+/// `*.png` figures), and its subdirectories (`hybridsim fig4`'s runs).
+const LEGACY_FILES: [&str; 5] = [
+    "summary.json",
+    "events.json",
+    "trajectory.csv",
+    "fig4.json",
+    "runs.jsonl",
+];
+const LEGACY_DIRS: [&str; 2] = ["exact", "practical"];
+
+/// The first entry of the existing directory `dir` (a relative path) that
+/// this program did not write, if any: not listed in its [`MANIFEST`], or,
+/// in an older output without one, not one of the names it writes. An
+/// unmarked directory's first entry is foreign.
+fn first_foreign(dir: &Path) -> io::Result<Option<String>> {
+    let mut entries: Vec<String> = Vec::new();
+    list_files(dir, "", &mut entries)?;
+    entries.sort();
+    let manifest = match fs::read_to_string(dir.join(MANIFEST)) {
+        Ok(text) => Some(
+            text.lines()
+                .map(str::to_string)
+                .collect::<std::collections::HashSet<_>>(),
+        ),
+        Err(e) if e.kind() == io::ErrorKind::NotFound => None,
+        Err(e) => return Err(e),
+    };
+    let legacy = manifest.is_none() && MARKERS.iter().any(|m| dir.join(m).is_file());
+    let ours = |rel: &str| match &manifest {
+        Some(listed) => rel == MANIFEST || listed.contains(rel),
+        None if legacy => match rel.split_once('/') {
+            Some((top, _)) => LEGACY_DIRS.contains(&top),
+            None => LEGACY_FILES.contains(&rel) || rel.ends_with(".svg") || rel.ends_with(".png"),
+        },
+        None => false,
+    };
+    Ok(entries.into_iter().find(|rel| !ours(rel)))
+}
+
+/// Every file below `dir` as a path relative to it (`prefix` joined), and
+/// every directory with nothing in it as `name/`.
+fn list_files(dir: &Path, prefix: &str, out: &mut Vec<String>) -> io::Result<()> {
+    let mut any = false;
+    for entry in fs::read_dir(dir)? {
+        let entry = entry?;
+        any = true;
+        let name = entry.file_name().to_string_lossy().into_owned();
+        let rel = if prefix.is_empty() {
+            name
+        } else {
+            format!("{prefix}/{name}")
+        };
+        // A symlink is an entry of its own, never followed.
+        if entry.file_type()?.is_dir() {
+            list_files(&entry.path(), &rel, out)?;
+        } else {
+            out.push(rel);
+        }
+    }
+    if !any && !prefix.is_empty() {
+        out.push(format!("{prefix}/"));
+    }
+    Ok(())
+}
 
 /// Publishes `files` as the directory `dir`, all or none.
 pub fn publish(dir: &Path, files: &Files<'_>) -> io::Result<()> {
@@ -42,6 +114,8 @@ pub struct Staging {
     // temporary directory is gone.
     tmp: tempfile::TempDir,
     guard: SignalGuard,
+    /// The files created, for the [`MANIFEST`].
+    written: std::sync::Mutex<Vec<String>>,
 }
 
 impl Staging {
@@ -64,13 +138,11 @@ impl Staging {
                     format!("{} exists and is not a directory", dir.display()),
                 ));
             }
-            let ours = MARKERS.iter().any(|m| dir.join(m).is_file());
-            let empty = fs::read_dir(dir)?.next().is_none();
-            if !(ours || empty) {
+            if let Some(entry) = first_foreign(dir)? {
                 return Err(io::Error::new(
                     io::ErrorKind::AlreadyExists,
                     format!(
-                        "{} exists and holds no earlier output of hybridsim (no summary.json): it is left alone; choose a new directory",
+                        "{} holds `{entry}`, which hybridsim did not write: the directory is left alone (nothing was touched); move that out or choose another directory",
                         dir.display()
                     ),
                 ));
@@ -89,6 +161,7 @@ impl Staging {
             name,
             tmp,
             guard,
+            written: std::sync::Mutex::new(Vec::new()),
         })
     }
 
@@ -99,7 +172,11 @@ impl Staging {
         if let Some(sub) = path.parent() {
             fs::create_dir_all(sub)?;
         }
-        File::options().write(true).create_new(true).open(&path)
+        let file = File::options().write(true).create_new(true).open(&path)?;
+        if let Ok(mut w) = self.written.lock() {
+            w.push(rel.replace('\\', "/"));
+        }
+        Ok(file)
     }
 
     /// Writes and syncs the file `rel`.
@@ -127,12 +204,20 @@ impl Staging {
     /// Puts the directory in place of `dir` (an earlier output there is
     /// replaced; if anything fails it is put back).
     pub fn commit(self) -> io::Result<()> {
+        let mut listed = self
+            .written
+            .lock()
+            .map(|w| w.join("\n"))
+            .map_err(|_| io::Error::other("the list of written files was poisoned"))?;
+        listed.push('\n');
+        self.write(MANIFEST, &crate::io::report::Content::Bytes(listed.into_bytes()))?;
         let Staging {
             dir,
             parent,
             name,
             tmp,
             guard,
+            written: _,
         } = self;
         sync_dir(tmp.path());
         let pid = std::process::id();
