@@ -29,7 +29,16 @@ fn bench(c: &mut Criterion) {
         b.iter(|| black_box(run_scenario(&scenario).unwrap()))
     });
     g.bench_function("streamed_out", |b| {
-        b.iter(|| black_box(run_into_dir(&scenario, &out.join("streamed")).unwrap()))
+        b.iter(|| {
+            black_box(
+                run_into_dir(
+                    &scenario,
+                    &out.join("streamed"),
+                    hybridsim::io::publish::Cancel::never(),
+                )
+                .unwrap(),
+            )
+        })
     });
     g.bench_function("out_after_run", |b| {
         b.iter(|| {

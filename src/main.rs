@@ -93,6 +93,84 @@ enum Command {
     },
 }
 
+/// SIGINT and SIGTERM while an output directory is written. The handler
+/// only sets a flag, which the library reads as its [`Cancel`]: the write
+/// stops, its temporary directory goes, and the command ends with 130. The
+/// handlers are installed only around writes (and restored after), so that
+/// a signal during a run with nothing to clean up ends it as by default; a
+/// signal the parent ignores (nohup, a background job) stays ignored.
+mod signals {
+    use hybridsim::io::publish::Cancel;
+    use std::sync::atomic::{AtomicBool, Ordering};
+
+    static SIGNALLED: AtomicBool = AtomicBool::new(false);
+
+    #[cfg(unix)]
+    extern "C" fn on_signal(_: libc::c_int) {
+        SIGNALLED.store(true, Ordering::SeqCst);
+    }
+
+    /// The handlers while it lives.
+    pub struct Guard {
+        #[cfg(unix)]
+        previous: [libc::sighandler_t; 2],
+    }
+
+    impl Guard {
+        pub fn install() -> Self {
+            SIGNALLED.store(false, Ordering::SeqCst);
+            #[cfg(unix)]
+            {
+                let handler = on_signal as extern "C" fn(libc::c_int) as libc::sighandler_t;
+                // SAFETY: the handler only stores to an atomic, which is
+                // async-signal-safe.
+                let previous = unsafe {
+                    [
+                        libc::signal(libc::SIGINT, handler),
+                        libc::signal(libc::SIGTERM, handler),
+                    ]
+                };
+                for (signal, old) in [libc::SIGINT, libc::SIGTERM].into_iter().zip(previous) {
+                    if old == libc::SIG_IGN {
+                        // SAFETY: restores the ignored disposition.
+                        unsafe {
+                            libc::signal(signal, libc::SIG_IGN);
+                        }
+                    }
+                }
+                Guard { previous }
+            }
+            #[cfg(not(unix))]
+            Guard {}
+        }
+
+        /// What the library's write checks.
+        pub fn cancel(&self) -> Cancel {
+            Cancel::when(|| SIGNALLED.load(Ordering::SeqCst))
+        }
+
+        /// Whether a signal came while it lived.
+        pub fn signalled(&self) -> bool {
+            SIGNALLED.load(Ordering::SeqCst)
+        }
+    }
+
+    impl Drop for Guard {
+        fn drop(&mut self) {
+            #[cfg(unix)]
+            // SAFETY: restores the handlers `install` replaced.
+            unsafe {
+                libc::signal(libc::SIGINT, self.previous[0]);
+                libc::signal(libc::SIGTERM, self.previous[1]);
+            }
+        }
+    }
+}
+
+/// Exit code of a command ended by SIGINT or SIGTERM (128 + SIGINT, as a
+/// shell reports it).
+const INTERRUPTED: u8 = 130;
+
 /// Writes a line to stderr; a failure to write there is ignored (there is
 /// nowhere left to report it), never a panic.
 macro_rules! say_err {
@@ -169,7 +247,14 @@ fn fig4(
             return ExitCode::from(2);
         }
     };
-    if let Err(e) = fig.write(out) {
+    let signals = signals::Guard::install();
+    let written = fig.write(out);
+    if signals.signalled() {
+        say_err!("interrupted");
+        return ExitCode::from(INTERRUPTED);
+    }
+    drop(signals);
+    if let Err(e) = written {
         say_err!("error: cannot write the results into {}: {e}", out.display());
         return ExitCode::from(1);
     }
@@ -260,7 +345,22 @@ fn run(
     }
     let report = match out {
         None => run_scenario(&scenario).map_err(RunDirError::from),
-        Some(dir) => run_into_dir(&scenario, dir),
+        Some(dir) => {
+            let signals = signals::Guard::install();
+            let report = run_into_dir(&scenario, dir, signals.cancel());
+            if signals.signalled() {
+                // Either the write stopped (nothing written) or it was
+                // complete when the signal came.
+                let what = if report.is_ok() {
+                    "the output is complete"
+                } else {
+                    "no output was written"
+                };
+                say_err!("interrupted: {what}");
+                return ExitCode::from(INTERRUPTED);
+            }
+            report
+        }
     };
     let report = match report {
         Ok(r) => r,
@@ -464,7 +564,14 @@ fn merge_cmd(dirs: &[PathBuf], out: &std::path::Path) -> ExitCode {
             return ExitCode::from(1);
         }
     }
-    if let Err(e) = hybridsim::io::publish::publish(out, &files) {
+    let signals = signals::Guard::install();
+    let published = hybridsim::io::publish::publish_with(out, &files, signals.cancel());
+    if signals.signalled() {
+        say_err!("interrupted");
+        return ExitCode::from(INTERRUPTED);
+    }
+    drop(signals);
+    if let Err(e) = published {
         say_err!("error: cannot write {}: {e}", out.display());
         return ExitCode::from(1);
     }

@@ -214,7 +214,16 @@ fn sigint_at_any_moment_leaves_the_output_whole_or_absent_and_no_temporary() {
         unsafe {
             libc::kill(child.id() as libc::pid_t, libc::SIGINT);
         }
-        let _ = child.wait().unwrap();
+        let status = child.wait().unwrap();
+        // 130 while it wrote (or 0 if it had ended before the signal); the
+        // library never ends the process, the command does.
+        assert!(
+            matches!(status.code(), Some(0 | 130)),
+            "delay {delay_ms} ms: {status:?}"
+        );
+        if !out.exists() {
+            assert_eq!(status.code(), Some(130), "delay {delay_ms} ms");
+        }
         let leftovers: Vec<String> = names(&root).into_iter().filter(|n| n.contains(".hybridsim-")).collect();
         assert!(leftovers.is_empty(), "delay {delay_ms} ms: {leftovers:?}");
         if out.exists() {
@@ -285,4 +294,32 @@ fn a_read_only_target_is_an_error_that_changes_nothing() {
     assert_eq!(names(&out), before, "the earlier output is kept whole");
     assert_eq!(names(&root), ["out"], "no temporary is left behind");
     std::fs::remove_dir_all(&root).unwrap();
+}
+
+#[test]
+fn two_writes_stop_by_their_own_cancel_only() {
+    use hybridsim::io::publish::{publish_with, Cancel};
+    use hybridsim::io::report::Content;
+    use std::sync::atomic::{AtomicBool, Ordering};
+    use std::sync::Arc;
+    let root = scratch("cancel");
+    let stop = Arc::new(AtomicBool::new(false));
+    let flag = stop.clone();
+    let cancelled = Cancel::when(move || flag.load(Ordering::SeqCst));
+    stop.store(true, Ordering::SeqCst);
+    let files = || vec![("summary.json".to_string(), Content::Bytes(b"{}".to_vec()))];
+    // One write is asked to stop; another, at the same time, is not.
+    let (a, b) = std::thread::scope(|s| {
+        let a = s.spawn(|| publish_with(&root.join("a"), &files(), cancelled.clone()));
+        let b = s.spawn(|| publish_with(&root.join("b"), &files(), Cancel::never()));
+        (a.join().unwrap(), b.join().unwrap())
+    });
+    assert_eq!(a.unwrap_err().kind(), std::io::ErrorKind::Interrupted);
+    b.unwrap();
+    assert_eq!(
+        names(&root),
+        ["b"],
+        "the stopped write left nothing, the other is whole"
+    );
+    assert_eq!(names(&root.join("b")), [".hybridsim-output", "summary.json"]);
 }

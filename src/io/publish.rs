@@ -8,14 +8,17 @@
 //! and deleted only once the new one is in place; if anything fails it is
 //! put back. Only a directory that holds nothing but what hybridsim wrote
 //! there (its [`MANIFEST`]) is replaced: a user's file in it stops the run
-//! before anything is touched. SIGINT and SIGTERM while writing remove the temporary directory
-//! before the process ends; temporaries left by runs that were killed
-//! outright (SIGKILL) are removed by the next run into the same place.
+//! before anything is touched. A write that its caller cancels
+//! ([`Cancel`]: the command's SIGINT handler) removes its temporary
+//! directory and fails with [`io::ErrorKind::Interrupted`] — the process is
+//! the command's to end, never the library's. Temporaries left by runs that
+//! were killed outright (SIGKILL) are removed by the next run into the same
+//! place.
 
 use std::fs::{self, File};
 use std::io::{self, Write};
 use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
 
 /// Files of an output directory: paths relative to it, and their bytes.
 pub type Files<'a> = Vec<(String, crate::io::report::Content<'a>)>;
@@ -94,9 +97,49 @@ fn list_files(dir: &Path, prefix: &str, out: &mut Vec<String>) -> io::Result<()>
     Ok(())
 }
 
+/// Asks a write to stop: the caller's (the command's signal handler, a
+/// test's flag). A staging that sees it removes its temporary directory and
+/// fails with [`io::ErrorKind::Interrupted`]; the library never ends the
+/// process.
+#[derive(Clone)]
+pub struct Cancel(Arc<dyn Fn() -> bool + Send + Sync>);
+
+impl Cancel {
+    /// A write nothing stops.
+    pub fn never() -> Self {
+        Cancel(Arc::new(|| false))
+    }
+
+    /// A write that stops once `stop()` is true.
+    pub fn when(stop: impl Fn() -> bool + Send + Sync + 'static) -> Self {
+        Cancel(Arc::new(stop))
+    }
+
+    /// Whether the write should stop.
+    pub fn is_cancelled(&self) -> bool {
+        (self.0)()
+    }
+}
+
+impl std::fmt::Debug for Cancel {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "Cancel({})", self.is_cancelled())
+    }
+}
+
+/// The error of a write that [`Cancel`] stopped.
+pub fn interrupted() -> io::Error {
+    io::Error::new(io::ErrorKind::Interrupted, "interrupted: no output was written")
+}
+
 /// Publishes `files` as the directory `dir`, all or none.
 pub fn publish(dir: &Path, files: &Files<'_>) -> io::Result<()> {
-    let staging = Staging::new(dir)?;
+    publish_with(dir, files, Cancel::never())
+}
+
+/// As [`publish`], stopped (nothing written) when `cancel` says so.
+pub fn publish_with(dir: &Path, files: &Files<'_>, cancel: Cancel) -> io::Result<()> {
+    let staging = Staging::new(dir, cancel)?;
     for (rel, bytes) in files {
         staging.write(rel, bytes)?;
     }
@@ -110,18 +153,17 @@ pub struct Staging {
     dir: PathBuf,
     parent: PathBuf,
     name: String,
-    // Dropped before `guard`, so that a signal's exit comes after the
-    // temporary directory is gone.
     tmp: tempfile::TempDir,
-    guard: SignalGuard,
+    cancel: Cancel,
     /// The files created, for the [`MANIFEST`].
     written: std::sync::Mutex<Vec<String>>,
 }
 
 impl Staging {
     /// Checks that `dir` may be replaced (absent, empty or an earlier output
-    /// of hybridsim) and creates the temporary directory.
-    pub fn new(dir: &Path) -> io::Result<Self> {
+    /// of hybridsim and nothing else) and creates the temporary directory;
+    /// `cancel` stops the write.
+    pub fn new(dir: &Path, cancel: Cancel) -> io::Result<Self> {
         let name = dir
             .file_name()
             .and_then(|n| n.to_str())
@@ -154,13 +196,12 @@ impl Staging {
         let tmp = tempfile::Builder::new()
             .prefix(&format!(".{name}.hybridsim-tmp-{pid}-"))
             .tempdir_in(&parent)?;
-        let guard = SignalGuard::install(tmp.path());
         Ok(Staging {
             dir: dir.to_path_buf(),
             parent,
             name,
             tmp,
-            guard,
+            cancel,
             written: std::sync::Mutex::new(Vec::new()),
         })
     }
@@ -186,19 +227,22 @@ impl Staging {
         bytes.write_to(&mut w)?;
         let f = w.into_inner().map_err(io::IntoInnerError::into_error)?;
         f.sync_all()?;
-        self.check();
-        Ok(())
+        self.check()
     }
 
-    /// Whether SIGINT or SIGTERM came since the staging began.
-    pub fn interrupted() -> bool {
-        INTERRUPTED.load(Ordering::SeqCst)
+    /// What stops this write, for a writer of its own (the CSV thread).
+    pub fn cancel(&self) -> Cancel {
+        self.cancel.clone()
     }
 
-    /// Ends the process (exit 130, the temporary directory removed) if a
-    /// signal came.
-    pub fn check(&self) {
-        self.guard.check();
+    /// [`interrupted`] if the write was asked to stop (the temporary
+    /// directory goes when the staging is dropped).
+    pub fn check(&self) -> io::Result<()> {
+        if self.cancel.is_cancelled() {
+            Err(interrupted())
+        } else {
+            Ok(())
+        }
     }
 
     /// Puts the directory in place of `dir` (an earlier output there is
@@ -216,7 +260,7 @@ impl Staging {
             parent,
             name,
             tmp,
-            guard,
+            cancel: _,
             written: _,
         } = self;
         sync_dir(tmp.path());
@@ -240,7 +284,6 @@ impl Staging {
             let _ = tmp.keep();
         }
         sync_dir(&parent);
-        drop(guard);
         Ok(())
     }
 }
@@ -330,82 +373,5 @@ fn sync_dir(dir: &Path) {
     // Best effort: some file systems cannot sync a directory.
     if let Ok(d) = File::open(dir) {
         let _ = d.sync_all();
-    }
-}
-
-/// Set by SIGINT/SIGTERM while a directory is being written.
-static INTERRUPTED: AtomicBool = AtomicBool::new(false);
-
-/// Catches SIGINT and SIGTERM while it lives (on Unix), so that an
-/// interrupted write removes its temporary directory; restores the previous
-/// handlers when dropped.
-struct SignalGuard {
-    tmp: PathBuf,
-    #[cfg(unix)]
-    previous: [libc::sighandler_t; 2],
-}
-
-#[cfg(unix)]
-extern "C" fn on_signal(_: libc::c_int) {
-    INTERRUPTED.store(true, Ordering::SeqCst);
-}
-
-impl SignalGuard {
-    fn install(tmp: &Path) -> Self {
-        INTERRUPTED.store(false, Ordering::SeqCst);
-        #[cfg(unix)]
-        {
-            let handler = on_signal as extern "C" fn(libc::c_int) as libc::sighandler_t;
-            // SAFETY: the handler only stores to an atomic, which is
-            // async-signal-safe.
-            let previous = unsafe {
-                [
-                    libc::signal(libc::SIGINT, handler),
-                    libc::signal(libc::SIGTERM, handler),
-                ]
-            };
-            // A signal the parent ignores (nohup, a background job) stays
-            // ignored.
-            for (signal, old) in [libc::SIGINT, libc::SIGTERM].into_iter().zip(previous) {
-                if old == libc::SIG_IGN {
-                    // SAFETY: restores the ignored disposition.
-                    unsafe {
-                        libc::signal(signal, libc::SIG_IGN);
-                    }
-                }
-            }
-            SignalGuard {
-                tmp: tmp.to_path_buf(),
-                previous,
-            }
-        }
-        #[cfg(not(unix))]
-        SignalGuard { tmp: tmp.to_path_buf() }
-    }
-
-    /// Ends the process (exit 130) after removing the temporary directory if
-    /// a signal came.
-    fn check(&self) {
-        if INTERRUPTED.load(Ordering::SeqCst) {
-            let _ = fs::remove_dir_all(&self.tmp);
-            let _ = writeln!(io::stderr(), "interrupted: no output was written");
-            std::process::exit(130);
-        }
-    }
-}
-
-impl Drop for SignalGuard {
-    fn drop(&mut self) {
-        #[cfg(unix)]
-        // SAFETY: restores the handlers `install` replaced.
-        unsafe {
-            libc::signal(libc::SIGINT, self.previous[0]);
-            libc::signal(libc::SIGTERM, self.previous[1]);
-        }
-        // A signal during the last renames: the output is complete or put
-        // back; end as the signal asked.
-        if INTERRUPTED.load(Ordering::SeqCst) {
-            std::process::exit(130);
-        }
     }
 }

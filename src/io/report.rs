@@ -623,9 +623,13 @@ pub enum RunDirError {
 /// the other files after it. The returned report's trajectory is empty (its
 /// samples are in the file).
 #[cfg(feature = "cli")]
-pub fn run_into_dir(scenario: &Scenario, dir: &std::path::Path) -> Result<Report, RunDirError> {
+pub fn run_into_dir(
+    scenario: &Scenario,
+    dir: &std::path::Path,
+    cancel: crate::io::publish::Cancel,
+) -> Result<Report, RunDirError> {
     use crate::io::publish::Staging;
-    let staging = Staging::new(dir)?;
+    let staging = Staging::new(dir, cancel)?;
     let file = staging.create("trajectory.csv")?;
     let names = scenario.model.column_names();
     let columns = scenario
@@ -633,11 +637,12 @@ pub fn run_into_dir(scenario: &Scenario, dir: &std::path::Path) -> Result<Report
         .clone()
         .unwrap_or_else(|| (0..names.len()).collect());
     let w = io::BufWriter::with_capacity(1 << 20, crate::io::publish::DurableFile::new(file));
-    let mut csv = crate::io::csv::CsvThread::new(w, &names, &columns)?.stop_when(Staging::interrupted);
+    let cancel = staging.cancel();
+    let mut csv = crate::io::csv::CsvThread::new(w, &names, &columns)?.stop_when(move || cancel.is_cancelled());
     let run = scenario
         .model
         .run_streaming(scenario.t0, scenario.t_end, &scenario.options, &mut csv)?;
-    staging.check();
+    staging.check()?;
     let mut report = build(scenario, run);
     // The samples are in the file and the figures are built: the kept copy
     // goes before the figures are drawn and the JSON written.
