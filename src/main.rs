@@ -410,7 +410,6 @@ fn sweep_cmd(
     resume: bool,
 ) -> ExitCode {
     use hybridsim::io::sweep;
-    use std::io::Write as _;
     let mut plan = match sweep::load(path) {
         Ok(p) => p,
         Err(e) => {
@@ -418,14 +417,6 @@ fn sweep_cmd(
             return ExitCode::from(2);
         }
     };
-    if plan.keep_trajectory {
-        let dir = out.join("trajectories");
-        if let Err(e) = std::fs::create_dir_all(&dir) {
-            say_err!("error: cannot create {}: {e}", dir.display());
-            return ExitCode::from(1);
-        }
-        plan.trajectories = Some(dir);
-    }
     let shard = match shard.map(parse_shard) {
         None => (1, 1),
         Some(Some(s)) => s,
@@ -437,98 +428,44 @@ fn sweep_cmd(
     let jobs = jobs
         .filter(|&j| j > 0)
         .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
-    if let Err(e) = std::fs::create_dir_all(out) {
-        say_err!("error: cannot create {}: {e}", out.display());
-        return ExitCode::from(1);
-    }
-    let done = if resume {
-        match sweep::read_runs(out, true) {
-            Ok(r) => r,
-            Err(e) => {
-                say_err!("error: cannot read {}: {e}", out.join("runs.jsonl").display());
-                return ExitCode::from(1);
-            }
-        }
-    } else {
-        Vec::new()
-    };
-    let seen: std::collections::HashSet<u64> = done.iter().filter_map(|(r, _)| r["run"].as_u64()).collect();
-    let todo: Vec<usize> = (0..plan.len())
-        .filter(|&i| sweep::in_shard(i, shard) && !seen.contains(&(i as u64)))
-        .collect();
-    let file = std::fs::OpenOptions::new()
-        .create(true)
-        .write(true)
-        .append(resume)
-        .truncate(!resume)
-        .open(out.join("runs.jsonl"));
-    let mut file = match file {
-        Ok(f) => std::io::BufWriter::new(f),
-        Err(e) => {
-            say_err!("error: cannot write {}: {e}", out.join("runs.jsonl").display());
-            return ExitCode::from(1);
-        }
-    };
-    let mut tally = sweep::Tally::default();
-    for (r, _) in &done {
-        tally.add(r, 0.0);
-    }
-    let clock = std::time::Instant::now();
-    let total = todo.len();
-    let mut finished = 0usize;
-    let mut last_report = std::time::Instant::now();
     // A bar with ETA on a terminal; a line every 2 s otherwise (a log file).
     let bar = std::io::IsTerminal::is_terminal(&std::io::stderr()).then(|| {
-        let bar = indicatif::ProgressBar::new(total as u64);
+        let bar = indicatif::ProgressBar::new(0);
         if let Ok(style) = indicatif::ProgressStyle::with_template("{bar:40} {pos}/{len} runs, {per_sec}, {eta} left") {
             bar.set_style(style);
         }
         bar
     });
-    let result = sweep::run(&plan, &todo, jobs, |rec| {
-        let value = serde_json::to_value(&rec).map_err(std::io::Error::other)?;
-        serde_json::to_writer(&mut file, &value).map_err(std::io::Error::other)?;
-        file.write_all(b"\n")?;
-        // A line per finished run reaches the disk, so a killed sweep loses
-        // nothing it finished.
-        file.flush()?;
-        tally.add(&value, rec.wall_s);
-        finished += 1;
+    let mut last_report = std::time::Instant::now();
+    let options = sweep::RunOptions { jobs, shard, resume };
+    let done = sweep::run_into_dir(&mut plan, out, options, |p| {
         if let Some(bar) = &bar {
-            bar.inc(1);
-        } else if last_report.elapsed().as_secs_f64() >= 2.0 || finished == total {
+            bar.set_length(p.total as u64);
+            bar.set_position(p.finished as u64);
+        } else if last_report.elapsed().as_secs_f64() >= 2.0 || p.finished == p.total {
             last_report = std::time::Instant::now();
-            let rate = finished as f64 / clock.elapsed().as_secs_f64().max(1e-9);
-            let eta = (total - finished) as f64 / rate.max(1e-9);
-            say_err!("sweep: {finished}/{total} runs, {rate:.1} runs/s, about {eta:.0} s left");
+            let rate = p.finished as f64 / p.elapsed_s.max(1e-9);
+            let eta = (p.total - p.finished) as f64 / rate.max(1e-9);
+            say_err!(
+                "sweep: {}/{} runs, {rate:.1} runs/s, about {eta:.0} s left",
+                p.finished,
+                p.total
+            );
         }
-        Ok(())
     });
     if let Some(bar) = bar {
         bar.finish_and_clear();
     }
-    if let Err(e) = result {
-        say_err!("error: {e}");
-        return ExitCode::from(1);
+    match done {
+        Ok(done) => {
+            say_err!("sweep: {} runs in {}", done.runs, out.display());
+            ExitCode::SUCCESS
+        }
+        Err(e) => {
+            say_err!("error: {e}");
+            ExitCode::from(1)
+        }
     }
-    let runs = done.len() + total;
-    let summary = tally.summary(runs, clock.elapsed().as_secs_f64(), jobs);
-    let text = serde_json::to_string_pretty(&summary).unwrap_or_default() + "\n";
-    if let Err(e) = std::fs::write(out.join("summary.json"), &text) {
-        say_err!("error: cannot write {}: {e}", out.join("summary.json").display());
-        return ExitCode::from(1);
-    }
-    let written = sweep_figures(&tally).and_then(|figures| {
-        figures
-            .into_iter()
-            .try_for_each(|(name, bytes)| std::fs::write(out.join(name), bytes))
-    });
-    if let Err(e) = written {
-        say_err!("error: cannot write the figures into {}: {e}", out.display());
-        return ExitCode::from(1);
-    }
-    say_err!("sweep: {runs} runs in {}", out.display());
-    ExitCode::SUCCESS
 }
 
 fn merge_cmd(dirs: &[PathBuf], out: &std::path::Path) -> ExitCode {
@@ -557,7 +494,7 @@ fn merge_cmd(dirs: &[PathBuf], out: &std::path::Path) -> ExitCode {
         ("runs.jsonl".into(), Content::Bytes(text.into_bytes())),
         ("summary.json".into(), Content::Bytes(summary.into_bytes())),
     ];
-    match sweep_figures(&tally) {
+    match sweep::figures(&tally) {
         Ok(figures) => files.extend(figures.into_iter().map(|(name, bytes)| (name, Content::Bytes(bytes)))),
         Err(e) => {
             say_err!("error: {e}");
@@ -576,15 +513,4 @@ fn merge_cmd(dirs: &[PathBuf], out: &std::path::Path) -> ExitCode {
         return ExitCode::from(1);
     }
     ExitCode::SUCCESS
-}
-
-/// A sweep's figures as `(file name, bytes)`, SVG and PNG each.
-fn sweep_figures(tally: &hybridsim::io::sweep::Tally) -> std::io::Result<Vec<(String, Vec<u8>)>> {
-    let mut files = Vec::new();
-    for (stem, chart) in tally.charts() {
-        let (svg, png) = chart.render().map_err(std::io::Error::other)?;
-        files.push((format!("{stem}.svg"), svg.into_bytes()));
-        files.push((format!("{stem}.png"), png));
-    }
-    Ok(files)
 }

@@ -205,6 +205,47 @@ fn the_library_runs_a_sweep_with_a_callback_in_run_order() {
 }
 
 #[test]
+fn the_library_writes_the_sweep_directory_the_command_writes() {
+    use hybridsim::io::sweep;
+    let dir = scratch("library-dir");
+    let file = ball_sweep(&dir);
+    // The command's output, and the library's for the same plan.
+    let by_command = dir.join("command");
+    assert_eq!(sweep(&file, &by_command, &["--jobs", "2"]).status.code(), Some(0));
+    let mut plan = sweep::load(&file).unwrap();
+    let by_library = dir.join("library");
+    let mut calls = Vec::new();
+    let options = sweep::RunOptions {
+        jobs: 2,
+        shard: (1, 1),
+        resume: false,
+    };
+    let done = sweep::run_into_dir(&mut plan, &by_library, options, |p| calls.push((p.finished, p.total))).unwrap();
+    assert_eq!(done.runs, 30);
+    assert_eq!(
+        calls,
+        (1..=30).map(|k| (k, 30)).collect::<Vec<_>>(),
+        "one call per run, in order"
+    );
+    assert_eq!(runs(&by_library), runs(&by_command));
+    let summary = |d: &Path| {
+        let mut v: Value = serde_json::from_slice(&std::fs::read(d.join("summary.json")).unwrap()).unwrap();
+        for k in ["elapsed_s", "simulation_s", "per_run_s", "runs_per_s"] {
+            v.as_object_mut().unwrap().remove(k);
+        }
+        v
+    };
+    assert_eq!(summary(&by_library), summary(&by_command));
+    // Nothing half-written is left beside the files.
+    let stray: Vec<_> = std::fs::read_dir(&by_library)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .filter(|n| n.starts_with(".tmp"))
+        .collect();
+    assert!(stray.is_empty(), "{stray:?}");
+}
+
+#[test]
 fn the_shipped_box_sweeps_plan_ten_thousand_starts_in_the_stated_box() {
     use hybridsim::io::sweep;
     for law in ["exact", "practical"] {

@@ -757,3 +757,148 @@ pub fn read_runs(dir: &Path, truncate: bool) -> std::io::Result<Vec<(Value, Stri
     }
     Ok(records)
 }
+
+/// How [`run_into_dir`] runs a plan.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct RunOptions {
+    /// Threads (at least 1). The output does not depend on it.
+    pub jobs: usize,
+    /// Shard `(k, n)`, 1-based: runs `k − 1`, `k − 1 + n`, … (`(1, 1)`: all).
+    pub shard: (usize, usize),
+    /// Skip the runs already in `DIR/runs.jsonl` and append the rest.
+    pub resume: bool,
+}
+
+/// How far a sweep has come, for the caller's progress display.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Progress {
+    /// Runs finished in this invocation.
+    pub finished: usize,
+    /// Runs to make in this invocation.
+    pub total: usize,
+    /// Seconds since they began.
+    pub elapsed_s: f64,
+}
+
+/// A sweep that could not write its directory: the file and the error.
+#[derive(Debug, thiserror::Error)]
+#[error("cannot write {}: {error}", path.display())]
+pub struct SweepOutputError {
+    /// The file or directory.
+    pub path: PathBuf,
+    /// What went wrong.
+    #[source]
+    pub error: std::io::Error,
+}
+
+/// What [`run_into_dir`] did.
+#[derive(Debug, Clone)]
+pub struct SweepDone {
+    /// Runs in `runs.jsonl` now (resumed ones included).
+    pub runs: usize,
+    /// The counts behind `summary.json` and the figures.
+    pub tally: Tally,
+}
+
+/// Runs the plan's runs of shard `options.shard` into `out`:
+/// `runs.jsonl` a line per run in run order, each flushed as it finishes (a
+/// journal: a killed sweep loses nothing it finished, and `resume` appends
+/// after its last whole line), then `summary.json`, each file of which
+/// (and each figure, with the `figures` feature) appears whole or not at
+/// all (written beside and renamed). `progress` is called after each run.
+pub fn run_into_dir(
+    plan: &mut Plan,
+    out: &Path,
+    options: RunOptions,
+    mut progress: impl FnMut(Progress) + Send,
+) -> Result<SweepDone, SweepOutputError> {
+    use std::io::Write as _;
+    let fail = |path: PathBuf| move |error: std::io::Error| SweepOutputError { path, error };
+    if plan.keep_trajectory {
+        let dir = out.join("trajectories");
+        std::fs::create_dir_all(&dir).map_err(fail(dir.clone()))?;
+        plan.trajectories = Some(dir);
+    }
+    std::fs::create_dir_all(out).map_err(fail(out.to_path_buf()))?;
+    let journal = out.join("runs.jsonl");
+    let done = if options.resume {
+        read_runs(out, true).map_err(fail(journal.clone()))?
+    } else {
+        Vec::new()
+    };
+    let seen: std::collections::HashSet<u64> = done.iter().filter_map(|(r, _)| r["run"].as_u64()).collect();
+    let todo: Vec<usize> = (0..plan.len())
+        .filter(|&i| in_shard(i, options.shard) && !seen.contains(&(i as u64)))
+        .collect();
+    let file = std::fs::OpenOptions::new()
+        .create(true)
+        .write(true)
+        .append(options.resume)
+        .truncate(!options.resume)
+        .open(&journal)
+        .map_err(fail(journal.clone()))?;
+    let mut file = std::io::BufWriter::new(file);
+    let mut tally = Tally::default();
+    for (r, _) in &done {
+        tally.add(r, 0.0);
+    }
+    let clock = std::time::Instant::now();
+    let total = todo.len();
+    let mut finished = 0usize;
+    run(plan, &todo, options.jobs, |rec| {
+        let value = serde_json::to_value(&rec).map_err(std::io::Error::other)?;
+        serde_json::to_writer(&mut file, &value).map_err(std::io::Error::other)?;
+        file.write_all(b"\n")?;
+        // A line per finished run reaches the disk, so a killed sweep loses
+        // nothing it finished.
+        file.flush()?;
+        tally.add(&value, rec.wall_s);
+        finished += 1;
+        progress(Progress {
+            finished,
+            total,
+            elapsed_s: clock.elapsed().as_secs_f64(),
+        });
+        Ok(())
+    })
+    .map_err(|m| SweepOutputError {
+        path: journal.clone(),
+        error: std::io::Error::other(m),
+    })?;
+    let runs = done.len() + total;
+    let summary = tally.summary(runs, clock.elapsed().as_secs_f64(), options.jobs);
+    let text = serde_json::to_string_pretty(&summary).unwrap_or_default() + "\n";
+    replace_file(&out.join("summary.json"), text.as_bytes())?;
+    #[cfg(feature = "figures")]
+    for (name, bytes) in figures(&tally).map_err(fail(out.to_path_buf()))? {
+        replace_file(&out.join(name), &bytes)?;
+    }
+    Ok(SweepDone { runs, tally })
+}
+
+/// A sweep's figures as `(file name, bytes)`, SVG and PNG each.
+#[cfg(feature = "figures")]
+pub fn figures(tally: &Tally) -> std::io::Result<Vec<(String, Vec<u8>)>> {
+    let mut files = Vec::new();
+    for (stem, chart) in tally.charts() {
+        let (svg, png) = chart.render().map_err(std::io::Error::other)?;
+        files.push((format!("{stem}.svg"), svg.into_bytes()));
+        files.push((format!("{stem}.png"), png));
+    }
+    Ok(files)
+}
+
+/// Writes `bytes` as `path`, whole or not at all: into a new file beside
+/// it, synced, then renamed over it.
+fn replace_file(path: &Path, bytes: &[u8]) -> Result<(), SweepOutputError> {
+    let fail = |error: std::io::Error| SweepOutputError {
+        path: path.to_path_buf(),
+        error,
+    };
+    let dir = path.parent().unwrap_or(Path::new("."));
+    let mut tmp = tempfile::NamedTempFile::new_in(dir).map_err(fail)?;
+    std::io::Write::write_all(&mut tmp, bytes).map_err(fail)?;
+    tmp.as_file().sync_all().map_err(fail)?;
+    tmp.persist(path).map_err(|e| fail(e.error))?;
+    Ok(())
+}
