@@ -81,7 +81,10 @@ fn decimating_components_and_discarding_sinks_pass_on_what_they_say() {
     };
     assert_eq!(limits(&every.inner), limits(tr));
 
-    let mut both = Tee(Components::new(vec![1], Trajectory::new(1)), Trajectory::new(2));
+    let mut both = Tee(
+        Components::new(vec![1], 2, Trajectory::new(1)).unwrap(),
+        Trajectory::new(2),
+    );
     simulate_with(&BALL, BallMode::Flight, 0.0, &[10.0, 0.0], 3.0, &opts, &mut both).unwrap();
     let (velocity, all) = (&both.0.inner, &both.1);
     assert_eq!(all.y, tr.y);
@@ -234,4 +237,54 @@ fn a_streamed_run_of_ten_million_samples_runs_in_bounded_memory() {
         String::from_utf8_lossy(&out.stderr)
     );
     assert!(stdout.contains("1 passed"), "{stdout}");
+}
+
+#[test]
+fn a_component_the_state_does_not_have_is_refused_where_it_is_named() {
+    // A sink of component 2 of a 2-component state: refused when built.
+    let e = Components::new(vec![0, 2], 2, Trajectory::new(2)).unwrap_err();
+    assert_eq!((e.index, e.dim), (2, 2));
+    // Event states of a component the state does not have: refused before
+    // the run, not left out of every event.
+    let mut opts = options(1e-10, 1e-12);
+    opts.output.event_states = EventStates::Components(vec![1, 5]);
+    let err = hybridsim::simulate(&BALL, BallMode::Flight, 0.0, &[10.0, 0.0], 3.0, &opts).unwrap_err();
+    assert!(err.to_string().contains("event_states"), "{err}");
+}
+
+/// A mode whose serialization fails, as a model's own `Serialize` can.
+#[derive(Debug, Clone, PartialEq)]
+struct Unwritable;
+
+impl serde::Serialize for Unwritable {
+    fn serialize<S: serde::Serializer>(&self, _: S) -> Result<S::Ok, S::Error> {
+        Err(serde::ser::Error::custom("this mode has no JSON form"))
+    }
+}
+
+struct Still;
+
+impl hybridsim::HybridModel for Still {
+    type Mode = Unwritable;
+    fn dim(&self) -> usize {
+        1
+    }
+    fn flow(&self, _: &Unwritable, _: f64, _: &[f64], dy: &mut [f64]) {
+        dy[0] = 1.0;
+    }
+    fn jump(&self, m: &Unwritable, _: hybridsim::engine::model::Cause<'_>, _: f64, _: &mut [f64]) -> Unwritable {
+        m.clone()
+    }
+}
+
+#[test]
+fn a_mode_that_cannot_be_serialized_is_an_error_not_a_null() {
+    use hybridsim::models::registry;
+    let opts = options(1e-8, 1e-10);
+    let trace = registry::run_erased(&Still, Unwritable, 0.0, &[0.0], 1.0, &opts).unwrap();
+    let message = match &trace.outcome {
+        hybridsim::engine::trace::Outcome::Error { message, .. } => message.clone(),
+        other => panic!("expected an error, found {other:?}"),
+    };
+    assert!(message.contains("this mode has no JSON form"), "{message}");
 }

@@ -449,7 +449,19 @@ impl SimOptions {
     pub fn validate(&self, dim: usize) -> Result<(), OptionsError> {
         self.step.validate(dim)?;
         self.events.validate()?;
-        self.output.validate()
+        self.output.validate()?;
+        // Event states name components of this state: one it does not have
+        // is an error, never a state silently left out.
+        if let EventStates::Components(idx) = &self.output.event_states {
+            if let Some(&i) = idx.iter().find(|&&i| i >= dim) {
+                return Err(OptionsError::Invalid {
+                    field: "event_states",
+                    expected: "indices of the state's components (below its dimension)",
+                    value: i as f64,
+                });
+            }
+        }
+        Ok(())
     }
 }
 

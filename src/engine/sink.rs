@@ -135,21 +135,39 @@ pub struct Components<S> {
     pub inner: S,
 }
 
+/// A component index that the state does not have.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
+#[error("component {index} does not exist: the state has {dim} components")]
+pub struct NoSuchComponent {
+    /// The index asked for.
+    pub index: usize,
+    /// The state's dimension.
+    pub dim: usize,
+}
+
 impl<S> Components<S> {
-    /// Selects `indices` (each below the model's dimension).
-    pub fn new(indices: Vec<usize>, inner: S) -> Self {
-        Components {
+    /// Selects `indices` of a state of dimension `dim`; an index the state
+    /// does not have is an error here, not a NaN in every sample.
+    pub fn new(indices: Vec<usize>, dim: usize, inner: S) -> Result<Self, NoSuchComponent> {
+        if let Some(&index) = indices.iter().find(|&&i| i >= dim) {
+            return Err(NoSuchComponent { index, dim });
+        }
+        Ok(Components {
             buf: vec![0.0; indices.len()],
             indices,
             inner,
-        }
+        })
     }
 }
 
 impl<M, S: Sink<M>> Sink<M> for Components<S> {
     fn sample(&mut self, t: f64, j: u64, kind: SampleKind, y: &[f64]) -> io::Result<()> {
         for (b, &i) in self.buf.iter_mut().zip(&self.indices) {
-            *b = y.get(i).copied().unwrap_or(f64::NAN);
+            // Checked against the dimension when built; a sample of another
+            // length is the caller's error, reported as one.
+            *b = *y.get(i).ok_or_else(|| {
+                io::Error::new(io::ErrorKind::InvalidInput, NoSuchComponent { index: i, dim: y.len() })
+            })?;
         }
         self.inner.sample(t, j, kind, &self.buf)
     }
