@@ -278,11 +278,11 @@ pub struct ModelReport {
 /// The built-in models. One line per model.
 pub static MODELS: &[&dyn ScenarioModel] = &[
     #[cfg(feature = "automaton")]
-    &super::automaton::scenario::Entry,
-    &super::bouncing_ball::Entry,
-    &super::linear::scenario::Entry,
-    &super::parking::scenario::Entry,
-    &super::thermostat::Entry,
+    &super::automaton::scenario::AutomatonEntry,
+    &super::bouncing_ball::BouncingBallEntry,
+    &super::linear::scenario::LinearEntry,
+    &super::parking::scenario::ParkingEntry,
+    &super::thermostat::ThermostatEntry,
 ];
 
 /// The entry named `name`.
@@ -358,7 +358,11 @@ impl<M: Serialize> Sink<M> for ModesAsJson<'_> {
         self.0.sample(t, j, kind, y)
     }
     fn mode(&mut self, j: u64, mode: &M) -> std::io::Result<()> {
-        self.0.mode(j, &serde_json::to_value(mode).unwrap_or(Value::Null))
+        // A mode that cannot be serialized stops the run with an output
+        // error naming why, rather than writing `null` for it.
+        let json = serde_json::to_value(mode)
+            .map_err(|e| std::io::Error::other(format!("the mode cannot be serialized: {e}")))?;
+        self.0.mode(j, &json)
     }
     fn finish(&mut self) -> std::io::Result<()> {
         self.0.finish()
@@ -382,20 +386,40 @@ pub fn replay(trace: &Trace<JsonMode>, sink: &mut dyn Sink<Value>) -> std::io::R
     sink.finish()
 }
 
-/// The trace with every mode serialized to JSON.
+/// The trace with every mode serialized to JSON. A mode that cannot be
+/// serialized (a model's `Serialize` that fails) makes the run's outcome an
+/// output error saying so; its place holds `null`.
 pub fn erase_modes<M: Serialize + PartialEq>(trace: Trace<M>) -> Trace<JsonMode> {
     // Modes come in sequence (`map_modes` goes from the log's end: each
     // event's `to`, then its `from`, which is the previous event's `to`): a
     // mode equal to the last one shares its JSON.
     let mut last: Option<(M, JsonMode)> = None;
-    trace.map_modes(|m| match &last {
+    let mut failure: Option<String> = None;
+    let mut trace = trace.map_modes(|m| match &last {
         Some((prev, json)) if *prev == m => json.clone(),
         _ => {
-            let json = JsonMode::new(serde_json::to_value(&m).unwrap_or(Value::Null));
+            let value = serde_json::to_value(&m).unwrap_or_else(|e| {
+                failure.get_or_insert_with(|| e.to_string());
+                Value::Null
+            });
+            let json = JsonMode::new(value);
             last = Some((m, json.clone()));
             json
         }
-    })
+    });
+    if let Some(message) = failure {
+        let t = trace.t_final;
+        let error = crate::engine::trace::SimError::Output {
+            t,
+            message: format!("a mode cannot be serialized: {message}"),
+        };
+        trace.outcome = crate::engine::trace::Outcome::Error {
+            t,
+            message: error.to_string(),
+            error,
+        };
+    }
+    trace
 }
 
 /// A typed summary part as a JSON object (empty if it is not one).
