@@ -61,6 +61,11 @@ fn bouncing_ball_thrown_upward_matches_the_closed_form() {
 #[test]
 fn bouncing_ball_rebounds_with_the_restitution() {
     let trace = simulate(&BALL, BallMode::Flight, 0.0, &[10.0, 0.0], 5.0, &options(1e-10, 1e-12)).unwrap();
+    // Every impact before t = 5 (closed form), so that the loop below
+    // checks something.
+    let impacts = BALL.impact_times(10.0, 0.0, 10).iter().filter(|&&t| t < 5.0).count();
+    assert!(impacts >= 2);
+    assert_eq!(trace.events.len(), impacts);
     for e in &trace.events {
         assert!(e.y_minus[1] < 0.0);
         assert_eq!(e.y_plus[1], -0.8 * e.y_minus[1]);

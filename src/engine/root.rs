@@ -247,7 +247,11 @@ mod tests {
         let g = |t: f64| if t < c { -1e-12 * (c - t) } else { 1e6 * (t - c) };
         let r = rising(g, 0.0, 1.0, 1e-12);
         assert!(r.near < c && r.far >= c);
-        assert!(r.iterations >= r.evaluations.min(1));
+        // The bracket closes to the tolerance, within bisection's budget
+        // (log2(1/1e-12) ≈ 40 halvings) and a few secant steps: regula falsi
+        // alone would creep from the left for thousands.
+        assert!(r.far - r.near <= 1e-12, "{} .. {}", r.near, r.far);
+        assert!(r.evaluations <= 60, "{} evaluations", r.evaluations);
     }
 
     #[test]
