@@ -37,6 +37,7 @@ macro_rules! on_every_method {
 }
 
 pub mod family;
+pub mod law;
 pub mod problems;
 pub mod reference;
 

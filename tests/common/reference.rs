@@ -5,9 +5,9 @@
 //! representations against them over short horizons, where both are sound.
 #![allow(dead_code)]
 
+use super::law::{self, boxmin, brockett, candidate, Brockett, Coefficients, Estimate};
 use hybridsim::engine::model::{Cause, Guard, HybridModel};
-use hybridsim::models::parking::boxmin::{self, Coefficients};
-use hybridsim::models::parking::control::{self, brockett, candidate, Brockett, Estimate, Regulation};
+use hybridsim::models::parking::control::Regulation;
 use serde::Serialize;
 use std::borrow::Cow;
 
@@ -223,14 +223,14 @@ impl HybridModel for ScaledGrid {
         dy[2] = self.p_true[1] * w[1];
         // Multi-estimator (8) in error form: ė_p = ẋ_p − ẋ_i with
         // ẋ_i = (u, v, x v − y u), u = f_{p*}, v = g_{p*} (4).
-        let u = control::f_p(self.p_true, w, b.q);
-        let v = control::g_p(self.p_true, w);
+        let u = law::f_p(self.p_true, w, b.q);
+        let v = law::g_p(self.p_true, w);
         // Performance signals (18) in scaled form.
         let scale = (self.lambda * (t - mode.epoch as f64 * self.rescale_period())).exp();
         let n = self.n();
         for (k, &p) in self.candidates.iter().enumerate() {
-            let df = control::f_p(p, w, b.q) - u;
-            let dg = control::g_p(p, w) - v;
+            let df = law::f_p(p, w, b.q) - u;
+            let dg = law::g_p(p, w) - v;
             let i = est(k);
             let (ex, ey, ez) = (y[i], y[i + 1], y[i + 2]);
             dy[i] = -ex + df;
@@ -440,8 +440,8 @@ impl HybridModel for CoefficientBox {
         dy[0] = self.p_true[0] * w[0] * b.cos;
         dy[1] = self.p_true[0] * w[0] * b.sin;
         dy[2] = self.p_true[1] * w[1];
-        let u = control::f_p(self.p_true, w, b.q);
-        let v = control::g_p(self.p_true, w);
+        let u = law::f_p(self.p_true, w, b.q);
+        let v = law::g_p(self.p_true, w);
         let (x, yy, q) = (b.x, b.y, b.q);
         // (30), with x̂1, ŷ1, ẑ1 replaced by their differences from x, y, z.
         dy[3] = -y[3] - u;
