@@ -84,7 +84,7 @@ impl BouncingBall {
 
 /// `"model": "bouncing-ball"`: fields `gravity`, `restitution`,
 /// `x0 = [height, velocity]`.
-pub struct Entry;
+pub struct BouncingBallEntry;
 
 #[derive(serde::Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -103,7 +103,7 @@ pub struct BallSetup {
     pub x0: Vec<f64>,
 }
 
-impl registry::ScenarioModel for Entry {
+impl registry::ScenarioModel for BouncingBallEntry {
     fn name(&self) -> &'static str {
         "bouncing-ball"
     }

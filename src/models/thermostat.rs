@@ -103,7 +103,7 @@ impl Thermostat {
 
 /// `"model": "thermostat"`: fields `rate`, `ambient`, `heater`, `low`,
 /// `high`, `x0 = [T]`, `initial_mode` (`"on"` or `"off"`).
-pub struct Entry;
+pub struct ThermostatEntry;
 
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -128,7 +128,7 @@ pub struct ThermostatSetup {
     pub mode0: Heater,
 }
 
-impl registry::ScenarioModel for Entry {
+impl registry::ScenarioModel for ThermostatEntry {
     fn name(&self) -> &'static str {
         "thermostat"
     }

@@ -12,9 +12,9 @@ use serde_json::Value;
 use std::collections::HashMap;
 
 /// The registry entry.
-pub struct Entry;
+pub struct AutomatonEntry;
 
-impl ScenarioModel for Entry {
+impl ScenarioModel for AutomatonEntry {
     fn name(&self) -> &'static str {
         "automaton"
     }

@@ -11,7 +11,7 @@ use serde::Serialize;
 use serde_json::Value;
 
 /// The registry entry.
-pub struct Entry;
+pub struct LinearEntry;
 
 /// The supervisor with its initial state and mode.
 #[derive(Debug, Clone, PartialEq)]
@@ -24,7 +24,7 @@ pub struct LinearSetup {
     pub mode0: LinearMode,
 }
 
-impl ScenarioModel for Entry {
+impl ScenarioModel for LinearEntry {
     fn name(&self) -> &'static str {
         "linear-supervisor"
     }

@@ -17,9 +17,9 @@ use serde::Serialize;
 use serde_json::Value;
 
 /// The registry entry.
-pub struct Entry;
+pub struct ParkingEntry;
 
-impl ScenarioModel for Entry {
+impl ScenarioModel for ParkingEntry {
     fn name(&self) -> &'static str {
         "parking"
     }
