@@ -14,7 +14,7 @@
 //! - [`io`]: scenario files, run reports, figures and the Fig. 4 command.
 //!
 //! The model that the parking supervisor implements is written up in
-//! `docs/model.md` of the repository.
+//! `book/src/model.md` of the repository.
 //!
 //! ## Writing a model
 //!
@@ -66,9 +66,15 @@ pub mod models;
 #[doc = include_str!("../README.md")]
 pub struct ReadmeDoctests;
 
+/// The book's chapter on writing a model in Rust, compiled and run as
+/// doctests.
+#[cfg(doctest)]
+#[doc = include_str!("../book/src/writing-a-model.md")]
+pub struct WritingAModelDoctests;
+
 /// The guide to adding a model, compiled and run as a doctest.
 #[cfg(doctest)]
-#[doc = include_str!("../docs/adding-a-model.md")]
+#[doc = include_str!("../book/src/adding-a-model.md")]
 pub struct AddingAModelDoctests;
 
 pub use engine::model::{Cause, Direction, Guard, GuardKind, HybridModel};

@@ -563,8 +563,8 @@ fn many_columns_share_panels_by_order_of_magnitude() {
 }
 
 #[test]
-fn the_readme_guide_shows_what_the_command_prints() {
-    let readme = std::fs::read_to_string(repo("README.md")).unwrap();
+fn the_guide_shows_what_the_command_prints() {
+    let readme = std::fs::read_to_string(repo("book/src/getting-started.md")).unwrap();
     let at = readme
         .find("hybridsim run models/automaton-sump-tank.json\n")
         .expect("the guide's command");
@@ -580,7 +580,7 @@ fn the_readme_guide_shows_what_the_command_prints() {
     for line in shown.lines().filter(|l| !l.contains('…')) {
         assert!(
             printed.lines().any(|p| p == line),
-            "README line not printed: {line:?}\n{printed}"
+            "line of the guide not printed: {line:?}\n{printed}"
         );
     }
 }

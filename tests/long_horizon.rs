@@ -1,4 +1,4 @@
-//! The supervisor at long horizons (`docs/model.md` section 8): the paper's
+//! The supervisor at long horizons (`book/src/model.md` section 8): the paper's
 //! claims are about t → ∞, so they are checked to λT = 3000, against the
 //! previous representations at short horizons, across tolerances, and
 //! against an independent integration that does not use the box quadratic.
@@ -506,7 +506,7 @@ fn box_switch_offsets(lambda: f64, t_end: f64, rtol: f64) -> Vec<(f64, f64)> {
 
 #[test]
 fn box_exact_switching_never_stops_its_times_grow_by_the_factor_2_min_1_lambda_over_lambda() {
-    // docs/model.md, "Switching over a box never stops": after a switch at
+    // book/src/model.md, "Switching over a box never stops": after a switch at
     // t_k, |σ − p*| = |p̂(t_k) − p*| ~ e^{−μ t_k} with μ = min(1, λ), while
     // min π ~ e^{−λt}; the hysteresis test next holds when
     // e^{λt − 2μ t_k} reaches a slowly varying level, so t_{k+1}/t_k → 2μ/λ

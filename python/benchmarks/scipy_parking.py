@@ -1,6 +1,6 @@
 """The grid supervisor of Hespanha, Liberzon and Morse (1999) written for
 SciPy's `solve_ivp` with event functions, independently of hybridsim's
-code (docs/model.md sections 1-6), to compare switch times and speed.
+code (book/src/model.md sections 1-6), to compare switch times and speed.
 
 State: the plant (x1, x2, θ), one estimator (x_p, y_p, z_p) per candidate in
 Brockett coordinates, and the scaled performance signals

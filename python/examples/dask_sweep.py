@@ -3,7 +3,7 @@
 Each task is one `hybridsim.run_record` call (the record `hybridsim sweep`
 keeps of a run), so the results equal `hybridsim.sweep` on the same
 inputs, whatever the cluster. Here the cluster is a `LocalCluster` of
-worker processes on this machine; docs/python.md shows the same map on a
+worker processes on this machine; book/src/python.md shows the same map on a
 Slurm cluster with dask-jobqueue.
 
     python python/examples/dask_sweep.py --n 10000 --workers 2

@@ -1,4 +1,4 @@
-//! The linear supervisor of the paper's appendix (`docs/model.md` section 9): a
+//! The linear supervisor of the paper's appendix (`book/src/model.md` section 9): a
 //! finite family of linear plants `x' = A_p x + B_p u`, `y = C_p x`, one
 //! observer per candidate, candidate controls `u = F_p x_p`, output errors
 //! `e_p = C_p x_p − y`, performance `π_p' = |e_p|²`, and the additive

@@ -1,5 +1,5 @@
 //! The box supervisor's performance signal in minimum form, in logarithms
-//! (`docs/model.md` section 8): with `d = p − p*`,
+//! (`book/src/model.md` section 8): with `d = p − p*`,
 //!
 //! `π̄_p = m̄ + (d − δ)ᵀ H̄ (d − δ)`,
 //!

@@ -1,4 +1,4 @@
-//! Exact minimization of a convex quadratic over a box (`docs/model.md` section 7):
+//! Exact minimization of a convex quadratic over a box (`book/src/model.md` section 7):
 //! `π(p) = Π0 + Π1 p1 + Π2 p2 + Π11 p1² + Π12 p1 p2 + Π22 p2²` on
 //! `[a1, b1] × [a2, b2]`.
 //!

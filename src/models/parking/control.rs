@@ -1,5 +1,5 @@
 //! The unicycle's coordinates and the candidate controls of the supervisor
-//! (`docs/model.md` sections 1, 2 and 4), as pure functions.
+//! (`book/src/model.md` sections 1, 2 and 4), as pure functions.
 //!
 //! Notation: plant `x_u = (x1, x2, θ)`, input `w = (w1, w2)`, candidate
 //! `p = (p1, p2)`; Brockett coordinates `x_i = (x, y, z)` with

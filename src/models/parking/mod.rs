@@ -1,13 +1,13 @@
 //! The estimator-based supervisor of Hespanha, Liberzon and Morse (1999)
 //! that parks a unicycle with unknown wheel parameters, on a finite grid of
-//! candidate parameters (Sections 3–4; `docs/model.md` sections 1–6). It
+//! candidate parameters (Sections 3–4; `book/src/model.md` sections 1–6). It
 //! reaches the engine only through [`HybridModel`].
 //!
 //! Continuous state, for `N` candidates in grid order (`p1` major):
 //! `[x1, x2, θ, (ê_p: 3 per candidate), (v_p: 1 per candidate)]`, then
 //! `[D, z]` under practical regulation ([`plant`]). With `π0 > 0` (the
 //! theorems' hypothesis) the performance signals are integrated as
-//! logarithms (`docs/model.md` section 8):
+//! logarithms (`book/src/model.md` section 8):
 //!
 //! - `v_p = ln π̄_p = ln π_p + λ(t − t0)`, `v_p' = F(e_p) e^{λ(t−t0) − v_p}`:
 //!   exact, nondecreasing, and an absolute error in `v` is a relative error

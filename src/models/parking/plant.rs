@@ -1,6 +1,6 @@
 //! The plant as the supervisor sees it, with the two quantities that
 //! practical regulation needs to more digits than the plant's own
-//! coordinates hold (`docs/model.md` section 8, "practical regulation near the
+//! coordinates hold (`book/src/model.md` section 8, "practical regulation near the
 //! circle").
 //!
 //! Under practical regulation the state converges to the circle `R = r*`,

@@ -1,5 +1,5 @@
 //! The state-shared supervisor for a box of candidates (Section 5;
-//! `docs/model.md` sections 7 and 8): one shared estimator replaces the
+//! `book/src/model.md` sections 7 and 8): one shared estimator replaces the
 //! family, the performance signal is a convex quadratic in `p`, and `σ` is a
 //! point of the box found by exact minimization.
 //!
