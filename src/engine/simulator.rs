@@ -419,24 +419,12 @@ impl<'a, M: HybridModel> Run<'a, M> {
 
     /// The outcome of a sink that failed to take the sample at `t`.
     fn output_failed(&self, t: f64, e: &std::io::Error) -> Outcome<M::Mode> {
-        let error = SimError::Output {
-            t,
-            message: e.to_string(),
-        };
-        Outcome::Error {
-            t,
-            message: error.to_string(),
-            error,
-        }
+        Outcome::output_error(t, e)
     }
 
     /// The outcome of an error at the current point.
     fn fail(&self, error: SimError) -> Outcome<M::Mode> {
-        Outcome::Error {
-            t: self.t(),
-            message: error.to_string(),
-            error,
-        }
+        Outcome::error(self.t(), error)
     }
 
     fn run(mut self) -> Trace<M::Mode> {

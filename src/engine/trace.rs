@@ -354,6 +354,28 @@ pub enum Outcome<M> {
 }
 
 impl<M> Outcome<M> {
+    /// The outcome of `error` at `t`, its message the error's `Display`
+    /// (the one place that forms it).
+    pub fn error(t: f64, error: SimError) -> Self {
+        Outcome::Error {
+            t,
+            message: error.to_string(),
+            error,
+        }
+    }
+
+    /// The outcome of an output (a sink, a stream, a serialization) that
+    /// failed at `t` with `message`.
+    pub fn output_error(t: f64, message: impl std::fmt::Display) -> Self {
+        Outcome::error(
+            t,
+            SimError::Output {
+                t,
+                message: message.to_string(),
+            },
+        )
+    }
+
     /// Short status word: `completed`, `stopped`, `zeno`, `chattering` or
     /// `error`.
     pub fn status(&self) -> &'static str {

@@ -200,16 +200,7 @@ pub trait LoadedModel: Any + fmt::Debug + Send + Sync {
     ) -> Result<ModelRun, SetupError> {
         let mut run = self.run(t0, t_end, options)?;
         if let Err(e) = replay(&run.trace, stream) {
-            let t = run.trace.t_final;
-            let error = crate::engine::trace::SimError::Output {
-                t,
-                message: e.to_string(),
-            };
-            run.trace.outcome = crate::engine::trace::Outcome::Error {
-                t,
-                message: error.to_string(),
-                error,
-            };
+            run.trace.outcome = crate::engine::trace::Outcome::output_error(run.trace.t_final, e);
         }
         Ok(run)
     }
@@ -409,15 +400,8 @@ pub fn erase_modes<M: Serialize + PartialEq>(trace: Trace<M>) -> Trace<JsonMode>
     });
     if let Some(message) = failure {
         let t = trace.t_final;
-        let error = crate::engine::trace::SimError::Output {
-            t,
-            message: format!("a mode cannot be serialized: {message}"),
-        };
-        trace.outcome = crate::engine::trace::Outcome::Error {
-            t,
-            message: error.to_string(),
-            error,
-        };
+        trace.outcome =
+            crate::engine::trace::Outcome::output_error(t, format!("a mode cannot be serialized: {message}"));
     }
     trace
 }
