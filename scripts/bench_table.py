@@ -6,11 +6,13 @@ book/src/benchmarks.md are made.
     python3 scripts/bench_table.py automaton engine:'engine_10_guards|bouncing_ball_50'
 
 Each argument is a bench target (`benches/NAME.rs`), optionally with a
-Criterion filter after a colon. The table gives each benchmark's mean and
+Criterion filter after a colon and, after an `@`, the benchmark the others
+are compared with (`automaton@ball50/rust`). The table gives each benchmark's mean and
 its 95 % confidence interval from Criterion's own estimates
 (`target/criterion/**/new/estimates.json`), and, within a group, each
-benchmark's ratio to the group's `rhs_only` (the cost of the right-hand
-side alone) where the group has one, else to the group's fastest.
+benchmark's ratio to the one named after `@`, else to the group's
+`rhs_only` (the cost of the right-hand side alone) where it has one, else
+to the group's fastest.
 """
 
 import json
@@ -69,12 +71,17 @@ def main() -> int:
     print("| benchmark | mean | 95 % interval | ratio |")
     print("|---|---|---|---|")
     for arg in sys.argv[1:]:
+        arg, _, named = arg.partition("@")
         target, _, pattern = arg.partition(":")
         rows = run(target, pattern)
         base = {}
         for group, name, mean in rows:
             m = mean["point_estimate"]
-            if name.endswith("/rhs_only"):
+            if named and name == named:
+                base[group] = (named.rsplit("/", 1)[-1], m)
+            elif named and group in base and base[group][0] == named.rsplit("/", 1)[-1]:
+                continue
+            elif name.endswith("/rhs_only"):
                 base[group] = ("rhs_only", m)
             elif group not in base or (base[group][0] != "rhs_only" and m < base[group][1]):
                 base[group] = ("fastest", m)
