@@ -296,37 +296,102 @@ pub enum IntervalOp {
     Table(std::sync::Arc<super::tables::Table>),
 }
 
-/// Evaluates a resolved program over the intervals `t` and `y`, on the
-/// scratch stack `stack`.
-pub fn eval_interval(ops: &[IntervalOp], t: Interval, y: &[Interval], stack: &mut Vec<Interval>) -> Interval {
+/// The numbers a resolved program is evaluated in: intervals for the event
+/// screen ([`eval_interval`]), doubles at a point ([`eval_point`]). One stack
+/// machine ([`run`]) serves both.
+trait Number: Copy + std::ops::Neg<Output = Self> {
+    /// What a missing operand reads as: the whole line, or NaN.
+    const UNKNOWN: Self;
+    /// A program's constant (a point, or for `π` the interval around it).
+    fn value(v: Interval) -> Self;
+    /// `a c b` for `c` one of `+ - * / ^`.
+    fn binary(c: char, a: Self, b: Self) -> Self;
+    /// A function of one or two arguments.
+    fn call(name: &str, a: Self, b: Option<Self>) -> Self;
+    /// A lookup table at `a`.
+    fn table(table: &super::tables::Table, a: Self) -> Self;
+}
+
+impl Number for Interval {
+    const UNKNOWN: Self = Interval::ENTIRE;
+    fn value(v: Interval) -> Self {
+        v
+    }
+    fn binary(c: char, a: Self, b: Self) -> Self {
+        match c {
+            '+' => a + b,
+            '-' => a - b,
+            '*' => a * b,
+            '/' => a / b,
+            _ => a.pow(b),
+        }
+    }
+    fn call(name: &str, a: Self, b: Option<Self>) -> Self {
+        Interval::apply(name, a, b)
+    }
+    fn table(table: &super::tables::Table, a: Self) -> Self {
+        table.enclose(a)
+    }
+}
+
+impl Number for f64 {
+    const UNKNOWN: Self = f64::NAN;
+    fn value(v: Interval) -> Self {
+        // A constant such as π is kept as the interval around it; its
+        // midpoint is the rounded value.
+        if v.lo == v.hi {
+            v.lo
+        } else {
+            0.5 * v.lo + 0.5 * v.hi
+        }
+    }
+    fn binary(c: char, a: Self, b: Self) -> Self {
+        match c {
+            '+' => a + b,
+            '-' => a - b,
+            '*' => a * b,
+            '/' => a / b,
+            _ => a.powf(b),
+        }
+    }
+    fn call(name: &str, a: Self, b: Option<Self>) -> Self {
+        call_point(name, a, b.unwrap_or(f64::NAN))
+    }
+    fn table(table: &super::tables::Table, a: Self) -> Self {
+        table.eval(a)
+    }
+}
+
+/// The stack machine of [`Number`]s over a resolved program.
+fn run<N: Number>(ops: &[IntervalOp], t: N, y: &[N], stack: &mut Vec<N>) -> N {
     stack.clear();
     for op in ops {
         let v = match op {
-            IntervalOp::Value(v) => *v,
-            IntervalOp::State(i) => y.get(*i).copied().unwrap_or(Interval::ENTIRE),
+            IntervalOp::Value(v) => N::value(*v),
+            IntervalOp::State(i) => y.get(*i).copied().unwrap_or(N::UNKNOWN),
             IntervalOp::Time => t,
-            IntervalOp::Neg => -stack.pop().unwrap_or(Interval::ENTIRE),
+            IntervalOp::Neg => -stack.pop().unwrap_or(N::UNKNOWN),
             IntervalOp::Binary(c) => {
-                let b = stack.pop().unwrap_or(Interval::ENTIRE);
-                let a = stack.pop().unwrap_or(Interval::ENTIRE);
-                match c {
-                    '+' => a + b,
-                    '-' => a - b,
-                    '*' => a * b,
-                    '/' => a / b,
-                    _ => a.pow(b),
-                }
+                let b = stack.pop().unwrap_or(N::UNKNOWN);
+                let a = stack.pop().unwrap_or(N::UNKNOWN);
+                N::binary(*c, a, b)
             }
             IntervalOp::Call(name, arity) => {
                 let b = if *arity == 2 { stack.pop() } else { None };
-                let a = stack.pop().unwrap_or(Interval::ENTIRE);
-                Interval::apply(name, a, b)
+                let a = stack.pop().unwrap_or(N::UNKNOWN);
+                N::call(name, a, b)
             }
-            IntervalOp::Table(table) => table.enclose(stack.pop().unwrap_or(Interval::ENTIRE)),
+            IntervalOp::Table(table) => N::table(table, stack.pop().unwrap_or(N::UNKNOWN)),
         };
         stack.push(v);
     }
-    stack.pop().unwrap_or(Interval::ENTIRE)
+    stack.pop().unwrap_or(N::UNKNOWN)
+}
+
+/// Evaluates a resolved program over the intervals `t` and `y`, on the
+/// scratch stack `stack`.
+pub fn eval_interval(ops: &[IntervalOp], t: Interval, y: &[Interval], stack: &mut Vec<Interval>) -> Interval {
+    run(ops, t, y, stack)
 }
 
 /// Evaluates a resolved program at the point `(t, y)` (its values are
@@ -334,42 +399,7 @@ pub fn eval_interval(ops: &[IntervalOp], t: Interval, y: &[Interval], stack: &mu
 /// or inputs are evaluated, which exmex cannot express. The functions are
 /// those of `f64`, as exmex's are.
 pub fn eval_point(ops: &[IntervalOp], t: f64, y: &[f64], stack: &mut Vec<f64>) -> f64 {
-    stack.clear();
-    for op in ops {
-        let v = match op {
-            IntervalOp::Value(v) => {
-                // A constant such as π is kept as the interval around it;
-                // its midpoint is the rounded value.
-                if v.lo == v.hi {
-                    v.lo
-                } else {
-                    0.5 * v.lo + 0.5 * v.hi
-                }
-            }
-            IntervalOp::State(i) => y.get(*i).copied().unwrap_or(f64::NAN),
-            IntervalOp::Time => t,
-            IntervalOp::Neg => -stack.pop().unwrap_or(f64::NAN),
-            IntervalOp::Binary(c) => {
-                let b = stack.pop().unwrap_or(f64::NAN);
-                let a = stack.pop().unwrap_or(f64::NAN);
-                match c {
-                    '+' => a + b,
-                    '-' => a - b,
-                    '*' => a * b,
-                    '/' => a / b,
-                    _ => a.powf(b),
-                }
-            }
-            IntervalOp::Call(name, arity) => {
-                let b = if *arity == 2 { stack.pop() } else { None };
-                let a = stack.pop().unwrap_or(f64::NAN);
-                call_point(name, a, b.unwrap_or(f64::NAN))
-            }
-            IntervalOp::Table(table) => table.eval(stack.pop().unwrap_or(f64::NAN)),
-        };
-        stack.push(v);
-    }
-    stack.pop().unwrap_or(f64::NAN)
+    run(ops, t, y, stack)
 }
 
 /// The functions of expressions at a point.
