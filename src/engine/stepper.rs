@@ -8,8 +8,8 @@
 //! stale state in Dense mode), and with `DVector` they allocate in every
 //! stage. The loop here works on slices and never allocates after
 //! construction (the implicit methods' factorizations excepted).
-//! `ode_solvers` still supplies the explicit methods' PI controller and
-//! serves as the independent check in tests and benches.
+//! `ode_solvers` serves as the independent check in tests and benches (its
+//! PI controller is ported in `method/controller.rs`).
 
 use crate::engine::dense::DenseOutput;
 use crate::engine::method::{AcceptedStep, Attempt, Counted, Rejection, StepMethod, System, TrialOut, TrialPoint};

@@ -6,16 +6,16 @@
 // Stage, component and coefficient indices mirror the formulas.
 #![allow(clippy::needless_range_loop)]
 
+use super::controller::PiController;
 use super::{combine, explicit_verdict, AcceptedStep, Attempt, StepMethod, System, TrialOut, TrialPoint};
 use crate::engine::dense::DenseOutput;
 use crate::engine::stepper::{StepError, StepStats};
 use crate::engine::tableau::dop853::{A, C, D, E3, E5, ORDER, STAGES, STAGES_DENSE};
-use ode_solvers::controller::Controller;
 
 /// Index of the stage at the new solution.
 const LAST: usize = STAGES - 1;
 
-/// DOP853 with its dense output; `ode_solvers`' controller with
+/// DOP853 with its dense output; Hairer's PI controller (a port of `ode_solvers`') with
 /// `dop853.f`'s constants (α = 1/8, β = 0, step ratio in [0.333, 6],
 /// safety 0.9).
 pub struct Dop853 {
@@ -23,7 +23,7 @@ pub struct Dop853 {
     /// unused: the stepper holds `f` at both ends).
     k: Vec<Vec<f64>>,
     y_stage: Vec<f64>,
-    controller: Controller<f64>,
+    controller: PiController,
 }
 
 impl Dop853 {
@@ -40,7 +40,7 @@ impl Dop853 {
                 })
                 .collect(),
             y_stage: vec![0.0; dim],
-            controller: Controller::new(1.0 / 8.0, 0.0, 6.0, 0.333, h_max, 0.9, 1.0),
+            controller: PiController::new(1.0 / 8.0, 0.0, 6.0, 0.333, h_max, 0.9),
         }
     }
 }

@@ -4,15 +4,15 @@
 // Stage, component and coefficient indices mirror the formulas.
 #![allow(clippy::needless_range_loop)]
 
+use super::controller::PiController;
 use super::{combine, explicit_verdict, AcceptedStep, Attempt, StepMethod, System, TrialOut, TrialPoint};
 use crate::engine::dense::DenseOutput;
 use crate::engine::norm::weighted_rms;
 use crate::engine::stepper::{StepError, StepStats};
 use crate::engine::tableau::{A, C, E, ERROR_ORDER, STAGES};
-use ode_solvers::controller::Controller;
 
 /// Dormand–Prince 5(4) with Hairer's dense output. The PI controller is
-/// `ode_solvers`' (Hairer's constants: β = 0.04, α = 1/5 − 0.75·β, step
+/// Hairer's (a port of `ode_solvers`'; his constants: β = 0.04, α = 1/5 − 0.75·β, step
 /// ratio in [0.2, 10], safety 0.9).
 pub struct Dopri5 {
     /// Stages 2..6 (`k[s − 1]` is stage `s`); stage 1 is `f(t, y)` and
@@ -22,7 +22,7 @@ pub struct Dopri5 {
     /// 6), kept for the stiffness test.
     y_stage: Vec<f64>,
     err: Vec<f64>,
-    controller: Controller<f64>,
+    controller: PiController,
 }
 
 impl Dopri5 {
@@ -36,8 +36,8 @@ impl Dopri5 {
         }
     }
 
-    fn controller(h_max: f64) -> Controller<f64> {
-        Controller::new(0.2 - 0.75 * 0.04, 0.04, 10.0, 0.2, h_max, 0.9, 1.0)
+    fn controller(h_max: f64) -> PiController {
+        PiController::new(0.2 - 0.75 * 0.04, 0.04, 10.0, 0.2, h_max, 0.9)
     }
 
     /// Hairer's estimate of `h·|λ|` for the step just accepted (`dopri5.f`):

@@ -14,6 +14,7 @@
 //! turns stiff and back.
 
 mod auto;
+mod controller;
 mod dop853;
 mod dopri5;
 pub mod jacobian;
@@ -234,7 +235,7 @@ pub(crate) fn explicit_verdict<'a>(
     p: &TrialPoint<'_>,
     out: &TrialOut<'_>,
     mut stages: impl Iterator<Item = (f64, &'a [f64])>,
-    controller: &mut ode_solvers::controller::Controller<f64>,
+    controller: &mut controller::PiController,
 ) -> Result<Attempt, StepError> {
     if !err.is_finite() {
         if let Some((t, component)) = stages.find_map(|(t, k)| first_non_finite(k).map(|c| (t, c))) {
