@@ -3,16 +3,16 @@
 //! second. Run: `cargo bench --bench automaton`.
 
 use criterion::{black_box, criterion_group, criterion_main, Criterion};
-use hybridsim::io::scenario;
-use hybridsim::models::automaton::Automaton;
-use hybridsim::models::bouncing_ball::BallMode;
-use hybridsim::models::BouncingBall;
 use hybridsim::simulate;
+use hybridsim_io::scenario;
+use hybridsim_models::automaton::Automaton;
+use hybridsim_models::bouncing_ball::BallMode;
+use hybridsim_models::BouncingBall;
 use std::path::Path;
 
 fn bench(c: &mut Criterion) {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("models/automaton-bouncing-ball.json");
-    let s = scenario::load(&path).expect("the shipped automaton is valid");
+    let s = scenario::load(hybridsim_cli::registry(), &path).expect("the shipped automaton is valid");
     let a: &Automaton = s.setup().expect("an automaton scenario");
     let ball = BouncingBall {
         gravity: 9.81,

@@ -8,14 +8,14 @@
 //! guard evaluations) are printed once before the timings.
 
 use criterion::{black_box, criterion_group, criterion_main, Criterion};
-use hybridsim::engine::model::{Cause, Direction, Guard, HybridModel};
-use hybridsim::models::bouncing_ball::BallMode;
-use hybridsim::models::BouncingBall;
+use hybridsim::model::{Cause, Direction, Guard, HybridModel};
+use hybridsim_models::bouncing_ball::BallMode;
+use hybridsim_models::BouncingBall;
 #[path = "../tests/common/problems.rs"]
 #[allow(dead_code)] // shared with the tests, which use the rest
 mod problems;
-use hybridsim::engine::options::Method;
-use hybridsim::engine::stepper::Stepper;
+use hybridsim::options::Method;
+use hybridsim::stepper::Stepper;
 use hybridsim::{simulate, SimOptions, StepControl, Tolerance};
 use problems::{Flow, Ode, Single, SmoothRing};
 

@@ -13,10 +13,10 @@
 //!   happens.
 
 use criterion::{black_box, criterion_group, criterion_main, Criterion};
-use hybridsim::engine::model::{Cause, Guard, HybridModel};
-use hybridsim::io::scenario::parse;
-use hybridsim::models::automaton::{Automaton, AutomatonMode};
+use hybridsim::model::{Cause, Guard, HybridModel};
 use hybridsim::{simulate, SimOptions};
+use hybridsim_io::scenario::parse;
+use hybridsim_models::automaton::{Automaton, AutomatonMode};
 use serde_json::{json, Value};
 use std::borrow::Cow;
 use std::path::Path;
@@ -56,7 +56,12 @@ impl<M: HybridModel> HybridModel for Sampled<'_, M> {
 }
 
 fn automaton(doc: Value) -> (Automaton, SimOptions, f64) {
-    let s = parse(Path::new("bench.json"), &serde_json::to_vec(&doc).unwrap()).unwrap();
+    let s = parse(
+        hybridsim_cli::registry(),
+        Path::new("bench.json"),
+        &serde_json::to_vec(&doc).unwrap(),
+    )
+    .unwrap();
     let a: &Automaton = s.setup().unwrap();
     (a.clone(), s.options.clone(), s.t_end)
 }

@@ -10,7 +10,7 @@
 //! Run: `cargo bench --bench output`. Report the ratios to the first.
 
 use criterion::{black_box, criterion_group, criterion_main, Criterion};
-use hybridsim::io::report::{run_into_dir, run_scenario, write_dir};
+use hybridsim_io::report::{run_into_dir, run_scenario, write_dir};
 use serde_json::json;
 use std::path::Path;
 
@@ -21,7 +21,8 @@ fn bench(c: &mut Criterion) {
     let axis: Vec<f64> = (0..20).map(|k| 0.5 + k as f64 / 19.0).collect();
     doc["candidates"] = json!({"grid": [axis, axis]});
     doc["solver"] = json!({"rtol": 1e-8, "atol": 1e-10});
-    let scenario = hybridsim::io::scenario::parse(&file, &serde_json::to_vec(&doc).unwrap()).unwrap();
+    let scenario =
+        hybridsim_io::scenario::parse(hybridsim_cli::registry(), &file, &serde_json::to_vec(&doc).unwrap()).unwrap();
     let out = std::env::temp_dir().join(format!("hybridsim-bench-output-{}", std::process::id()));
     let mut g = c.benchmark_group("output_20x20_rtol_1e-8");
     g.sample_size(10);
@@ -30,14 +31,7 @@ fn bench(c: &mut Criterion) {
     });
     g.bench_function("streamed_out", |b| {
         b.iter(|| {
-            black_box(
-                run_into_dir(
-                    &scenario,
-                    &out.join("streamed"),
-                    hybridsim::io::publish::Cancel::never(),
-                )
-                .unwrap(),
-            )
+            black_box(run_into_dir(&scenario, &out.join("streamed"), hybridsim_io::publish::Cancel::never()).unwrap())
         })
     });
     g.bench_function("out_after_run", |b| {

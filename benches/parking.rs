@@ -8,15 +8,15 @@
 //! Run: `cargo bench --bench parking`.
 
 use criterion::{black_box, criterion_group, criterion_main, Criterion};
-use hybridsim::engine::options::Method;
-use hybridsim::io::scenario::{self, Scenario};
-use hybridsim::models::parking::config::{BoxSetup, ParkingSetup};
+use hybridsim::options::Method;
 use hybridsim::{simulate, HybridModel, Tolerance};
+use hybridsim_hlm1999::config::{BoxSetup, ParkingSetup};
+use hybridsim_io::scenario::{self, Scenario};
 use std::path::Path;
 
 fn load(rtol: f64) -> Scenario {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("models/parking-exact.json");
-    let mut s = scenario::load(&path).expect("the shipped scenario is valid");
+    let mut s = scenario::load(hybridsim_cli::registry(), &path).expect("the shipped scenario is valid");
     s.options.step.rtol = Tolerance::Scalar(rtol);
     // The scenario's per-component atol (π̄ scaled by π0) moves with rtol.
     let scale = rtol / 1e-10;
@@ -80,7 +80,8 @@ fn long(c: &mut Criterion) {
         let mut doc: serde_json::Value = serde_json::from_slice(&std::fs::read(&path).unwrap()).unwrap();
         doc["t_end"] = serde_json::json!(3000.0);
         doc["output"] = serde_json::json!({"refine": 0});
-        let s = hybridsim::io::scenario::parse(&path, &serde_json::to_vec(&doc).unwrap()).unwrap();
+        let s = hybridsim_io::scenario::parse(hybridsim_cli::registry(), &path, &serde_json::to_vec(&doc).unwrap())
+            .unwrap();
         let run = || match (s.setup::<ParkingSetup>(), s.setup::<BoxSetup>()) {
             (Some(p), _) => {
                 simulate(&p.model, p.mode0.clone(), s.t0, &p.y0, s.t_end, &s.options)

@@ -4,16 +4,16 @@
 //! counters are printed beside the groups. Run: `cargo bench --bench stiff`.
 
 use criterion::{black_box, criterion_group, criterion_main, Criterion};
-use hybridsim::engine::options::Method;
-use hybridsim::io::scenario::{self, Scenario};
-use hybridsim::models::automaton::Automaton;
+use hybridsim::options::Method;
 use hybridsim::{simulate, SimOptions};
+use hybridsim_io::scenario::{self, Scenario};
+use hybridsim_models::automaton::Automaton;
 use std::path::Path;
 use std::time::Duration;
 
 fn load(file: &str) -> Scenario {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("models").join(file);
-    scenario::load(&path).expect("a shipped scenario is valid")
+    scenario::load(hybridsim_cli::registry(), &path).expect("a shipped scenario is valid")
 }
 
 fn options(s: &Scenario, method: Method) -> SimOptions {

@@ -6,9 +6,9 @@
 //! Run: `cargo bench --bench sweep`.
 
 use criterion::{black_box, criterion_group, criterion_main, Criterion};
-use hybridsim::io::sweep;
-use hybridsim::models::parking::config::ParkingSetup;
 use hybridsim::simulate;
+use hybridsim_hlm1999::config::ParkingSetup;
+use hybridsim_io::sweep;
 use serde_json::json;
 use std::path::Path;
 
@@ -18,10 +18,15 @@ fn bench(c: &mut Criterion) {
         "base": dir.join("models/parking-exact.json"),
         "vary": [{"path": "solver", "values": [{"rtol": 1e-8, "atol": 1e-10}]}],
     });
-    let plan = sweep::plan(&dir.join("benches/sweep.json"), doc).expect("a valid sweep");
+    let plan = sweep::plan(hybridsim_cli::registry(), &dir.join("benches/sweep.json"), doc).expect("a valid sweep");
     let mut base = plan.base.clone();
     base["solver"] = json!({"rtol": 1e-8, "atol": 1e-10});
-    let scenario = hybridsim::io::scenario::parse(&plan.base_file, &serde_json::to_vec(&base).unwrap()).unwrap();
+    let scenario = hybridsim_io::scenario::parse(
+        hybridsim_cli::registry(),
+        &plan.base_file,
+        &serde_json::to_vec(&base).unwrap(),
+    )
+    .unwrap();
     let p: &ParkingSetup = scenario.setup().expect("a grid scenario");
     let mut g = c.benchmark_group("sweep_overhead_3x3_rtol_1e-8");
     g.bench_function("simulate", |b| {

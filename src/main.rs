@@ -1,8 +1,8 @@
 //! The `hybridsim` command.
 
 use clap::{Parser, Subcommand};
-use hybridsim::io::report::{run_into_dir, run_scenario, RunDirError};
-use hybridsim::io::scenario;
+use hybridsim_io::report::{run_into_dir, run_scenario, RunDirError};
+use hybridsim_io::scenario;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -48,7 +48,7 @@ enum Command {
     /// random draws), in parallel; writes runs.jsonl (a line per run, in
     /// run order, as they finish) and summary.json.
     Sweep {
-        /// The sweep file (see `hybridsim::io::sweep`).
+        /// The sweep file (see `hybridsim_io::sweep`).
         sweep: PathBuf,
         /// Directory for runs.jsonl and summary.json.
         #[arg(long, value_name = "DIR", default_value = "out/sweep")]
@@ -100,7 +100,7 @@ enum Command {
 /// a signal during a run with nothing to clean up ends it as by default; a
 /// signal the parent ignores (nohup, a background job) stays ignored.
 mod signals {
-    use hybridsim::io::publish::Cancel;
+    use hybridsim_io::publish::Cancel;
     use std::sync::atomic::{AtomicBool, Ordering};
 
     static SIGNALLED: AtomicBool = AtomicBool::new(false);
@@ -236,7 +236,7 @@ fn fig4(
     practical: Option<&std::path::Path>,
     json: bool,
 ) -> ExitCode {
-    use hybridsim::io::fig4;
+    use hybridsim_hlm1999::fig4;
     let loaded = fig4::load(exact, fig4::EXACT, "models/fig4-exact.json")
         .and_then(|e| Ok((e, fig4::load(practical, fig4::PRACTICAL, "models/fig4-practical.json")?)))
         .and_then(|(e, p)| fig4::run(e, p));
@@ -296,7 +296,7 @@ fn run(
 ) -> ExitCode {
     let mut overrides = Vec::with_capacity(set.len());
     for arg in set {
-        match hybridsim::io::overrides::parse(arg) {
+        match hybridsim_io::overrides::parse(arg) {
             Ok(o) => overrides.push(o),
             Err(message) => {
                 say_err!("error: --set {message}");
@@ -309,7 +309,13 @@ fn run(
             }
         }
     }
-    let loaded = scenario::load_with(path, &overrides).and_then(|s| if strict { s.strict() } else { Ok(s) });
+    let loaded = scenario::load_with(hybridsim_cli::registry(), path, &overrides).and_then(|s| {
+        if strict {
+            s.strict()
+        } else {
+            Ok(s)
+        }
+    });
     let scenario = match loaded {
         Ok(s) => s,
         Err(e) => {
@@ -409,8 +415,8 @@ fn sweep_cmd(
     shard: Option<&str>,
     resume: bool,
 ) -> ExitCode {
-    use hybridsim::io::sweep;
-    let mut plan = match sweep::load(path) {
+    use hybridsim_io::sweep;
+    let mut plan = match sweep::load(hybridsim_cli::registry(), path) {
         Ok(p) => p,
         Err(e) => {
             say_errors(&e.to_string());
@@ -469,7 +475,7 @@ fn sweep_cmd(
 }
 
 fn merge_cmd(dirs: &[PathBuf], out: &std::path::Path) -> ExitCode {
-    use hybridsim::io::sweep;
+    use hybridsim_io::sweep;
     let mut all = Vec::new();
     for d in dirs {
         match sweep::read_runs(d, false) {
@@ -489,8 +495,8 @@ fn merge_cmd(dirs: &[PathBuf], out: &std::path::Path) -> ExitCode {
         text.push_str(line);
     }
     let summary = serde_json::to_string_pretty(&tally.summary(all.len(), 0.0, 0)).unwrap_or_default() + "\n";
-    use hybridsim::io::report::Content;
-    let mut files: hybridsim::io::publish::Files<'_> = vec![
+    use hybridsim_io::report::Content;
+    let mut files: hybridsim_io::publish::Files<'_> = vec![
         ("runs.jsonl".into(), Content::Bytes(text.into_bytes())),
         ("summary.json".into(), Content::Bytes(summary.into_bytes())),
     ];
@@ -502,7 +508,7 @@ fn merge_cmd(dirs: &[PathBuf], out: &std::path::Path) -> ExitCode {
         }
     }
     let signals = signals::Guard::install();
-    let published = hybridsim::io::publish::publish_with(out, &files, signals.cancel());
+    let published = hybridsim_io::publish::publish_with(out, &files, signals.cancel());
     if signals.signalled() {
         say_err!("interrupted");
         return ExitCode::from(INTERRUPTED);

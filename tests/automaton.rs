@@ -2,17 +2,17 @@
 //! validation errors with their messages, a loader that never panics, and
 //! the documented outcomes of the shipped automata.
 
-use hybridsim::io::report::run_scenario;
-use hybridsim::io::scenario::{parse, Scenario};
-use hybridsim::models::automaton::Automaton;
 use hybridsim::{simulate, Outcome};
+use hybridsim_io::report::run_scenario;
+use hybridsim_io::scenario::{parse, Scenario};
+use hybridsim_models::automaton::Automaton;
 use proptest::prelude::*;
 use serde_json::{json, Value};
 use std::path::Path;
 
 fn shipped(file: &str) -> Scenario {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("models").join(file);
-    hybridsim::io::scenario::load(&path).unwrap()
+    hybridsim_io::scenario::load(hybridsim_cli::registry(), &path).unwrap()
 }
 
 fn event_times(s: &Scenario) -> (Vec<f64>, String) {
@@ -32,7 +32,7 @@ fn assert_same_times(json_file: &str, rust_file: &str) {
     // two resolutions, and the restarts carry that on to later events.
     let mut bound = 0.0;
     for (k, (x, y)) in a.iter().zip(&b).enumerate() {
-        bound += 2.0 * hybridsim::engine::root::TIME_RESOLUTION * x.abs();
+        bound += 2.0 * hybridsim::root::TIME_RESOLUTION * x.abs();
         assert!((x - y).abs() <= 2.0 * bound, "event {k}: {x} (JSON) vs {y} (Rust)");
     }
 }
@@ -61,13 +61,23 @@ fn base() -> Value {
 
 /// The validation error of `doc`, as "field: message".
 fn error_of(doc: Value) -> String {
-    let e = parse(Path::new("automaton.json"), &serde_json::to_vec(&doc).unwrap()).unwrap_err();
+    let e = parse(
+        hybridsim_cli::registry(),
+        Path::new("automaton.json"),
+        &serde_json::to_vec(&doc).unwrap(),
+    )
+    .unwrap_err();
     format!("{}: {}", e.field.unwrap_or_default(), e.kind)
 }
 
 #[test]
 fn base_document_is_valid() {
-    let s = parse(Path::new("a.json"), &serde_json::to_vec(&base()).unwrap()).unwrap();
+    let s = parse(
+        hybridsim_cli::registry(),
+        Path::new("a.json"),
+        &serde_json::to_vec(&base()).unwrap(),
+    )
+    .unwrap();
     assert!(s.setup::<Automaton>().is_some());
 }
 
@@ -209,7 +219,12 @@ fn every_timer_fires_at_exact_multiples_and_after_once() {
         "initial_mode": "tick",
         "t_end": 1.0
     });
-    let s = parse(Path::new("timer.json"), &serde_json::to_vec(&d).unwrap()).unwrap();
+    let s = parse(
+        hybridsim_cli::registry(),
+        Path::new("timer.json"),
+        &serde_json::to_vec(&d).unwrap(),
+    )
+    .unwrap();
     let a = s.setup::<Automaton>().unwrap();
     let trace = simulate(a, a.mode0(0.0), 0.0, &a.init, 1.0, &s.options).unwrap();
     let times: Vec<f64> = trace.events.iter().map(|e| e.t).collect();
@@ -236,7 +251,7 @@ proptest! {
         d["modes"][0]["flow"]["v"] = json!(flow);
         d["edges"][0]["guard"] = json!(guard);
         d["edges"][0]["reset"]["v"] = json!(reset);
-        if let Ok(s) = parse(Path::new("random.json"), &serde_json::to_vec(&d).unwrap()) {
+        if let Ok(s) = parse(hybridsim_cli::registry(), Path::new("random.json"), &serde_json::to_vec(&d).unwrap()) {
             let _ = run_scenario(&s);
         }
     }
@@ -253,7 +268,7 @@ proptest! {
     ) {
         let mut d = base();
         d[field] = value;
-        let _ = parse(Path::new("random.json"), &serde_json::to_vec(&d).unwrap());
+        let _ = parse(hybridsim_cli::registry(), Path::new("random.json"), &serde_json::to_vec(&d).unwrap());
     }
 }
 
@@ -340,7 +355,7 @@ fn lotka_volterra_from_the_edge_of_the_initial_box_crosses_the_circle() {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("models/automaton-lotka-volterra.json");
     let mut d: Value = serde_json::from_slice(&std::fs::read(&path).unwrap()).unwrap();
     d["variables"][0]["init"] = json!(1.292);
-    let s = parse(&path, &serde_json::to_vec(&d).unwrap()).unwrap();
+    let s = parse(hybridsim_cli::registry(), &path, &serde_json::to_vec(&d).unwrap()).unwrap();
     let a = s.setup::<Automaton>().unwrap();
     let trace = simulate(a, a.mode0(0.0), 0.0, &a.init, s.t_end, &s.options).unwrap();
     let names: Vec<&str> = trace.events.iter().map(|e| e.label.as_deref().unwrap()).collect();

@@ -515,10 +515,17 @@ fn bad_tables_inputs_and_outputs_name_their_field() {
 
 #[test]
 fn figures_have_a_panel_per_drawn_column_with_the_events_on_each() {
-    use hybridsim::io::{report, scenario};
+    use hybridsim_io::{report, scenario};
     let mut doc = tank();
     doc["outputs"] = json!({"volume": "A * h"});
-    let load = |doc: &Value| scenario::parse(Path::new("tank.json"), doc.to_string().as_bytes()).unwrap();
+    let load = |doc: &Value| {
+        scenario::parse(
+            hybridsim_cli::registry(),
+            Path::new("tank.json"),
+            doc.to_string().as_bytes(),
+        )
+        .unwrap()
+    };
     let r = report::run_scenario(&load(&doc)).unwrap();
     let states = &r.charts.iter().find(|(stem, _)| stem == "states").unwrap().1;
     let titles: Vec<&str> = states.panels.iter().map(|p| p.y_label.as_str()).collect();
@@ -537,7 +544,7 @@ fn figures_have_a_panel_per_drawn_column_with_the_events_on_each() {
 
 #[test]
 fn many_columns_share_panels_by_order_of_magnitude() {
-    use hybridsim::io::{report, scenario};
+    use hybridsim_io::{report, scenario};
     // Ten clocks: five of rate 1 (0..10) and five of rate 100 (0..1000).
     let names: Vec<String> = (0..10).map(|k| format!("c{k}")).collect();
     let variables: Vec<Value> = names.iter().map(|n| json!({"name": n, "init": 0.0})).collect();
@@ -550,7 +557,12 @@ fn many_columns_share_panels_by_order_of_magnitude() {
         "model": "automaton", "variables": variables, "modes": [{"name": "m", "flow": flow}],
         "initial_mode": "m", "t_end": 9.0
     });
-    let s = scenario::parse(Path::new("clocks.json"), doc.to_string().as_bytes()).unwrap();
+    let s = scenario::parse(
+        hybridsim_cli::registry(),
+        Path::new("clocks.json"),
+        doc.to_string().as_bytes(),
+    )
+    .unwrap();
     let r = report::run_scenario(&s).unwrap();
     let states = &r.charts.iter().find(|(stem, _)| stem == "states").unwrap().1;
     let groups: Vec<usize> = states.panels.iter().map(|p| p.series.len()).collect();

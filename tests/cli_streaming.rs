@@ -2,8 +2,8 @@
 //! those of the in-memory CSV, and with `output.in_memory: false` a run of
 //! ten million samples needs memory for none of them.
 
-use hybridsim::io::report::run_scenario;
-use hybridsim::io::scenario;
+use hybridsim_io::report::run_scenario;
+use hybridsim_io::scenario;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
@@ -73,7 +73,7 @@ fn the_streamed_csv_is_the_in_memory_csv_byte_for_byte() {
         let mut kept = output.clone();
         kept.as_object_mut().unwrap().remove("in_memory");
         let file = write_json(&root, "kept.json", &relay(3000.0, kept));
-        let report = run_scenario(&scenario::load(&file).unwrap()).unwrap();
+        let report = run_scenario(&scenario::load(hybridsim_cli::registry(), &file).unwrap()).unwrap();
         let mut in_memory = Vec::new();
         report.write_csv(&mut in_memory).unwrap();
         assert!(report.trajectory.len() > 300_000);
@@ -189,9 +189,9 @@ fn ten_million_samples_stream_to_csv_in_bounded_memory() {
 /// A model that implements only `LoadedModel::run` (as the guide's first
 /// example does): `run_streaming` replays its samples after the run.
 #[derive(Debug)]
-struct OnlyRun(Box<dyn hybridsim::models::registry::LoadedModel>);
+struct OnlyRun(Box<dyn hybridsim_io::registry::LoadedModel>);
 
-impl hybridsim::models::registry::LoadedModel for OnlyRun {
+impl hybridsim_io::registry::LoadedModel for OnlyRun {
     fn dim(&self) -> usize {
         self.0.dim()
     }
@@ -203,7 +203,7 @@ impl hybridsim::models::registry::LoadedModel for OnlyRun {
         t0: f64,
         t_end: f64,
         options: &hybridsim::SimOptions,
-    ) -> Result<hybridsim::models::registry::ModelRun, hybridsim::SetupError> {
+    ) -> Result<hybridsim_io::registry::ModelRun, hybridsim::SetupError> {
         self.0.run(t0, t_end, options)
     }
 }
@@ -212,10 +212,11 @@ impl hybridsim::models::registry::LoadedModel for OnlyRun {
 fn a_model_without_run_streaming_streams_its_samples_after_the_run() {
     let root = scratch("replay");
     let file = write_json(&root, "relay.json", &relay(200.0, serde_json::json!({"dt": 0.01})));
-    let s = scenario::load(&file).unwrap();
+    let s = scenario::load(hybridsim_cli::registry(), &file).unwrap();
     let names = s.model.state_names();
     // Taken out of the scenario to be wrapped (a Box<dyn LoadedModel>).
-    let loaded = hybridsim::models::registry::find("automaton")
+    let loaded = hybridsim_cli::registry()
+        .find("automaton")
         .unwrap()
         .load(
             serde_json::from_slice::<serde_json::Value>(&std::fs::read(&file).unwrap())
@@ -227,7 +228,7 @@ fn a_model_without_run_streaming_streams_its_samples_after_the_run() {
                     v
                 })
                 .unwrap(),
-            &hybridsim::models::registry::LoadContext {
+            &hybridsim_io::registry::LoadContext {
                 t0: 0.0,
                 t_end: 200.0,
                 dir: None,
@@ -235,8 +236,8 @@ fn a_model_without_run_streaming_streams_its_samples_after_the_run() {
         )
         .unwrap();
     let model = OnlyRun(loaded);
-    use hybridsim::models::registry::LoadedModel;
-    let mut csv = hybridsim::io::csv::CsvSink::new(Vec::new(), &names, model.dim()).unwrap();
+    use hybridsim_io::registry::LoadedModel;
+    let mut csv = hybridsim_io::csv::CsvSink::new(Vec::new(), &names, model.dim()).unwrap();
     let run = model.run_streaming(0.0, 200.0, &s.options, &mut csv).unwrap();
     let mut direct = Vec::new();
     let report = run_scenario(&s).unwrap();

@@ -16,10 +16,10 @@
 mod common;
 
 use common::SplitMix;
-use hybridsim::engine::options::Method;
-use hybridsim::io::scenario::parse;
-use hybridsim::models::automaton::Automaton;
+use hybridsim::options::Method;
 use hybridsim::{simulate, Outcome};
+use hybridsim_io::scenario::parse;
+use hybridsim_models::automaton::Automaton;
 use serde_json::{json, Value};
 use std::path::Path;
 
@@ -355,8 +355,12 @@ fn hunt(cases: u64, t0: f64, seed0: u64) -> [usize; 4] {
     let mut failures = Vec::new();
     for seed in seed0..seed0 + cases {
         let c = case(seed, t0, &mut redrawn);
-        let s = parse(Path::new("differential.json"), &serde_json::to_vec(&c.doc).unwrap())
-            .unwrap_or_else(|e| panic!("seed {seed}: {e:?}\n{}", c.doc));
+        let s = parse(
+            hybridsim_cli::registry(),
+            Path::new("differential.json"),
+            &serde_json::to_vec(&c.doc).unwrap(),
+        )
+        .unwrap_or_else(|e| panic!("seed {seed}: {e:?}\n{}", c.doc));
         let a: &Automaton = s.setup().unwrap();
         for method in Method::ALL {
             let mut o = s.options.clone();
@@ -369,7 +373,7 @@ fn hunt(cases: u64, t0: f64, seed0: u64) -> [usize; 4] {
                 .collect();
             // The global error of the flow (≤ 1e-8 here) over the guard's
             // slope (≥ 1e-2), and the resolution at t0.
-            let tol = 1e-6 + 4.0 * hybridsim::engine::root::TIME_RESOLUTION * (t0 + T);
+            let tol = 1e-6 + 4.0 * hybridsim::root::TIME_RESOLUTION * (t0 + T);
             let ok = matches!(trace.outcome, Outcome::Completed { .. })
                 && got.len() == c.want.len()
                 && sorted(&got)

@@ -6,18 +6,23 @@
 mod common;
 
 use common::{options, Closures};
-use hybridsim::engine::model::{Direction, Guard};
-use hybridsim::engine::options::Method;
-use hybridsim::engine::root::TIME_RESOLUTION;
-use hybridsim::io::scenario::parse;
-use hybridsim::models::automaton::{Automaton, AutomatonMode};
+use hybridsim::model::{Direction, Guard};
+use hybridsim::options::Method;
+use hybridsim::root::TIME_RESOLUTION;
 use hybridsim::{simulate, Outcome, SimError, SimOptions, Trace};
+use hybridsim_io::scenario::parse;
+use hybridsim_models::automaton::{Automaton, AutomatonMode};
 use serde_json::{json, Value};
 use std::path::Path;
 
 /// The automaton of `doc`, run with `method` from its `t0`.
 fn run(method: Method, doc: Value) -> Trace<AutomatonMode> {
-    let s = parse(Path::new("test.json"), &serde_json::to_vec(&doc).unwrap()).unwrap();
+    let s = parse(
+        hybridsim_cli::registry(),
+        Path::new("test.json"),
+        &serde_json::to_vec(&doc).unwrap(),
+    )
+    .unwrap();
     let a: &Automaton = s.setup().unwrap();
     let mut o = s.options.clone();
     o.step.method = method;
@@ -432,7 +437,12 @@ fn far_out_on_the_time_axis_events_are_neither_invented_nor_repeated() {
         if t0 >= 1e12 {
             // 0.125 is below a thousand resolutions there (0.022): the file
             // is refused, naming the field.
-            let e = parse(Path::new("tick.json"), &serde_json::to_vec(&doc).unwrap()).unwrap_err();
+            let e = parse(
+                hybridsim_cli::registry(),
+                Path::new("tick.json"),
+                &serde_json::to_vec(&doc).unwrap(),
+            )
+            .unwrap_err();
             assert_eq!(e.field.as_deref(), Some("edges[0].every"));
             continue;
         }

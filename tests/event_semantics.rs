@@ -6,11 +6,11 @@
 mod common;
 
 use common::{options, Closures};
-use hybridsim::engine::model::{Cause, Direction, Guard, HybridModel};
-use hybridsim::engine::options::Method;
-use hybridsim::io::scenario::parse;
-use hybridsim::models::automaton::Automaton;
+use hybridsim::model::{Cause, Direction, Guard, HybridModel};
+use hybridsim::options::Method;
 use hybridsim::{simulate, Outcome, SimError, SimOptions, Trace};
+use hybridsim_io::scenario::parse;
+use hybridsim_models::automaton::Automaton;
 use proptest::prelude::*;
 use serde_json::{json, Value};
 use std::path::Path;
@@ -92,7 +92,7 @@ fn either_ball_does_not_refire_after_its_jump(method: Method) {
 fn both_balls_bounce_at_the_closed_form_times_with_dop853() {
     let (h0, e) = (10.0, 0.5);
     let mut opts = options(1e-10, 1e-12);
-    opts.step.method = hybridsim::engine::options::Method::Dop853;
+    opts.step.method = hybridsim::options::Method::Dop853;
     for either in [true, false] {
         let trace = simulate(&ball(e, either), 0, 0.0, &[h0, 0.0], 5.0, &opts).unwrap();
         assert!(matches!(trace.outcome, Outcome::Zeno { .. }), "{:?}", trace.outcome);
@@ -210,16 +210,21 @@ fn a_cascade_of_jumps_within_the_time_resolution_is_one_instant(method: Method) 
 
 /// A scenario from a JSON document.
 fn automaton(doc: Value) -> (Automaton, SimOptions, f64) {
-    let s = parse(Path::new("test.json"), &serde_json::to_vec(&doc).unwrap()).unwrap();
+    let s = parse(
+        hybridsim_cli::registry(),
+        Path::new("test.json"),
+        &serde_json::to_vec(&doc).unwrap(),
+    )
+    .unwrap();
     let a: &Automaton = s.setup().unwrap();
     (a.clone(), s.options.clone(), s.t_end)
 }
 
-fn run_automaton(doc: Value) -> Trace<hybridsim::models::automaton::AutomatonMode> {
+fn run_automaton(doc: Value) -> Trace<hybridsim_models::automaton::AutomatonMode> {
     run_automaton_with(Method::Dopri5, doc)
 }
 
-fn run_automaton_with(method: Method, doc: Value) -> Trace<hybridsim::models::automaton::AutomatonMode> {
+fn run_automaton_with(method: Method, doc: Value) -> Trace<hybridsim_models::automaton::AutomatonMode> {
     let (a, mut o, t_end) = automaton(doc);
     o.step.method = method;
     simulate(&a, a.mode0(0.0), 0.0, &a.init, t_end, &o).unwrap()
@@ -446,7 +451,12 @@ fn every_error_of_a_file_is_reported_with_suggestions() {
         "edges": [{"from": "heat", "to": "coll", "guard": "temp - 1"}, {"from": "heat", "to": "cool", "after": "temp"}],
         "initial_mode": "haet", "t_end": 5.0
     });
-    let e = parse(Path::new("many.json"), &serde_json::to_vec(&doc).unwrap()).unwrap_err();
+    let e = parse(
+        hybridsim_cli::registry(),
+        Path::new("many.json"),
+        &serde_json::to_vec(&doc).unwrap(),
+    )
+    .unwrap_err();
     let all: Vec<(String, String)> = e
         .errors()
         .map(|(f, k)| (f.unwrap_or_default().to_string(), k.to_string()))
@@ -545,7 +555,7 @@ fn every_error_of_a_parking_file_is_reported() {
     doc["h"] = json!(-1.0);
     doc["x0"] = json!([1.0, 2.0]);
     doc["t_end"] = json!(-5.0);
-    let e = parse(&path, &serde_json::to_vec(&doc).unwrap()).unwrap_err();
+    let e = parse(hybridsim_cli::registry(), &path, &serde_json::to_vec(&doc).unwrap()).unwrap_err();
     let fields: Vec<&str> = e.errors().map(|(f, _)| f.unwrap_or_default()).collect();
     assert_eq!(fields, ["t_end", "lambda", "h", "x0"]);
 }
@@ -570,7 +580,7 @@ impl Cubic {
     }
 }
 
-impl hybridsim::engine::locator::GuardEval for &Cubic {
+impl hybridsim::locator::GuardEval for &Cubic {
     fn eval(&mut self, t: f64, g: &mut [f64]) {
         g[0] = self.g(t);
     }
@@ -589,8 +599,8 @@ impl hybridsim::engine::locator::GuardEval for &Cubic {
 /// direction; returns whether the tangent screen alone passed the step
 /// (three guard evaluations and no event) and whether an event was found.
 fn screen_cubic(cubic: &Cubic) -> (bool, bool) {
-    use hybridsim::engine::locator::{GuardSet, Locator, Search, Side};
-    use hybridsim::engine::model::GuardKind;
+    use hybridsim::locator::{GuardSet, Locator, Search, Side};
+    use hybridsim::model::GuardKind;
     let g0 = cubic.g(0.0);
     let mut set = GuardSet {
         kinds: vec![GuardKind::Crossing(Direction::Either)],

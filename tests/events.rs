@@ -3,8 +3,8 @@
 mod common;
 
 use common::{options, Closures};
-use hybridsim::engine::model::{Cause, Direction, Guard};
-use hybridsim::engine::trace::SampleKind;
+use hybridsim::model::{Cause, Direction, Guard};
+use hybridsim::trace::SampleKind;
 use hybridsim::{simulate, EventKind, Outcome, SimError};
 use std::f64::consts::PI;
 

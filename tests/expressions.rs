@@ -3,7 +3,7 @@
 //! automaton's compiler and by Python on the same string (`^` written `**`),
 //! and required to agree.
 
-use hybridsim::models::automaton::expr::{Expr, Names, Slot};
+use hybridsim_models::automaton::expr::{Expr, Names, Slot};
 use std::process::Command;
 
 struct Vars;
@@ -100,7 +100,7 @@ fn precedence_and_associativity_agree_with_python() {
 
 #[test]
 fn interval_values_enclose_point_values_on_the_same_table() {
-    use hybridsim::engine::interval::Interval;
+    use hybridsim::interval::Interval;
     let mut stack = Vec::new();
     for c in CASES {
         let e = Expr::compile(c, &Vars).unwrap();

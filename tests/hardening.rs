@@ -1,7 +1,7 @@
 //! Hardening against bad input (issue 11): numbers that overflow where a
 //! model derives its state or gains are errors at the user's field.
 
-use hybridsim::io::scenario::parse;
+use hybridsim_io::scenario::parse;
 use serde_json::{json, Value};
 use std::path::Path;
 
@@ -13,7 +13,7 @@ fn shipped(file: &str) -> (std::path::PathBuf, Value) {
 
 /// The first error of `doc` as `(field, message)`.
 fn first_error(path: &Path, doc: &Value) -> (String, String) {
-    let e = parse(path, &serde_json::to_vec(doc).unwrap()).unwrap_err();
+    let e = parse(hybridsim_cli::registry(), path, &serde_json::to_vec(doc).unwrap()).unwrap_err();
     (e.field.clone().unwrap_or_default(), e.kind.to_string())
 }
 
@@ -46,8 +46,8 @@ fn linear_gains_that_overflow_are_an_error_naming_the_candidate() {
 
 /// The bouncing ball of models/bouncing-ball.json to `t_end`: its impact
 /// times and outcome.
-fn ball_to(t_end: f64) -> (Vec<f64>, hybridsim::Outcome<hybridsim::models::bouncing_ball::BallMode>) {
-    let model = hybridsim::models::BouncingBall {
+fn ball_to(t_end: f64) -> (Vec<f64>, hybridsim::Outcome<hybridsim_models::bouncing_ball::BallMode>) {
+    let model = hybridsim_models::BouncingBall {
         gravity: 9.81,
         restitution: 0.8,
     };
@@ -56,7 +56,7 @@ fn ball_to(t_end: f64) -> (Vec<f64>, hybridsim::Outcome<hybridsim::models::bounc
     opts.step.atol = hybridsim::Tolerance::Scalar(1e-12);
     let trace = hybridsim::simulate(
         &model,
-        hybridsim::models::bouncing_ball::BallMode::Flight,
+        hybridsim_models::bouncing_ball::BallMode::Flight,
         0.0,
         &[10.0, 0.0],
         t_end,
@@ -125,8 +125,13 @@ fn flows_to_one(flows: Value) -> Vec<f64> {
         "modes": [{"name": "a", "flow": flows}],
         "initial_mode": "a", "t_end": 1.0, "solver": {"rtol": 1e-12, "atol": 1e-14}
     });
-    let s = parse(Path::new("flows.json"), &serde_json::to_vec(&doc).unwrap()).unwrap();
-    let report = hybridsim::io::report::run_scenario(&s).unwrap();
+    let s = parse(
+        hybridsim_cli::registry(),
+        Path::new("flows.json"),
+        &serde_json::to_vec(&doc).unwrap(),
+    )
+    .unwrap();
+    let report = hybridsim_io::report::run_scenario(&s).unwrap();
     report.summary.final_point.x
 }
 
@@ -156,9 +161,13 @@ fn flow_error(text: &str) -> String {
         "modes": [{"name": "a", "flow": {"x": text}}],
         "initial_mode": "a", "t_end": 1.0
     });
-    parse(Path::new("big.json"), &serde_json::to_vec(&doc).unwrap())
-        .unwrap_err()
-        .to_string()
+    parse(
+        hybridsim_cli::registry(),
+        Path::new("big.json"),
+        &serde_json::to_vec(&doc).unwrap(),
+    )
+    .unwrap_err()
+    .to_string()
 }
 
 #[test]
@@ -184,7 +193,7 @@ fn ten_thousand_operands_parse() {
 
 /// The error of the bytes `text`, as "field: message".
 fn error_of_text(text: &str) -> String {
-    let e = parse(Path::new("strict.json"), text.as_bytes()).unwrap_err();
+    let e = parse(hybridsim_cli::registry(), Path::new("strict.json"), text.as_bytes()).unwrap_err();
     format!("{}: {}", e.field.clone().unwrap_or_default(), e.kind)
 }
 
@@ -259,8 +268,13 @@ fn the_sample_limit_stops_a_run_with_an_error() {
         "model": "thermostat", "rate": 0.5, "ambient": 10.0, "heater": 30.0, "low": 18.0, "high": 22.0,
         "x0": [20.0], "initial_mode": "on", "t_end": 20.0, "output": {"refine": 20, "max_samples": 100}
     });
-    let s = parse(Path::new("limit.json"), &serde_json::to_vec(&doc).unwrap()).unwrap();
-    let report = hybridsim::io::report::run_scenario(&s).unwrap();
+    let s = parse(
+        hybridsim_cli::registry(),
+        Path::new("limit.json"),
+        &serde_json::to_vec(&doc).unwrap(),
+    )
+    .unwrap();
+    let report = hybridsim_io::report::run_scenario(&s).unwrap();
     let hybridsim::Outcome::Error { error, .. } = &report.summary.outcome else {
         panic!("expected an error, got {:?}", report.summary.outcome)
     };
@@ -313,8 +327,13 @@ fn numbers_in_scenario_files_are_read_as_the_nearest_f64() {
         let text = format!(
             r#"{{"model": "bouncing-ball", "gravity": 9.81, "restitution": 0.8, "x0": [{d}, 0.0], "t_end": 1.0}}"#
         );
-        let s = hybridsim::io::scenario::parse(std::path::Path::new("<test>"), text.as_bytes()).unwrap();
-        let setup: &hybridsim::models::bouncing_ball::BallSetup = s.setup().unwrap();
+        let s = hybridsim_io::scenario::parse(
+            hybridsim_cli::registry(),
+            std::path::Path::new("<test>"),
+            text.as_bytes(),
+        )
+        .unwrap();
+        let setup: &hybridsim_models::bouncing_ball::BallSetup = s.setup().unwrap();
         assert_eq!(setup.x0[0], d.parse::<f64>().unwrap(), "{d}");
     }
 }

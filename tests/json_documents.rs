@@ -3,7 +3,7 @@
 //! with the strict reader that rejects a repeated key. (Before, the
 //! step-limit error carried `kind` twice.)
 
-use hybridsim::io::strict;
+use hybridsim_io::strict;
 use serde_json::{json, Value};
 use std::path::PathBuf;
 use std::process::Command;

@@ -1,9 +1,9 @@
 //! The linear supervisor of the appendix (MODEL.md section 9).
 
-use hybridsim::io::scenario::parse;
-use hybridsim::models::linear::scenario::LinearSetup;
-use hybridsim::models::linear::{place, spectral_abscissa, LinearSupervisor};
 use hybridsim::{simulate, Outcome, Trace};
+use hybridsim_io::scenario::parse;
+use hybridsim_models::linear::scenario::LinearSetup;
+use hybridsim_models::linear::{place, spectral_abscissa, LinearSupervisor};
 use nalgebra::{DMatrix, DVector};
 use serde_json::{json, Value};
 use std::path::Path;
@@ -13,8 +13,13 @@ fn doc() -> Value {
     serde_json::from_slice(&std::fs::read(path).unwrap()).unwrap()
 }
 
-fn run(d: &Value) -> (LinearSupervisor, Trace<hybridsim::models::linear::LinearMode>) {
-    let s = parse(Path::new("linear.json"), &serde_json::to_vec(d).unwrap()).unwrap();
+fn run(d: &Value) -> (LinearSupervisor, Trace<hybridsim_models::linear::LinearMode>) {
+    let s = parse(
+        hybridsim_cli::registry(),
+        Path::new("linear.json"),
+        &serde_json::to_vec(d).unwrap(),
+    )
+    .unwrap();
     let l: &LinearSetup = s.setup().expect("a linear-supervisor scenario");
     let trace = simulate(&l.model, l.mode0.clone(), 0.0, &l.y0, s.t_end, &s.options).unwrap();
     (l.model.clone(), trace)
@@ -79,7 +84,12 @@ fn hurwitz_check_rejects_an_unstable_observer_naming_the_candidate() {
     let c = d["candidates"][2].as_object_mut().unwrap();
     c.remove("observer_poles");
     c.insert("K".into(), json!([[1.0], [0.0]]));
-    let e = parse(Path::new("linear.json"), &serde_json::to_vec(&d).unwrap()).unwrap_err();
+    let e = parse(
+        hybridsim_cli::registry(),
+        Path::new("linear.json"),
+        &serde_json::to_vec(&d).unwrap(),
+    )
+    .unwrap_err();
     assert_eq!(e.field.as_deref(), Some("candidates[2].K"));
     assert!(
         e.kind
@@ -96,7 +106,12 @@ fn hurwitz_check_rejects_an_unstable_controller_naming_the_candidate() {
     let c = d["candidates"][0].as_object_mut().unwrap();
     c.remove("controller_poles");
     c.insert("F".into(), json!([[0.0, 0.0]]));
-    let e = parse(Path::new("linear.json"), &serde_json::to_vec(&d).unwrap()).unwrap_err();
+    let e = parse(
+        hybridsim_cli::registry(),
+        Path::new("linear.json"),
+        &serde_json::to_vec(&d).unwrap(),
+    )
+    .unwrap_err();
     assert_eq!(e.field.as_deref(), Some("candidates[0].F"));
     assert!(
         e.kind.to_string().contains("candidate `a1_b1`: A + B F is not Hurwitz"),
@@ -109,7 +124,12 @@ fn hurwitz_check_rejects_an_unstable_controller_naming_the_candidate() {
 fn unknown_true_candidate_is_bad_input() {
     let mut d = doc();
     d["p_true"] = json!("nobody");
-    let e = parse(Path::new("linear.json"), &serde_json::to_vec(&d).unwrap()).unwrap_err();
+    let e = parse(
+        hybridsim_cli::registry(),
+        Path::new("linear.json"),
+        &serde_json::to_vec(&d).unwrap(),
+    )
+    .unwrap_err();
     assert_eq!(e.field.as_deref(), Some("p_true"));
 }
 
@@ -119,7 +139,12 @@ fn every_error_of_a_linear_file_is_reported() {
     d["h"] = serde_json::json!(-1.0);
     d["candidates"][0]["A"] = serde_json::json!([[1.0]]);
     d["candidates"][2]["observer_poles"] = serde_json::json!([1.0, 2.0]);
-    let e = parse(Path::new("linear.json"), &serde_json::to_vec(&d).unwrap()).unwrap_err();
+    let e = parse(
+        hybridsim_cli::registry(),
+        Path::new("linear.json"),
+        &serde_json::to_vec(&d).unwrap(),
+    )
+    .unwrap_err();
     let fields: Vec<&str> = e.errors().map(|(f, _)| f.unwrap_or_default()).collect();
     assert_eq!(fields, ["h", "candidates[0].A", "candidates[2].K"], "{e}");
 }

@@ -8,17 +8,17 @@ mod common;
 use common::family::WithFamily;
 use common::reference::{self, CoefficientBox, ScaledGrid};
 use common::{box_scenario, parking, run_parking, SplitMix};
-use hybridsim::engine::model::{Cause, HybridModel};
-use hybridsim::models::parking::boxlog::Offset;
-use hybridsim::models::parking::config::{BoxSetup, ParkingSetup};
-use hybridsim::models::parking::control::brockett;
-use hybridsim::models::parking::shared::Representation;
-use hybridsim::models::parking::{EstimatorInit, Form, SupervisorMode};
+use hybridsim::model::{Cause, HybridModel};
 use hybridsim::{simulate, Outcome, Tolerance, Trace};
+use hybridsim_hlm1999::boxlog::Offset;
+use hybridsim_hlm1999::config::{BoxSetup, ParkingSetup};
+use hybridsim_hlm1999::control::brockett;
+use hybridsim_hlm1999::shared::Representation;
+use hybridsim_hlm1999::{EstimatorInit, Form, SupervisorMode};
 use serde_json::{json, Value};
 
 /// `(t, σ)` of every switch.
-fn switch_list<M: hybridsim::models::parking::SupervisorState>(trace: &Trace<M>) -> Vec<(f64, [f64; 2])> {
+fn switch_list<M: hybridsim_hlm1999::SupervisorState>(trace: &Trace<M>) -> Vec<(f64, [f64; 2])> {
     trace
         .events
         .iter()

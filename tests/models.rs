@@ -3,9 +3,9 @@
 mod common;
 
 use common::{options, ROOM};
-use hybridsim::models::bouncing_ball::BallMode;
-use hybridsim::models::{BouncingBall, Heater};
 use hybridsim::{simulate, Outcome};
+use hybridsim_models::bouncing_ball::BallMode;
+use hybridsim_models::{BouncingBall, Heater};
 
 const BALL: BouncingBall = BouncingBall {
     gravity: 9.81,

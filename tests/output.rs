@@ -298,8 +298,8 @@ fn a_read_only_target_is_an_error_that_changes_nothing() {
 
 #[test]
 fn two_writes_stop_by_their_own_cancel_only() {
-    use hybridsim::io::publish::{publish_with, Cancel};
-    use hybridsim::io::report::Content;
+    use hybridsim_io::publish::{publish_with, Cancel};
+    use hybridsim_io::report::Content;
     use std::sync::atomic::{AtomicBool, Ordering};
     use std::sync::Arc;
     let root = scratch("cancel");

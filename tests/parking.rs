@@ -4,9 +4,9 @@
 mod common;
 
 use common::{parking, run_parking, SplitMix};
-use hybridsim::models::parking::control::{brockett, candidate, f_p, g_p, Estimate};
-use hybridsim::models::parking::{Form, GridSupervisor, SupervisorMode};
 use hybridsim::{Outcome, Trace};
+use hybridsim_hlm1999::control::{brockett, candidate, f_p, g_p, Estimate};
+use hybridsim_hlm1999::{Form, GridSupervisor, SupervisorMode};
 use serde_json::json;
 
 fn solver(rtol: f64, atol: f64) -> serde_json::Value {

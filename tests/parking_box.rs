@@ -5,11 +5,11 @@ mod common;
 
 use common::family::WithFamily;
 use common::{box_scenario, SplitMix};
-use hybridsim::models::parking::boxlog::Offset;
-use hybridsim::models::parking::boxmin::{minimize, value, Coefficients};
-use hybridsim::models::parking::neighbourhood_entry;
-use hybridsim::models::parking::shared::{BoxMode, Representation};
 use hybridsim::{simulate, Outcome, Trace};
+use hybridsim_hlm1999::boxlog::Offset;
+use hybridsim_hlm1999::boxmin::{minimize, value, Coefficients};
+use hybridsim_hlm1999::neighbourhood_entry;
+use hybridsim_hlm1999::shared::{BoxMode, Representation};
 use proptest::prelude::*;
 use serde_json::json;
 

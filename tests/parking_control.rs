@@ -1,6 +1,6 @@
 //! The identities of MODEL.md sections 2 and 4 for random states.
 
-use hybridsim::models::parking::control::{
+use hybridsim_hlm1999::control::{
     brockett, escape, exact, f_p, g_p, plant_from_brockett, practical, Estimate, Regulation,
 };
 use proptest::prelude::*;
@@ -113,6 +113,6 @@ fn regulation_controls_are_undefined_at_r_zero() {
     assert_eq!(exact([1.0, 1.0], &e, 0.5), None);
     assert_eq!(practical([1.0, 1.0], &e, 0.5, 0.1), None);
     // …so the candidate law falls back to the escape control.
-    let w = hybridsim::models::parking::control::candidate(Regulation::Exact, [2.0, 4.0], &e, 0.5, true);
+    let w = hybridsim_hlm1999::control::candidate(Regulation::Exact, [2.0, 4.0], &e, 0.5, true);
     assert_eq!(w, escape([2.0, 4.0], 0.5));
 }

@@ -1,7 +1,7 @@
 //! The scenario loader never panics, whatever it is given.
 
-use hybridsim::io::report::run_scenario;
-use hybridsim::io::scenario::parse;
+use hybridsim_io::report::run_scenario;
+use hybridsim_io::scenario::parse;
 use proptest::prelude::*;
 use serde_json::{json, Value};
 use std::path::Path;
@@ -34,7 +34,7 @@ proptest! {
 
     #[test]
     fn random_bytes_never_panic(bytes in prop::collection::vec(any::<u8>(), 0..256)) {
-        let _ = parse(Path::new("random.json"), &bytes);
+        let _ = parse(hybridsim_cli::registry(), Path::new("random.json"), &bytes);
     }
 
     #[test]
@@ -45,7 +45,7 @@ proptest! {
         let mut doc = json!({"model": "bouncing-ball", "gravity": 9.81, "restitution": 0.8, "x0": [1.0, 0.0], "t_end": 1.0});
         doc[field] = value;
         let bytes = serde_json::to_vec(&doc).unwrap();
-        if let Ok(scenario) = parse(Path::new("mutated.json"), &bytes) {
+        if let Ok(scenario) = parse(hybridsim_cli::registry(), Path::new("mutated.json"), &bytes) {
             // Whatever validates must also run without panicking.
             let _ = run_scenario(&scenario);
         }
@@ -118,7 +118,7 @@ proptest! {
         let bytes = serde_json::to_vec(&doc).unwrap();
         // A hang guard, not a speed claim: validation is microseconds.
         let start = std::time::Instant::now();
-        let _ = parse(Path::new("mutated.json"), &bytes);
+        let _ = parse(hybridsim_cli::registry(), Path::new("mutated.json"), &bytes);
         prop_assert!(start.elapsed().as_secs_f64() < 1.0, "validation took {:?}", start.elapsed());
     }
 }

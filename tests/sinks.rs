@@ -5,14 +5,14 @@
 mod common;
 
 use common::options;
-use hybridsim::engine::options::{EventStates, Method};
-use hybridsim::engine::sink::{Components, Discard, Every, Sink, Tee};
-use hybridsim::engine::trace::SampleKind;
-use hybridsim::io::csv::{write_trajectory, CsvSink};
-use hybridsim::io::report::mode_label;
-use hybridsim::models::bouncing_ball::BallMode;
-use hybridsim::models::BouncingBall;
+use hybridsim::options::{EventStates, Method};
+use hybridsim::sink::{Components, Discard, Every, Sink, Tee};
+use hybridsim::trace::SampleKind;
 use hybridsim::{simulate, simulate_with, SimOptions, Trajectory};
+use hybridsim_io::csv::{write_trajectory, CsvSink};
+use hybridsim_io::report::mode_label;
+use hybridsim_models::bouncing_ball::BallMode;
+use hybridsim_models::BouncingBall;
 
 const BALL: BouncingBall = BouncingBall {
     gravity: 9.81,
@@ -272,18 +272,18 @@ impl hybridsim::HybridModel for Still {
     fn flow(&self, _: &Unwritable, _: f64, _: &[f64], dy: &mut [f64]) {
         dy[0] = 1.0;
     }
-    fn jump(&self, m: &Unwritable, _: hybridsim::engine::model::Cause<'_>, _: f64, _: &mut [f64]) -> Unwritable {
+    fn jump(&self, m: &Unwritable, _: hybridsim::model::Cause<'_>, _: f64, _: &mut [f64]) -> Unwritable {
         m.clone()
     }
 }
 
 #[test]
 fn a_mode_that_cannot_be_serialized_is_an_error_not_a_null() {
-    use hybridsim::models::registry;
+    use hybridsim_io::registry;
     let opts = options(1e-8, 1e-10);
     let trace = registry::run_erased(&Still, Unwritable, 0.0, &[0.0], 1.0, &opts).unwrap();
     let message = match &trace.outcome {
-        hybridsim::engine::trace::Outcome::Error { message, .. } => message.clone(),
+        hybridsim::trace::Outcome::Error { message, .. } => message.clone(),
         other => panic!("expected an error, found {other:?}"),
     };
     assert!(message.contains("this mode has no JSON form"), "{message}");

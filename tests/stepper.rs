@@ -2,10 +2,10 @@
 //! solutions, agreement with `ode_solvers::Dopri5`, the dense output, and
 //! exact stop times.
 
-use hybridsim::engine::norm::weighted_rms;
+use hybridsim::norm::weighted_rms;
 mod common;
 use common::problems::{Analytic, ExponentialDecay, HarmonicOscillator, Ode, SmoothRing};
-use hybridsim::engine::stepper::Stepper;
+use hybridsim::stepper::Stepper;
 use hybridsim::{StepControl, Tolerance};
 
 fn control(rtol: f64, atol: f64) -> StepControl {
@@ -255,7 +255,7 @@ fn non_finite_derivative_is_an_error_naming_the_component() {
         }
     };
     match err {
-        hybridsim::engine::stepper::StepError::NonFiniteDerivative { t, component } => {
+        hybridsim::stepper::StepError::NonFiniteDerivative { t, component } => {
             // At once: at the stage of the first trial step that reached
             // past 0.5, without shrinking the step toward it first.
             assert_eq!(component, 1);
@@ -274,7 +274,7 @@ fn non_finite_derivative_is_an_error_naming_the_component() {
 
 fn control853(rtol: f64, atol: f64) -> StepControl {
     StepControl {
-        method: hybridsim::engine::options::Method::Dop853,
+        method: hybridsim::options::Method::Dop853,
         ..control(rtol, atol)
     }
 }

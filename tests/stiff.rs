@@ -4,11 +4,11 @@
 //! output, Jacobians from the model against finite differences, events
 //! located on every method, and typed failures.
 
-use hybridsim::engine::model::{Cause, Direction, Guard, HybridModel};
-use hybridsim::engine::norm::weighted_rms;
-use hybridsim::engine::options::Method;
-use hybridsim::engine::stepper::Stepper;
-use hybridsim::engine::trace::{Outcome, SimError};
+use hybridsim::model::{Cause, Direction, Guard, HybridModel};
+use hybridsim::norm::weighted_rms;
+use hybridsim::options::Method;
+use hybridsim::stepper::Stepper;
+use hybridsim::trace::{Outcome, SimError};
 use hybridsim::{simulate, SimOptions, StepControl, Tolerance};
 use nalgebra::DMatrix;
 
@@ -35,7 +35,7 @@ fn prothero_exact(y0: f64, t: f64) -> f64 {
 }
 
 /// Integrates Prothero–Robinson to `t_end`; the final state and the stats.
-fn integrate(method: Method, tol: f64, t_end: f64) -> (f64, hybridsim::engine::stepper::StepStats) {
+fn integrate(method: Method, tol: f64, t_end: f64) -> (f64, hybridsim::stepper::StepStats) {
     let mut s = Stepper::new(1, &control(method, tol), t_end).unwrap();
     let mut rhs = prothero;
     s.restart(&mut rhs, 0.0, &[1.0]).unwrap();
@@ -387,9 +387,13 @@ fn long_flow_jacobian_rhs_evals(k: usize) -> u64 {
         "edges": [], "initial_mode": "a", "t_end": 1.0,
         "solver": {"method": "radau5"}
     });
-    let s =
-        hybridsim::io::scenario::parse(std::path::Path::new("long.json"), &serde_json::to_vec(&doc).unwrap()).unwrap();
-    let a: &hybridsim::models::automaton::Automaton = s.setup().unwrap();
+    let s = hybridsim_io::scenario::parse(
+        hybridsim_cli::registry(),
+        std::path::Path::new("long.json"),
+        &serde_json::to_vec(&doc).unwrap(),
+    )
+    .unwrap();
+    let a: &hybridsim_models::automaton::Automaton = s.setup().unwrap();
     let trace = simulate(a, a.mode0(0.0), 0.0, &a.init, s.t_end, &s.options).unwrap();
     // x = e^{−t} either way.
     assert!((trace.y_final[0] - (-1.0f64).exp()).abs() < 1e-6);

@@ -5,17 +5,17 @@
 //! independent integrations at rtol 1e-11 (Radau IIA and Rodas5P) that
 //! agree with each other.
 
-use hybridsim::engine::options::Method;
-use hybridsim::io::scenario::Scenario;
-use hybridsim::models::automaton::{Automaton, AutomatonMode};
+use hybridsim::options::Method;
 use hybridsim::{simulate, Outcome, Tolerance, Trace};
+use hybridsim_io::scenario::Scenario;
+use hybridsim_models::automaton::{Automaton, AutomatonMode};
 use std::path::Path;
 
 const STIFF: [Method; 3] = [Method::Radau5, Method::Rodas5p, Method::Auto];
 
 fn shipped(file: &str) -> Scenario {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("models").join(file);
-    hybridsim::io::scenario::load(&path).unwrap()
+    hybridsim_io::scenario::load(hybridsim_cli::registry(), &path).unwrap()
 }
 
 /// Runs a shipped scenario with `method`, optionally at `tol` (rtol = tol,
@@ -224,7 +224,7 @@ fn buck_converter_balances_the_capacitor_charge() {
     let trace = simulate(a, a.mode0(s.t0), s.t0, &a.init, s.t_end, &options).unwrap();
     let tr = &trace.trajectory;
     let grid: Vec<usize> = (0..tr.len())
-        .filter(|&k| tr.kind[k] == hybridsim::engine::trace::SampleKind::Grid)
+        .filter(|&k| tr.kind[k] == hybridsim::trace::SampleKind::Grid)
         .collect();
     assert_eq!(grid.len(), n + 1);
     let (mut charge, mut current) = (0.0, 0.0);

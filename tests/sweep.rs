@@ -189,10 +189,10 @@ fn bad_sweep_files_name_their_field() {
 
 #[test]
 fn the_library_runs_a_sweep_with_a_callback_in_run_order() {
-    use hybridsim::io::sweep;
+    use hybridsim_io::sweep;
     let dir = scratch("library");
     let file = ball_sweep(&dir);
-    let plan = sweep::load(&file).unwrap();
+    let plan = sweep::load(hybridsim_cli::registry(), &file).unwrap();
     assert_eq!(plan.len(), 30);
     let indices: Vec<usize> = (0..plan.len()).collect();
     let mut seen = Vec::new();
@@ -206,13 +206,13 @@ fn the_library_runs_a_sweep_with_a_callback_in_run_order() {
 
 #[test]
 fn the_library_writes_the_sweep_directory_the_command_writes() {
-    use hybridsim::io::sweep;
+    use hybridsim_io::sweep;
     let dir = scratch("library-dir");
     let file = ball_sweep(&dir);
     // The command's output, and the library's for the same plan.
     let by_command = dir.join("command");
     assert_eq!(sweep(&file, &by_command, &["--jobs", "2"]).status.code(), Some(0));
-    let mut plan = sweep::load(&file).unwrap();
+    let mut plan = sweep::load(hybridsim_cli::registry(), &file).unwrap();
     let by_library = dir.join("library");
     let mut calls = Vec::new();
     let options = sweep::RunOptions {
@@ -247,9 +247,13 @@ fn the_library_writes_the_sweep_directory_the_command_writes() {
 
 #[test]
 fn the_shipped_box_sweeps_plan_ten_thousand_starts_in_the_stated_box() {
-    use hybridsim::io::sweep;
+    use hybridsim_io::sweep;
     for law in ["exact", "practical"] {
-        let plan = sweep::load(&repo(&format!("models/sweeps/box-starts-{law}.json"))).unwrap();
+        let plan = sweep::load(
+            hybridsim_cli::registry(),
+            &repo(&format!("models/sweeps/box-starts-{law}.json")),
+        )
+        .unwrap();
         assert_eq!(plan.len(), 10_000);
         let pi = std::f64::consts::PI;
         for row in &plan.runs {

@@ -1,7 +1,7 @@
 //! Invariants of the Dormand–Prince tableau.
 #![allow(clippy::needless_range_loop)] // index loops mirror the formulas
 
-use hybridsim::engine::tableau::{A, B, B_HAT, C, D, E, STAGES};
+use hybridsim::tableau::{A, B, B_HAT, C, D, E, STAGES};
 
 const EXACT: f64 = 1e-14;
 

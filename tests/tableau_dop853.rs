@@ -3,7 +3,7 @@
 //! continuous extension at several θ, ≤ 5 and ≤ 3 for the two error
 //! estimates; and some order-9 tree fails (the order is 8, not more).
 
-use hybridsim::engine::tableau::dop853::{A, B, C, D, E3, E5, STAGES, STAGES_DENSE};
+use hybridsim::tableau::dop853::{A, B, C, D, E3, E5, STAGES, STAGES_DENSE};
 
 /// A rooted tree by its order and its children (indices into the list).
 struct Tree {

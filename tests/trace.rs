@@ -4,10 +4,10 @@
 mod common;
 
 use common::{options, ROOM};
-use hybridsim::engine::trace::SampleKind;
-use hybridsim::models::bouncing_ball::BallMode;
-use hybridsim::models::{BouncingBall, Heater};
+use hybridsim::trace::SampleKind;
 use hybridsim::{simulate, Outcome, Trace};
+use hybridsim_models::bouncing_ball::BallMode;
+use hybridsim_models::{BouncingBall, Heater};
 
 fn with_grid(dt: f64) -> hybridsim::SimOptions {
     let mut o = options(1e-9, 1e-11);

@@ -6,10 +6,10 @@
 //! printed beside the groups. Run: `cargo bench -p hybridsim-peers`.
 
 use criterion::{black_box, criterion_group, criterion_main, Criterion};
-use hybridsim::engine::options::Method;
-use hybridsim::io::scenario;
-use hybridsim::models::automaton::Automaton;
+use hybridsim::options::Method;
 use hybridsim::{simulate, Tolerance};
+use hybridsim_io::scenario;
+use hybridsim_models::automaton::Automaton;
 use hybridsim_peers::models::{BallFloor, Buck, Robertson, VanDerPolRelay};
 use hybridsim_peers::{run, Hybrid, Peer};
 use std::path::Path;
@@ -17,7 +17,7 @@ use std::time::Duration;
 
 fn bench_model<H: Hybrid>(c: &mut Criterion, file: &str, model: &H) {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../models").join(file);
-    let s = scenario::load(&path).expect("a shipped scenario");
+    let s = scenario::load(hybridsim_cli::registry(), &path).expect("a shipped scenario");
     let a: &Automaton = s.setup().expect("an automaton");
     let mut reference = s.options.clone();
     reference.step.method = Method::Radau5;

@@ -6,11 +6,11 @@
 //! the Rust vectors (no copy) and the report's JSON document, which Python
 //! parses once. The GIL is released while simulating.
 
-use hybridsim::engine::trace::{mode_at, Outcome, SampleKind, Stats, Trace, Trajectory};
-use hybridsim::io::overrides::{parse_path, Override};
-use hybridsim::io::report::{build_without_figures, mode_label};
-use hybridsim::io::{scenario, sweep};
-use hybridsim::models::registry::JsonMode;
+use hybridsim::trace::{mode_at, Outcome, SampleKind, Stats, Trace, Trajectory};
+use hybridsim_io::overrides::{parse_path, Override};
+use hybridsim_io::registry::JsonMode;
+use hybridsim_io::report::{build_without_figures, mode_label};
+use hybridsim_io::{scenario, sweep};
 use numpy::{IntoPyArray, PyArray1, PyArray2, PyArrayMethods};
 use pyo3::create_exception;
 use pyo3::exceptions::PyValueError;
@@ -51,8 +51,13 @@ fn overrides(pairs: Vec<(String, String)>) -> PyResult<Vec<Override>> {
 /// With `strict`, the scenario's warnings are errors (as `--strict`).
 fn load(kind: &str, source: &str, label: &str, overrides: &[Override], strict: bool) -> PyResult<scenario::Scenario> {
     let loaded = match kind {
-        "path" => scenario::load_with(Path::new(source), overrides),
-        _ => scenario::parse_with(Path::new(label), source.as_bytes(), overrides),
+        "path" => scenario::load_with(hybridsim_cli::registry(), Path::new(source), overrides),
+        _ => scenario::parse_with(
+            hybridsim_cli::registry(),
+            Path::new(label),
+            source.as_bytes(),
+            overrides,
+        ),
     };
     let loaded = loaded.and_then(|s| if strict { s.strict() } else { Ok(s) });
     loaded.map_err(|e| ScenarioError::new_err(e.to_string()))
@@ -113,7 +118,7 @@ impl RunOutput {
 }
 
 /// The interpolants of a run, in a trace of their own.
-fn dense_only(dense: Vec<hybridsim::engine::trace::DenseSegment>, t: f64) -> Trace<()> {
+fn dense_only(dense: Vec<hybridsim::trace::DenseSegment>, t: f64) -> Trace<()> {
     Trace {
         trajectory: Trajectory::new(0),
         events: Vec::new(),
@@ -244,7 +249,8 @@ fn run_sweep(py: Python<'_>, doc: &str, base_dir: &str, jobs: Option<usize>) -> 
     let value: Value =
         serde_json::from_str(doc).map_err(|e| ScenarioError::new_err(format!("the sweep is not JSON: {e}")))?;
     let file: PathBuf = Path::new(base_dir).join("<sweep>");
-    let plan = sweep::plan(&file, value).map_err(|e| ScenarioError::new_err(e.to_string()))?;
+    let plan =
+        sweep::plan(hybridsim_cli::registry(), &file, value).map_err(|e| ScenarioError::new_err(e.to_string()))?;
     let jobs = jobs.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
     py.detach(move || -> Result<String, String> {
         let indices: Vec<usize> = (0..plan.len()).collect();

@@ -4,11 +4,11 @@
 //! supervisor's applied control: a computation of `π_p` that never uses the
 //! quadratic. Integrated linearly (sound while `λt` stays well below 700).
 
-use hybridsim::engine::model::{Cause, Guard, HybridModel};
-use hybridsim::models::parking::config::BoxSetup;
-use hybridsim::models::parking::control::{f_p, g_p};
-use hybridsim::models::parking::plant;
-use hybridsim::models::parking::shared::{BoxMode, BoxSupervisor};
+use hybridsim::model::{Cause, Guard, HybridModel};
+use hybridsim_hlm1999::config::BoxSetup;
+use hybridsim_hlm1999::control::{f_p, g_p};
+use hybridsim_hlm1999::plant;
+use hybridsim_hlm1999::shared::{BoxMode, BoxSupervisor};
 
 pub struct WithFamily {
     pub inner: BoxSupervisor,

@@ -6,7 +6,7 @@
 //! the law's parameters.)
 #![allow(dead_code)]
 
-use hybridsim::models::parking::control::Regulation;
+use hybridsim_hlm1999::control::Regulation;
 
 /// Brockett coordinates (2) and `q`, with `sin θ`, `cos θ` for the plant.
 #[derive(Debug, Clone, Copy, PartialEq)]

@@ -2,7 +2,7 @@
 //! guards and jumps in a few lines — through the public traits only.
 #![allow(dead_code)]
 
-use hybridsim::engine::model::{Cause, Guard, HybridModel};
+use hybridsim::model::{Cause, Guard, HybridModel};
 
 /// One test per integration method for the case `fn $case(method: Method)`:
 /// the event guarantees hold whichever method takes the steps. (Used with
@@ -11,7 +11,7 @@ use hybridsim::engine::model::{Cause, Guard, HybridModel};
 macro_rules! on_every_method {
     ($case:ident) => {
         mod $case {
-            use hybridsim::engine::options::Method;
+            use hybridsim::options::Method;
             #[test]
             fn dopri5() {
                 super::$case(Method::Dopri5)
@@ -154,7 +154,7 @@ impl SplitMix {
 }
 
 /// A parking scenario from a shipped file with some fields replaced.
-pub fn parking(file: &str, edits: serde_json::Value) -> hybridsim::io::scenario::Scenario {
+pub fn parking(file: &str, edits: serde_json::Value) -> hybridsim_io::scenario::Scenario {
     let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
         .join("models")
         .join(file);
@@ -164,17 +164,17 @@ pub fn parking(file: &str, edits: serde_json::Value) -> hybridsim::io::scenario:
             doc[k] = v;
         }
     }
-    hybridsim::io::scenario::parse(&path, &serde_json::to_vec(&doc).unwrap()).unwrap()
+    hybridsim_io::scenario::parse(hybridsim_cli::registry(), &path, &serde_json::to_vec(&doc).unwrap()).unwrap()
 }
 
 /// Runs a parking scenario; returns the setup and the trace.
 pub fn run_parking(
-    s: &hybridsim::io::scenario::Scenario,
+    s: &hybridsim_io::scenario::Scenario,
 ) -> (
-    hybridsim::models::parking::config::ParkingSetup,
-    hybridsim::Trace<hybridsim::models::parking::SupervisorMode>,
+    hybridsim_hlm1999::config::ParkingSetup,
+    hybridsim::Trace<hybridsim_hlm1999::SupervisorMode>,
 ) {
-    let p: &hybridsim::models::parking::config::ParkingSetup = s.setup().expect("a grid parking scenario");
+    let p: &hybridsim_hlm1999::config::ParkingSetup = s.setup().expect("a grid parking scenario");
     let trace = hybridsim::simulate(&p.model, p.mode0.clone(), s.t0, &p.y0, s.t_end, &s.options).unwrap();
     (p.clone(), trace)
 }
@@ -183,17 +183,14 @@ pub fn run_parking(
 pub fn box_scenario(
     file: &str,
     edits: serde_json::Value,
-) -> (
-    hybridsim::io::scenario::Scenario,
-    hybridsim::models::parking::config::BoxSetup,
-) {
+) -> (hybridsim_io::scenario::Scenario, hybridsim_hlm1999::config::BoxSetup) {
     let s = parking(file, edits);
-    let b: hybridsim::models::parking::config::BoxSetup = s.setup().cloned().expect("a box scenario");
+    let b: hybridsim_hlm1999::config::BoxSetup = s.setup().cloned().expect("a box scenario");
     (s, b)
 }
 
 /// The thermostat of models/thermostat.json.
-pub const ROOM: hybridsim::models::Thermostat = hybridsim::models::Thermostat {
+pub const ROOM: hybridsim_models::Thermostat = hybridsim_models::Thermostat {
     rate: 0.5,
     ambient: 10.0,
     heater: 30.0,

@@ -2,7 +2,7 @@
 //! and the benches (diffsol style), and a single-mode wrapper that turns a
 //! plain ODE into a [`HybridModel`].
 
-use hybridsim::engine::model::{Cause, HybridModel};
+use hybridsim::model::{Cause, HybridModel};
 use serde::Serialize;
 
 /// A plain ODE `y' = f(t, y)` of dimension `dim`.

@@ -6,8 +6,8 @@
 #![allow(dead_code)]
 
 use super::law::{self, boxmin, brockett, candidate, Brockett, Coefficients, Estimate};
-use hybridsim::engine::model::{Cause, Guard, HybridModel};
-use hybridsim::models::parking::control::Regulation;
+use hybridsim::model::{Cause, Guard, HybridModel};
+use hybridsim_hlm1999::control::Regulation;
 use serde::Serialize;
 use std::borrow::Cow;
 
@@ -32,7 +32,7 @@ pub struct BoxMode {
     pub epoch: u32,
 }
 
-pub use hybridsim::models::parking::EstimatorInit;
+pub use hybridsim_hlm1999::EstimatorInit;
 
 /// How the shared estimator starts.
 #[derive(Debug, Clone, PartialEq)]
@@ -43,7 +43,7 @@ pub enum SharedInit {
 }
 
 mod logic {
-    use hybridsim::engine::model::{Cause, Guard};
+    use hybridsim::model::{Cause, Guard};
     use std::borrow::Cow;
     pub fn guards(s: u8, guards: &mut Vec<Guard>) {
         guards.clear();

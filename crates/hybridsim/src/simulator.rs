@@ -1,0 +1,1306 @@
+//! The hybrid simulator: the driver that owns the loop
+//! flow → locate → jump → event iteration → restart, and its termination
+//! (`t_end`, step and jump limits, chattering, Zeno behaviour).
+//!
+//! At one instant the order is fixed: a located state event first; then,
+//! repeatedly, every jump set that holds (all together, in guard order); then
+//! a due time event; until nothing applies.
+
+use crate::interval::Interval;
+use crate::locator::{side_of, triggers, GuardEval, GuardSet, Locator, Search, Side};
+use crate::method::System;
+use crate::model::{Cause, Guard, GuardKind, HybridModel};
+use crate::options::{EventStates, OptionsError, SimOptions};
+use crate::root::{time_tolerance, TIME_RESOLUTION};
+use crate::sink::{Discard, Sink, Tee};
+use crate::stepper::StepError;
+use crate::stepper::Stepper;
+use crate::trace::{
+    DenseSegment, EventKind, EventRecord, GuardReport, Outcome, SampleKind, SimError, Stats, Trace, Trajectory,
+};
+use std::borrow::Cow;
+use std::time::Instant;
+use thiserror::Error;
+
+/// A run that cannot start.
+#[derive(Debug, Clone, PartialEq, Error)]
+#[non_exhaustive]
+pub enum SetupError {
+    /// An option is out of its domain.
+    #[error(transparent)]
+    Options(#[from] OptionsError),
+    /// The initial state has the wrong length.
+    #[error("initial state has {found} components, the model has {expected}")]
+    Dimension {
+        /// The model's dimension.
+        expected: usize,
+        /// The length given.
+        found: usize,
+    },
+    /// The time span is empty or not finite.
+    #[error("t_end ({t_end}) must be finite and greater than t0 ({t0})")]
+    Span {
+        /// Start.
+        t0: f64,
+        /// End.
+        t_end: f64,
+    },
+    /// The initial state is not finite.
+    #[error("initial state component {component} is not finite ({value})")]
+    NonFiniteInitialState {
+        /// Index.
+        component: usize,
+        /// Value.
+        value: f64,
+    },
+}
+
+/// Simulates `model` from mode `mode0` and state `y0` at `t0` until `t_end`,
+/// keeping every sample in the returned trace's trajectory (none with
+/// `output.in_memory: false`).
+///
+/// Bad arguments are a [`SetupError`]; everything that happens during the
+/// run, failures included, is in the returned trace's [`Outcome`].
+pub fn simulate<M: HybridModel>(
+    model: &M,
+    mode0: M::Mode,
+    t0: f64,
+    y0: &[f64],
+    t_end: f64,
+    options: &SimOptions,
+) -> Result<Trace<M::Mode>, SetupError> {
+    simulate_keeping(model, mode0, t0, y0, t_end, options, &mut Discard::default())
+}
+
+/// As [`simulate`] (the samples kept in the trace unless
+/// `output.in_memory` is false), with every sample also handed to `also`
+/// as the run goes (for example a stream to a file).
+pub fn simulate_keeping<M: HybridModel>(
+    model: &M,
+    mode0: M::Mode,
+    t0: f64,
+    y0: &[f64],
+    t_end: f64,
+    options: &SimOptions,
+    also: &mut dyn Sink<M::Mode>,
+) -> Result<Trace<M::Mode>, SetupError> {
+    if !options.output.in_memory {
+        return simulate_with(model, mode0, t0, y0, t_end, options, also);
+    }
+    let mut trajectory = Trajectory::new(model.dim());
+    let mut trace = simulate_with(model, mode0, t0, y0, t_end, options, &mut Tee(&mut trajectory, also))?;
+    trace.trajectory = trajectory;
+    Ok(trace)
+}
+
+/// As [`simulate`], with the samples handed to `sink` as the run goes (to
+/// stream them, decimate them, keep some components or none: see
+/// [`crate::sink`]). The returned trace's trajectory is empty; its
+/// events, statistics and outcome are as in [`simulate`].
+pub fn simulate_with<M: HybridModel>(
+    model: &M,
+    mode0: M::Mode,
+    t0: f64,
+    y0: &[f64],
+    t_end: f64,
+    options: &SimOptions,
+    sink: &mut dyn Sink<M::Mode>,
+) -> Result<Trace<M::Mode>, SetupError> {
+    let dim = model.dim();
+    options.validate(dim)?;
+    if y0.len() != dim {
+        return Err(SetupError::Dimension {
+            expected: dim,
+            found: y0.len(),
+        });
+    }
+    if !(t0.is_finite() && t_end.is_finite() && t_end > t0) {
+        return Err(SetupError::Span { t0, t_end });
+    }
+    options.output.validate_span(t0, t_end)?;
+    if let Some(component) = y0.iter().position(|v| !v.is_finite()) {
+        return Err(SetupError::NonFiniteInitialState {
+            component,
+            value: y0[component],
+        });
+    }
+    let mut step = options.step.clone();
+    if let Some(h) = model.max_step().filter(|h| h.is_finite() && *h > 0.0) {
+        step.h_max = Some(step.h_max.map_or(h, |user| user.min(h)));
+    }
+    let mut stepper = Stepper::new(dim, &step, t_end - t0)?;
+    stepper.set_point(t0, y0);
+    let run = Run {
+        model,
+        options,
+        stepper,
+        locator: Locator::new(options.events.interp_points, options.events.max_root_iterations),
+        guards: Vec::new(),
+        set: GuardSet::default(),
+        holding: Vec::new(),
+        mode: mode0,
+        t0,
+        t_end,
+        j: 0,
+        y_dense: vec![0.0; dim],
+        y_near: vec![0.0; dim],
+        y_box: vec![Interval::ENTIRE; dim],
+        dy_box: vec![Interval::ENTIRE; dim],
+        g_ahead: Vec::new(),
+        fired_now: Vec::new(),
+        kept: Kept::default(),
+        losers: Vec::new(),
+        enclosable: false,
+        g_box: Vec::new(),
+        segment_start: t0,
+        max_samples: options
+            .output
+            .max_samples
+            .unwrap_or_else(|| crate::options::default_max_samples(dim)),
+        max_jumps: options
+            .events
+            .max_jumps
+            .unwrap_or_else(|| crate::options::default_max_jumps(dim)),
+        guard_atol: options
+            .events
+            .guard_atol
+            .unwrap_or_else(|| step.atol.expand(dim).into_iter().fold(0.0, f64::max)),
+        time_event: None,
+        sink,
+        events: Vec::new(),
+        entry_guard_evals: 0,
+        grid_k: 1,
+        eval_k: 0,
+        dense_segments: Vec::new(),
+        instant: None,
+        zeno: ZenoTracker::default(),
+        pauses: 0,
+        tally: Vec::new(),
+        segment_tally: Vec::new(),
+        segment_steps: 0,
+    };
+    Ok(run.run())
+}
+
+/// The current jump instant and the jumps made at it. `last` is the time of
+/// the latest of them: jumps within the event-time resolution of the
+/// previous one belong to the same instant, so a cascade of jumps that
+/// creeps forward by rounding is still one instant.
+struct JumpInstant {
+    last: f64,
+    jumps: u64,
+}
+
+/// The mark of a guard slot that `eval_guards` has not written: a quiet NaN
+/// with a payload no arithmetic produces.
+const UNWRITTEN: f64 = f64::from_bits(0x7ff8_dead_beef_0001);
+
+/// The guards as the flow left them at a jump instant, before its first
+/// jump: their list (moved here by the first mode entry of the instant, so
+/// nothing is copied), values and sides.
+#[derive(Default)]
+struct Kept {
+    /// Whether the fields hold the current instant's guards.
+    active: bool,
+    /// Whether the next mode entry should move the guard list here.
+    take_list: bool,
+    guards: Vec<Guard>,
+    value: Vec<f64>,
+    side: Vec<Side>,
+    /// Scratch: the kept side of each guard of the new mode, if any.
+    scratch: Vec<Option<Side>>,
+}
+
+impl Kept {
+    /// The index of the kept guard that is guard `i` (`name`, `kind`) of
+    /// the new mode, with the value it had: the same index when the mode's
+    /// list is the same, as after a self-loop, else by name.
+    fn find(&self, i: usize, name: &str, kind: GuardKind, value: f64) -> Option<usize> {
+        if !self.active {
+            return None;
+        }
+        let same = |k: usize| self.guards[k].name == name && self.guards[k].kind == kind;
+        let k = if i < self.guards.len() && same(i) {
+            i
+        } else {
+            (0..self.guards.len()).find(|&k| same(k))?
+        };
+        unchanged(self.value[k], value).then_some(k)
+    }
+}
+
+/// Intervals between successive jump instants, for the Zeno test.
+#[derive(Default)]
+struct ZenoTracker {
+    last_instant: Option<f64>,
+    last_interval: Option<f64>,
+    run_first: f64,
+    run_len: usize,
+    /// The latest `ZENO_WINDOW + 1` intervals and the instants that end
+    /// them, oldest first.
+    window: std::collections::VecDeque<(f64, f64)>,
+}
+
+/// Intervals over which the geometric rate of a Zeno sequence must hold.
+const ZENO_WINDOW: usize = 16;
+
+/// The largest ratio of successive intervals that counts as geometric
+/// shrinking: a rate closer to 1 cannot be told from a divergent sequence
+/// (the harmonic intervals `1/k` have ratios `1 − 1/k`) within any window.
+const ZENO_MAX_RATIO: f64 = 0.999;
+
+/// How far the `1 − r` of the window's ratios may spread (largest over
+/// smallest): a geometric sequence's are equal up to the rounding of the
+/// event times; the harmonic's at the same `r` drift by `ZENO_WINDOW·(1 − r)`.
+const ZENO_RATE_SPREAD: f64 = 1.25;
+
+/// How far, as a fraction of the time still to go, the accumulation time
+/// estimated at the window's ends may differ.
+const ZENO_ACCUMULATION_DRIFT: f64 = 0.1;
+
+impl ZenoTracker {
+    /// Whether the window's intervals shrink geometrically: ratios below
+    /// [`ZENO_MAX_RATIO`], stable to [`ZENO_RATE_SPREAD`], with an
+    /// accumulation time that holds still; if so, that time and the
+    /// window's mean ratio.
+    fn geometric(&self) -> Option<(f64, f64)> {
+        if self.window.len() < ZENO_WINDOW + 1 {
+            return None;
+        }
+        let (mut q_lo, mut q_hi, mut r_sum) = (f64::INFINITY, 0.0f64, 0.0);
+        for k in 1..self.window.len() {
+            let r = self.window[k].0 / self.window[k - 1].0;
+            if !(r > 0.0 && r < ZENO_MAX_RATIO) {
+                return None;
+            }
+            q_lo = q_lo.min(1.0 - r);
+            q_hi = q_hi.max(1.0 - r);
+            r_sum += r;
+        }
+        if q_hi > ZENO_RATE_SPREAD * q_lo {
+            return None;
+        }
+        // t_k + Δ_k·r/(1 − r), with r from the two intervals that end at
+        // t_k: at the window's second interval and at its last.
+        let accumulation = |k: usize| {
+            let (d, t) = self.window[k];
+            let r = d / self.window[k - 1].0;
+            t + d * r / (1.0 - r)
+        };
+        let n = self.window.len() - 1;
+        let (early, late) = (accumulation(1), accumulation(n));
+        let to_go = late - self.window[1].1;
+        if to_go.is_nan() || to_go <= 0.0 || (late - early).abs() > ZENO_ACCUMULATION_DRIFT * to_go {
+            return None;
+        }
+        Some((late, r_sum / n as f64))
+    }
+}
+
+struct Run<'a, M: HybridModel> {
+    sink: &'a mut dyn Sink<M::Mode>,
+    model: &'a M,
+    options: &'a SimOptions,
+    stepper: Stepper,
+    locator: Locator,
+    guards: Vec<Guard>,
+    set: GuardSet,
+    /// Scratch: the jump sets that hold.
+    holding: Vec<usize>,
+    mode: M::Mode,
+    t0: f64,
+    t_end: f64,
+    j: u64,
+    /// Scratch for dense-output evaluations. The state itself has one
+    /// owner, the stepper.
+    y_dense: Vec<f64>,
+    /// Scratch: a state on a step's start tangent.
+    y_near: Vec<f64>,
+    /// Scratch: guard values a small step ahead, for orienting crossings.
+    g_ahead: Vec<f64>,
+    /// Scratch: the interpolant's enclosure on a piece of a step, and its
+    /// derivative's.
+    y_box: Vec<Interval>,
+    dy_box: Vec<Interval>,
+    /// Whether the current mode's guards have interval enclosures.
+    enclosable: bool,
+    /// Scratch: guard enclosures.
+    g_box: Vec<Interval>,
+    /// The guards (name, kind) that fired at the current instant.
+    fired_now: Vec<(Cow<'static, str>, GuardKind)>,
+    /// The guards of the flow that ended at the current instant, with their
+    /// values and sides just before its first jump: a guard that did not
+    /// fire and whose value the jumps left unchanged keeps its side.
+    kept: Kept,
+    /// Crossings that were part of a jump's cause but that the model's
+    /// transition did not act on ([`HybridModel::consumes`]).
+    losers: Vec<(Cow<'static, str>, GuardKind)>,
+    /// The zero band of crossing guards that set none of their own.
+    guard_atol: f64,
+    /// When the current flow segment began (`t0`, then each jump instant).
+    segment_start: f64,
+    /// Most samples and jumps the run may record.
+    max_samples: u64,
+    max_jumps: u64,
+    time_event: Option<f64>,
+    events: Vec<EventRecord<M::Mode>>,
+    entry_guard_evals: u64,
+    grid_k: u64,
+    /// The next of `output.t_eval` to sample.
+    eval_k: usize,
+    /// The kept interpolants (`output.dense`).
+    dense_segments: Vec<DenseSegment>,
+    instant: Option<JumpInstant>,
+    zeno: ZenoTracker,
+    /// Steps moved back to a zero inside a guard's band.
+    pauses: u64,
+    /// Each guard's diagnostics, by name, and the slot of each guard of
+    /// the current mode in it.
+    tally: Vec<GuardReport>,
+    /// The counters of the current mode's guards (`guards`), and its
+    /// accepted steps.
+    segment_tally: Vec<SegmentTally>,
+    segment_steps: u64,
+}
+
+/// One guard's diagnostics over the current flow segment.
+#[derive(Debug, Clone, Copy)]
+struct SegmentTally {
+    nearest: f64,
+    crossed_other_way: u64,
+    side: Side,
+}
+
+impl<'a, M: HybridModel> Run<'a, M> {
+    fn t(&self) -> f64 {
+        self.stepper.t()
+    }
+
+    /// A step failure as the simulation error, with the component's name
+    /// and the mode.
+    fn step_failure(&self, e: StepError) -> SimError {
+        let name = |component: usize| {
+            self.model
+                .component_name(component)
+                .map_or_else(|| format!("component {component}"), |n| n.into_owned())
+        };
+        let method = self.stepper.method().name();
+        let (t, what, component) = match e {
+            StepError::NonFiniteState { t, component } => (t, "state", component),
+            StepError::NonFiniteDerivative { t, component } => (t, "derivative", component),
+            StepError::NonFiniteJacobian { t, row, col } => {
+                return SimError::NonFiniteJacobian {
+                    t,
+                    entry: format!("∂({}')/∂({})", name(row), name(col)),
+                    mode: format!("{:?}", self.mode),
+                    method,
+                }
+            }
+            StepError::NewtonFailure { t, h } | StepError::SingularMatrix { t, h } => {
+                return SimError::Implicit {
+                    t,
+                    h,
+                    mode: format!("{:?}", self.mode),
+                    method,
+                    singular: matches!(e, StepError::SingularMatrix { .. }),
+                }
+            }
+            other => return SimError::Step(other),
+        };
+        let variable = name(component);
+        SimError::NonFinite {
+            t,
+            what,
+            component,
+            variable,
+            mode: format!("{:?}", self.mode),
+        }
+    }
+
+    /// The outcome of a sink that failed to take the sample at `t`.
+    fn output_failed(&self, t: f64, e: &std::io::Error) -> Outcome<M::Mode> {
+        Outcome::output_error(t, e)
+    }
+
+    /// The outcome of an error at the current point.
+    fn fail(&self, error: SimError) -> Outcome<M::Mode> {
+        Outcome::error(self.t(), error)
+    }
+
+    fn run(mut self) -> Trace<M::Mode> {
+        let clock = Instant::now();
+        let started = self
+            .sink
+            .mode(0, &self.mode)
+            .and_then(|()| self.sink.sample(self.t(), self.j, SampleKind::Start, self.stepper.y()))
+            .and_then(|()| {
+                // `t_eval` times at t0 are the start itself.
+                while self.options.output.t_eval.get(self.eval_k) == Some(&self.t0) {
+                    self.eval_k += 1;
+                    self.sink.sample(self.t0, 0, SampleKind::Grid, self.stepper.y())?;
+                }
+                Ok(())
+            });
+        let outcome = match started
+            .map_err(|e| self.output_failed(self.t(), &e))
+            .and_then(|()| self.drive())
+        {
+            Ok(()) => Outcome::Completed { t: self.t() },
+            Err(o) => o,
+        };
+        // A stream that cannot be flushed fails the run that wrote it.
+        let outcome = match (self.sink.finish(), outcome) {
+            (Err(e), Outcome::Completed { .. }) => self.output_failed(self.t(), &e),
+            (_, o) => o,
+        };
+        self.tally_fold();
+        let step_stats = self.stepper.stats();
+        let loc_stats = self.locator.stats();
+        let stats = Stats {
+            method: self.stepper.method().name(),
+            rhs_evals: step_stats.rhs_evals,
+            steps_accepted: step_stats.steps_accepted,
+            steps_rejected: step_stats.steps_rejected,
+            jac_evals: step_stats.jac_evals,
+            jac_rhs_evals: step_stats.jac_rhs_evals,
+            lu_decompositions: step_stats.lu_decompositions,
+            newton_iterations: step_stats.newton_iterations,
+            newton_failures: step_stats.newton_failures,
+            implicit_steps: step_stats.implicit_steps,
+            method_switches: step_stats.method_switches,
+            guard_evals: loc_stats.guard_evals + self.entry_guard_evals,
+            root_iterations: loc_stats.root_iterations,
+            guard_enclosures: loc_stats.guard_enclosures,
+            crossings_recovered: loc_stats.candidates_disproved,
+            pauses: self.pauses,
+            jumps: self.events.len() as u64,
+            wall_s: clock.elapsed().as_secs_f64(),
+        };
+        Trace {
+            t_final: self.t(),
+            y_final: self.stepper.y().to_vec(),
+            trajectory: Trajectory::new(0),
+            dense: std::mem::take(&mut self.dense_segments),
+            events: self.events,
+            stats,
+            outcome,
+            j_final: self.j,
+            mode_final: self.mode,
+            guards: self.tally,
+        }
+    }
+
+    fn drive(&mut self) -> Result<(), Outcome<M::Mode>> {
+        self.enter_mode()?;
+        self.settle()?;
+        self.resume()?;
+        while self.t() < self.t_end {
+            let t_stop = match self.time_event {
+                Some(tau) if tau < self.t_end => tau,
+                _ => self.t_end,
+            };
+            let model = self.model;
+            let mode = &self.mode;
+            let mut rhs = ModeFlow { model, mode };
+            if self.sink.held() >= self.max_samples {
+                let samples = self.sink.held();
+                return Err(self.fail(SimError::SampleLimit { t: self.t(), samples }));
+            }
+            let step = match self.stepper.step(&mut rhs, t_stop) {
+                Ok(step) => step,
+                Err(e) => return Err(self.fail(self.step_failure(e))),
+            };
+            // The dense output is built only when guards read it.
+            let search = if self.set.is_empty() {
+                Ok(Search::None)
+            } else {
+                let eval = StepGuards {
+                    model,
+                    mode,
+                    stepper: &mut self.stepper,
+                    y: &mut self.y_dense,
+                    near: &mut self.y_near,
+                    y_box: &mut self.y_box,
+                    dy_box: &mut self.dy_box,
+                    enclosable: self.enclosable,
+                };
+                self.locator.search(&mut self.set, step.t_old, step.t_new, eval)
+            };
+            match search {
+                Err(bad) => {
+                    self.truncate_at(bad.t);
+                    let guard = self.guards[bad.guard].name.to_string();
+                    let mode = format!("{:?}", self.mode);
+                    return Err(self.fail(if bad.value.to_bits() == UNWRITTEN.to_bits() {
+                        SimError::GuardNotWritten { t: bad.t, guard, mode }
+                    } else {
+                        SimError::NonFiniteGuard {
+                            t: bad.t,
+                            guard,
+                            value: bad.value,
+                            mode,
+                        }
+                    }));
+                }
+                Ok(Search::Event { t: t_event, guards }) => {
+                    self.emit_samples(step.t_old, t_event)?;
+                    self.truncate_at(t_event);
+                    self.reread_guards()?;
+                    self.keep_sides();
+                    self.fire(Cause::Guards(&guards))?;
+                    self.settle()?;
+                    self.begin_segment();
+                    self.resume()?;
+                }
+                Ok(Search::Pause { t: t_pause }) => {
+                    // A guard entered its band past zero at t_pause: step on
+                    // from there, so that its event, if it leaves the band,
+                    // is located at that zero.
+                    self.pauses += 1;
+                    self.emit_samples(step.t_old, t_pause)?;
+                    self.truncate_at(t_pause);
+                    self.reread_guards()?;
+                }
+                Ok(_) => {
+                    self.tally_step();
+                    self.emit_samples(step.t_old, step.t_new)?;
+                    if self.options.output.steps {
+                        let (t, j) = (step.t_new, self.j);
+                        if let Err(e) = self.sink.sample(t, j, SampleKind::Step, self.stepper.y()) {
+                            return Err(self.output_failed(t, &e));
+                        }
+                    }
+                    if self.time_event == Some(step.t_new) {
+                        self.keep_sides();
+                        // Crossings at this very instant take part in its
+                        // choice of transition, as when located with it.
+                        let crossing = self.crossing_now()?;
+                        if crossing.is_empty() {
+                            self.fire(Cause::TimeEvent)?;
+                        } else {
+                            self.fire(Cause::Guards(&crossing))?;
+                        }
+                        self.settle()?;
+                        self.begin_segment();
+                        self.resume()?;
+                    }
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// A new flow segment starts after the jumps at this instant: the first
+    /// step may not be longer than the segment that just ended. This is the
+    /// default step bound of hybrid runs: no step spans more than the time
+    /// between the last two jump instants, so steps scale with the events
+    /// and not with `t_end` (a flow the error estimate never limits, such as
+    /// a polynomial, would otherwise grow its steps to the horizon, and the
+    /// dense output of a step of length `H` loses `ε·|f|·H` to rounding).
+    /// Segments shorter than a thousand resolutions (jumps that follow each
+    /// other within rounding, as in a cascade) set no bound: a step that
+    /// short could not even be taken, and the bound of the last real segment
+    /// still holds.
+    fn begin_segment(&mut self) {
+        let t = self.t();
+        let segment = t - self.segment_start;
+        if segment > 1e3 * TIME_RESOLUTION * t.abs() {
+            self.stepper.limit_step(segment);
+        }
+        self.segment_start = t;
+    }
+
+    /// Restarts the stepper at the current point in the current mode, and
+    /// orients the crossing guards that start on their surface.
+    fn resume(&mut self) -> Result<(), Outcome<M::Mode>> {
+        let mut rhs = ModeFlow {
+            model: self.model,
+            mode: &self.mode,
+        };
+        if let Err(e) = self.stepper.resume(&mut rhs) {
+            return Err(self.fail(self.step_failure(e)));
+        }
+        if self.set.any_crossing() {
+            self.orient()?;
+        }
+        self.kept.active = false;
+        self.losers.clear();
+        self.fired_now.clear();
+        Ok(())
+    }
+
+    /// The slopes `dg/dt` of the guards at the current point into
+    /// `self.g_ahead`, by a forward difference along the flow over
+    /// `δ = √ε·h` (`h` the proposed step; at least four event-time
+    /// resolutions, so that `t + δ` is another time even far out on the
+    /// axis): one guard evaluation.
+    fn guard_slopes(&mut self) -> Result<(), Outcome<M::Mode>> {
+        let t = self.t();
+        let h = self.stepper.h().unwrap_or(0.0).abs();
+        let delta = (f64::EPSILON.sqrt() * h)
+            .max(4.0 * time_tolerance(t, t))
+            .max(f64::MIN_POSITIVE);
+        let y = self.stepper.y();
+        let dy = self.stepper.dy();
+        for i in 0..y.len() {
+            self.y_dense[i] = y[i] + delta * dy[i];
+        }
+        self.g_ahead.clear();
+        self.g_ahead.resize(self.set.len(), UNWRITTEN);
+        self.model
+            .eval_guards(&self.mode, t + delta, &self.y_dense, &mut self.g_ahead);
+        self.entry_guard_evals += 1;
+        if let Some(i) = self.g_ahead.iter().position(|g| g.to_bits() == UNWRITTEN.to_bits()) {
+            return Err(self.fail(SimError::GuardNotWritten {
+                t: t + delta,
+                guard: self.guards[i].name.to_string(),
+                mode: format!("{:?}", self.mode),
+            }));
+        }
+        for (ahead, &now) in self.g_ahead.iter_mut().zip(&self.set.value) {
+            *ahead = (*ahead - now) / delta;
+        }
+        Ok(())
+    }
+
+    /// Sides at the start of a flow segment: a guard that did not fire at
+    /// this instant and whose value its jumps left unchanged keeps the side
+    /// it had when the flow reached the instant (so its own crossing, however
+    /// close, still fires); the others are oriented by [`GuardSet::orient`]
+    /// from their slopes.
+    fn orient(&mut self) -> Result<(), Outcome<M::Mode>> {
+        let t = self.t();
+        self.guard_slopes()?;
+        let resolution = time_tolerance(t, t);
+        let (guards, fired_now) = (&self.guards, &self.fired_now);
+        let just_fired = |i: usize| {
+            fired_now
+                .iter()
+                .any(|(n, k)| *n == guards[i].name && *k == guards[i].kind)
+        };
+        let mut kept = std::mem::take(&mut self.kept.scratch);
+        kept.clear();
+        kept.extend((0..self.set.len()).map(|i| {
+            if just_fired(i) {
+                return None;
+            }
+            let k = self.kept.find(i, &guards[i].name, guards[i].kind, self.set.value[i])?;
+            Some(self.kept.side[k])
+        }));
+        self.set.orient(&self.g_ahead, resolution, just_fired);
+        for (i, side) in kept.iter().enumerate() {
+            if let Some(side) = *side {
+                self.set.side[i] = side;
+            }
+        }
+        self.kept.scratch = kept;
+        self.kept.active = false;
+        Ok(())
+    }
+
+    /// Re-reads the guard values at the current point (after a truncation
+    /// inside a step), their sides following from the step's start sides
+    /// by the band rule.
+    fn reread_guards(&mut self) -> Result<(), Outcome<M::Mode>> {
+        if self.set.is_empty() {
+            return Ok(());
+        }
+        let t = self.t();
+        self.set.value.fill(UNWRITTEN);
+        self.model
+            .eval_guards(&self.mode, t, self.stepper.y(), &mut self.set.value);
+        self.entry_guard_evals += 1;
+        self.check_guard_values(t)?;
+        for i in 0..self.set.len() {
+            self.set.side[i] = side_of(self.set.kinds[i], self.set.value[i], self.set.side[i], self.set.atol[i]);
+        }
+        Ok(())
+    }
+
+    /// Stops the run if a guard value at `t` is unwritten or not finite.
+    fn check_guard_values(&self, t: f64) -> Result<(), Outcome<M::Mode>> {
+        if let Some(i) = self.set.value.iter().position(|g| g.to_bits() == UNWRITTEN.to_bits()) {
+            return Err(self.fail(SimError::GuardNotWritten {
+                t,
+                guard: self.guards[i].name.to_string(),
+                mode: format!("{:?}", self.mode),
+            }));
+        }
+        if let Some(i) = self.set.value.iter().position(|g| !g.is_finite()) {
+            return Err(self.fail(SimError::NonFiniteGuard {
+                t,
+                guard: self.guards[i].name.to_string(),
+                value: self.set.value[i],
+                mode: format!("{:?}", self.mode),
+            }));
+        }
+        Ok(())
+    }
+
+    /// Keeps the guards' values and sides as the flow left them, before the
+    /// first jump of an instant.
+    fn keep_sides(&mut self) {
+        let k = &mut self.kept;
+        k.active = true;
+        k.take_list = true;
+        k.value.clear();
+        k.value.extend_from_slice(&self.set.value);
+        k.side.clear();
+        k.side.extend_from_slice(&self.set.side);
+    }
+
+    /// The guards whose zero is at the current instant, to within the
+    /// event-time resolution, on their way to the side where they fire (a
+    /// crossing, or a jump set about to hold): at a time event, they take
+    /// part in the choice of transition, as if located with it.
+    fn crossing_now(&mut self) -> Result<Vec<usize>, Outcome<M::Mode>> {
+        let n = self.set.len();
+        let near = (0..n).any(|i| self.set.value[i].abs() <= self.set.atol[i]);
+        if !near {
+            return Ok(Vec::new());
+        }
+        self.guard_slopes()?;
+        let t = self.t();
+        let resolution = time_tolerance(t, t);
+        Ok((0..n)
+            .filter(|&i| {
+                let (kind, g, d, side) = (self.set.kinds[i], self.set.value[i], self.g_ahead[i], self.set.side[i]);
+                let target = match side {
+                    Side::Low => Side::High,
+                    Side::High => Side::Low,
+                    _ => return false,
+                };
+                let heading = (target == Side::High && d > 0.0) || (target == Side::Low && d < 0.0);
+                triggers(kind, side, target) && heading && g.abs() <= 2.0 * d.abs() * resolution
+            })
+            .collect())
+    }
+
+    /// Reads the guards and the time event of the current mode at the
+    /// current point.
+    fn enter_mode(&mut self) -> Result<(), Outcome<M::Mode>> {
+        let t = self.t();
+        self.tally_fold();
+        if self.kept.take_list {
+            // The first entry of an instant: the flow's guard list is kept
+            // (moved, not copied) for the sides that persist.
+            std::mem::swap(&mut self.guards, &mut self.kept.guards);
+            self.kept.take_list = false;
+        }
+        self.guards.clear();
+        self.model.guards(&self.mode, &mut self.guards);
+        self.set.kinds.clear();
+        self.set.kinds.extend(self.guards.iter().map(|g| g.kind));
+        self.set.atol.clear();
+        let default_atol = self.guard_atol;
+        self.set
+            .atol
+            .extend(self.guards.iter().map(|g| g.atol.unwrap_or(default_atol)));
+        self.set.value.clear();
+        // A NaN with its own payload marks the slots eval_guards must write.
+        self.set.value.resize(self.guards.len(), UNWRITTEN);
+        if !self.guards.is_empty() {
+            self.model
+                .eval_guards(&self.mode, t, self.stepper.y(), &mut self.set.value);
+            self.entry_guard_evals += 1;
+            self.check_guard_values(t)?;
+        }
+        self.set.start_segment();
+        self.tally_mode();
+        // Whether the model encloses this mode's guards: asked once, on the
+        // whole line (a model that does answers true whatever the box).
+        self.enclosable = !self.guards.is_empty() && {
+            self.y_box.fill(Interval::ENTIRE);
+            self.g_box.clear();
+            self.g_box.resize(self.guards.len(), Interval::ENTIRE);
+            self.model
+                .eval_guards_interval(&self.mode, Interval::ENTIRE, &self.y_box, &mut self.g_box)
+        };
+        let time_scale = self
+            .guards
+            .iter()
+            .filter_map(|g| g.time_scale)
+            .filter(|tau| tau.is_finite() && *tau > 0.0)
+            .reduce(f64::min);
+        self.stepper.cap_steps(time_scale);
+        self.time_event = self.model.time_event(&self.mode, t);
+        match self.time_event {
+            Some(t_event) if !t_event.is_finite() => Err(self.fail(SimError::InvalidTimeEvent { t, t_event })),
+            _ => Ok(()),
+        }
+    }
+
+    /// Starts the diagnostics of the mode just entered: the segment's
+    /// own counters, from the guards' values at entry. (Per step only these
+    /// are touched; they join the run's, by name, when the mode is left.)
+    fn tally_mode(&mut self) {
+        self.segment_tally.clear();
+        self.segment_tally.extend(
+            self.set
+                .value
+                .iter()
+                .zip(&self.set.side)
+                .map(|(g, &side)| SegmentTally {
+                    nearest: g.abs(),
+                    crossed_other_way: 0,
+                    side,
+                }),
+        );
+        self.segment_steps = 0;
+    }
+
+    /// Adds the segment's counters to the run's diagnostics, by guard name
+    /// (a new name gets a new entry): called before the mode's guard list
+    /// is replaced, and at the end of the run.
+    fn tally_fold(&mut self) {
+        for (g, seg) in self.guards.iter().zip(&self.segment_tally) {
+            let slot = match self.tally.iter().position(|r| r.name == *g.name) {
+                Some(k) => k,
+                None => {
+                    self.tally.push(GuardReport {
+                        name: g.name.to_string(),
+                        kind: g.kind,
+                        steps: 0,
+                        crossed_other_way: 0,
+                        nearest: None,
+                    });
+                    self.tally.len() - 1
+                }
+            };
+            let r = &mut self.tally[slot];
+            r.steps += self.segment_steps;
+            r.crossed_other_way += seg.crossed_other_way;
+            if seg.nearest.is_finite() {
+                r.nearest = Some(r.nearest.map_or(seg.nearest, |n| n.min(seg.nearest)));
+            }
+        }
+        self.segment_tally.clear();
+    }
+
+    /// Counts an accepted step in which no guard fired: a crossing guard
+    /// that changed side the way its kind ignores crossed the other way.
+    fn tally_step(&mut self) {
+        self.segment_steps += 1;
+        let set = &self.set;
+        for (i, seg) in self.segment_tally.iter_mut().enumerate() {
+            let (g, now) = (set.value[i], set.side[i]);
+            seg.nearest = seg.nearest.min(g.abs());
+            if now != seg.side {
+                if let (Side::Low | Side::High, Side::Low | Side::High, GuardKind::Crossing(_)) =
+                    (seg.side, now, set.kinds[i])
+                {
+                    if !triggers(set.kinds[i], seg.side, now) {
+                        seg.crossed_other_way += 1;
+                    }
+                }
+                seg.side = now;
+            }
+        }
+    }
+
+    /// Event iteration at the current instant.
+    fn settle(&mut self) -> Result<(), Outcome<M::Mode>> {
+        loop {
+            let pending = self.pending_losers();
+            if !pending.is_empty() {
+                self.fire(Cause::Guards(&pending))?;
+                continue;
+            }
+            let mut holding = std::mem::take(&mut self.holding);
+            self.set.holding_jump_sets(&mut holding);
+            if !holding.is_empty() {
+                let r = self.fire(Cause::Guards(&holding));
+                self.holding = holding;
+                r?;
+                continue;
+            }
+            self.holding = holding;
+            match self.time_event {
+                Some(tau) if tau <= self.t() => self.fire(Cause::TimeEvent)?,
+                _ => return Ok(()),
+            }
+        }
+    }
+
+    /// The crossings that lost the last jump's choice and are still guards
+    /// of the current mode with the value they had before it: they fire
+    /// next, at the same instant.
+    fn pending_losers(&mut self) -> Vec<usize> {
+        if self.losers.is_empty() {
+            return Vec::new();
+        }
+        let losers = std::mem::take(&mut self.losers);
+        (0..self.set.len())
+            .filter(|&i| {
+                let (name, kind) = (&self.guards[i].name, self.guards[i].kind);
+                losers.iter().any(|(n, k)| n == name && *k == kind)
+                    && self.kept.find(i, name, kind, self.set.value[i]).is_some()
+            })
+            .collect()
+    }
+
+    /// Applies one jump at the current point.
+    fn fire(&mut self, cause: Cause<'_>) -> Result<(), Outcome<M::Mode>> {
+        let t = self.t();
+        let names: Vec<String> = match cause {
+            Cause::Guards(g) => g.iter().map(|&i| self.guards[i].name.to_string()).collect(),
+            Cause::TimeEvent => Vec::new(),
+        };
+        self.losers.clear();
+        if let Cause::Guards(g) = cause {
+            for &i in g {
+                let id = (self.guards[i].name.clone(), self.guards[i].kind);
+                if self.model.consumes(&self.mode, cause, t, i) {
+                    self.fired_now.push(id);
+                } else if matches!(id.1, GuardKind::Crossing(_)) {
+                    self.losers.push(id);
+                }
+            }
+        }
+        // Chattering: count jumps at this instant before making another.
+        match &mut self.instant {
+            Some(instant) if (t - instant.last).abs() <= TIME_RESOLUTION * t.abs() => {
+                instant.last = t;
+                if instant.jumps >= self.options.events.max_jumps_per_instant {
+                    let jumps = instant.jumps;
+                    let message = format!(
+                        "chattering: {jumps} jumps at t = {t} in mode {:?}, and {} still enabled",
+                        self.mode,
+                        if names.is_empty() {
+                            "the time event".to_string()
+                        } else {
+                            names.join(", ")
+                        },
+                    );
+                    return Err(Outcome::Chattering {
+                        t,
+                        mode: self.mode.clone(),
+                        guards: names,
+                        jumps,
+                        message,
+                    });
+                }
+                instant.jumps += 1;
+            }
+            _ => {
+                self.instant = Some(JumpInstant { last: t, jumps: 1 });
+                if let Some(stop) = self.zeno_check() {
+                    return Err(stop);
+                }
+            }
+        }
+        if self.events.len() as u64 >= self.max_jumps {
+            return Err(self.fail(SimError::JumpLimit {
+                t,
+                jumps: self.max_jumps,
+            }));
+        }
+        let y_minus = self.stepper.y().to_vec();
+        let to = self.model.jump(&self.mode, cause, t, self.stepper.y_mut());
+        let y_plus = self.stepper.y().to_vec();
+        if let Some(component) = y_plus.iter().position(|v| !v.is_finite()) {
+            return Err(self.fail(SimError::NonFiniteReset { t, component }));
+        }
+        if let Err(message) = self.model.after_jump(&self.mode, &to, cause, t, &y_plus) {
+            return Err(self.fail(SimError::Model { t, message }));
+        }
+        let written = self
+            .sink
+            .sample(t, self.j, SampleKind::PreJump, &y_minus)
+            .and_then(|()| self.sink.mode(self.j + 1, &to))
+            .and_then(|()| self.sink.sample(t, self.j + 1, SampleKind::PostJump, &y_plus));
+        if let Err(e) = written {
+            return Err(self.output_failed(t, &e));
+        }
+        let label = self.model.label(&self.mode, &to, cause, t);
+        let (y_minus, y_plus) = match &self.options.output.event_states {
+            EventStates::All => (y_minus, y_plus),
+            EventStates::None => (Vec::new(), Vec::new()),
+            EventStates::Components(idx) => (
+                idx.iter().filter_map(|&i| y_minus.get(i).copied()).collect(),
+                idx.iter().filter_map(|&i| y_plus.get(i).copied()).collect(),
+            ),
+        };
+        self.events.push(EventRecord {
+            t,
+            j: self.j,
+            kind: match cause {
+                Cause::Guards(_) => EventKind::Guard,
+                Cause::TimeEvent => EventKind::Time,
+            },
+            label,
+            guards: names,
+            from: self.mode.clone(),
+            to: to.clone(),
+            y_minus,
+            y_plus,
+        });
+        self.j += 1;
+        let terminal = self.model.terminal(&self.mode, &to, cause, t);
+        self.mode = to;
+        if let Some(by) = terminal {
+            return Err(Outcome::Stopped {
+                t,
+                message: format!("stopped by the terminal jump `{by}` at t = {t}"),
+                by: by.into_owned(),
+            });
+        }
+        self.enter_mode()
+    }
+
+    /// Called at each new jump instant: stops the run with `zeno` when the
+    /// intervals between instants have shrunk monotonically by
+    /// `zeno_shrink` over at least `zeno_min_intervals` intervals, *and*
+    /// geometrically over the last [`ZENO_WINDOW`] of them
+    /// ([`ZenoTracker::geometric`]), so that their sum converges: a run
+    /// whose intervals shrink without converging (harmonically, say) goes
+    /// on to its horizon or its jump limit.
+    fn zeno_check(&mut self) -> Option<Outcome<M::Mode>> {
+        let t = self.t();
+        let z = &mut self.zeno;
+        let last_instant = z.last_instant.replace(t)?;
+        let interval = t - last_instant;
+        match z.last_interval {
+            Some(prev) if interval < prev => z.run_len += 1,
+            _ => {
+                z.run_len = 1;
+                z.run_first = interval;
+            }
+        }
+        z.last_interval = Some(interval);
+        z.window.push_back((interval, t));
+        if z.window.len() > ZENO_WINDOW + 1 {
+            z.window.pop_front();
+        }
+        let ev = &self.options.events;
+        if z.run_len >= ev.zeno_min_intervals.max(ZENO_WINDOW + 1) && interval <= ev.zeno_shrink * z.run_first {
+            let (t_accumulation, ratio) = z.geometric()?;
+            let jumps = self.events.len() as u64;
+            return Some(Outcome::Zeno {
+                t,
+                t_accumulation,
+                jumps,
+                message: format!(
+                    "Zeno behaviour: {} jump intervals shrank by {:.1e}, lately by a steady ratio {:.4}; jumps accumulate near t = {}",
+                    z.run_len,
+                    interval / z.run_first,
+                    ratio,
+                    t_accumulation
+                ),
+            });
+        }
+        None
+    }
+
+    /// Moves the stepper back to `t` inside its last step (at an event).
+    fn truncate_at(&mut self, t: f64) {
+        let mut rhs = ModeFlow {
+            model: self.model,
+            mode: &self.mode,
+        };
+        self.stepper.truncate(&mut rhs, t);
+    }
+
+    /// Emits, in time order, the output grid points in `(previous, t_upper]`
+    /// and `refine` evenly spaced interior points of the used part
+    /// `t_old → t_upper` of the last step, all from its dense output.
+    fn emit_samples(&mut self, t_old: f64, t_upper: f64) -> Result<(), Outcome<M::Mode>> {
+        let out = &self.options.output;
+        let refine = out.refine;
+        let eval_due = out.t_eval.get(self.eval_k).is_some_and(|&t| t <= t_upper);
+        if out.dt.is_none() && refine == 0 && !eval_due && !out.dense {
+            return Ok(());
+        }
+        let mut rhs = ModeFlow {
+            model: self.model,
+            mode: &self.mode,
+        };
+        let Some(dense) = self.stepper.dense(&mut rhs) else {
+            return Ok(());
+        };
+        if out.dense {
+            self.dense_segments.push(DenseSegment {
+                j: self.j,
+                t_start: t_old,
+                t_end: t_upper,
+                interpolant: dense.snapshot(),
+            });
+        }
+        let h = t_upper - t_old;
+        let mut r = 1;
+        loop {
+            let t_r = (r <= refine)
+                .then(|| t_old + h * (r as f64 / (refine + 1) as f64))
+                .filter(|&t| t < t_upper);
+            let t_g = out.dt.and_then(|dt| {
+                let mut t_g = self.t0 + self.grid_k as f64 * dt;
+                // A grid point that rounds just past t_end is t_end.
+                if (t_g - self.t_end).abs() <= TIME_RESOLUTION * self.t_end.abs() {
+                    t_g = self.t_end;
+                }
+                (t_g <= t_upper && t_g <= self.t_end).then_some(t_g)
+            });
+            let t_e = out.t_eval.get(self.eval_k).copied().filter(|&t| t <= t_upper);
+            // The earliest of the three; a time that two of them share is
+            // one sample.
+            let Some(t) = [t_r, t_g, t_e].into_iter().flatten().reduce(f64::min) else {
+                return Ok(());
+            };
+            let kind = if t_g == Some(t) || t_e == Some(t) {
+                SampleKind::Grid
+            } else {
+                SampleKind::Refine
+            };
+            dense.eval(t, &mut self.y_dense);
+            if let Err(e) = self.sink.sample(t, self.j, kind, &self.y_dense) {
+                return Err(self.output_failed(t, &e));
+            }
+            if t_g == Some(t) {
+                self.grid_k += 1;
+            }
+            if t_e == Some(t) {
+                self.eval_k += 1;
+            }
+            if t_r == Some(t) {
+                r += 1;
+            }
+        }
+    }
+}
+
+/// The flow of one mode as the methods see it: the model's `flow` and,
+/// where it has one, its Jacobian.
+struct ModeFlow<'a, M: HybridModel> {
+    model: &'a M,
+    mode: &'a M::Mode,
+}
+
+impl<M: HybridModel> System for ModeFlow<'_, M> {
+    #[inline]
+    fn rhs(&mut self, t: f64, y: &[f64], dy: &mut [f64]) {
+        self.model.flow(self.mode, t, y, dy)
+    }
+
+    fn jacobian(&mut self, t: f64, y: &[f64], jac: &mut nalgebra::DMatrix<f64>) -> bool {
+        self.model.jacobian(self.mode, t, y, jac)
+    }
+
+    fn autonomous(&self) -> bool {
+        self.model.autonomous(self.mode)
+    }
+}
+
+/// Which enclosure of the interpolant [`StepGuards::enclose_with`] takes.
+#[derive(Clone, Copy)]
+enum Enclosure {
+    /// The Bernstein hull.
+    Tight,
+    /// The nested form in interval arithmetic.
+    Coarse,
+}
+
+impl<M: HybridModel> StepGuards<'_, M> {
+    /// The guards' enclosures (and, with `dg`, their slopes') over
+    /// `[t_lo, t_hi]` on the step's interpolant, enclosed as `how` says.
+    fn enclose_with(
+        &mut self,
+        t_lo: f64,
+        t_hi: f64,
+        g: &mut [Interval],
+        dg: Option<&mut [Interval]>,
+        how: Enclosure,
+    ) -> bool {
+        if !self.enclosable {
+            return false;
+        }
+        let mut rhs = ModeFlow {
+            model: self.model,
+            mode: self.mode,
+        };
+        let Some(dense) = self.stepper.dense(&mut rhs) else {
+            return false;
+        };
+        let t = Interval::new(t_lo, t_hi);
+        g.fill(Interval::ENTIRE);
+        match (dg, how) {
+            (Some(dg), _) => {
+                self.dy_box.resize(self.y_box.len(), Interval::ENTIRE);
+                dense.enclose(t_lo, t_hi, self.y_box, Some(self.dy_box));
+                dg.fill(Interval::ENTIRE);
+                self.model
+                    .eval_guard_slopes_interval(self.mode, t, self.y_box, self.dy_box, g, dg)
+            }
+            (None, how) => {
+                match how {
+                    Enclosure::Tight => dense.enclose(t_lo, t_hi, self.y_box, None),
+                    Enclosure::Coarse => dense.enclose_coarse(t_lo, t_hi, self.y_box),
+                }
+                self.model.eval_guards_interval(self.mode, t, self.y_box, g)
+            }
+        }
+    }
+}
+
+/// The guards of one mode on the stepper's last step: sampled from its
+/// dense output (built on first use), screened from its end tangents.
+struct StepGuards<'a, M: HybridModel> {
+    model: &'a M,
+    mode: &'a M::Mode,
+    stepper: &'a mut Stepper,
+    /// Scratch for states; `y` also holds the end-tangent state.
+    y: &'a mut Vec<f64>,
+    near: &'a mut Vec<f64>,
+    y_box: &'a mut Vec<Interval>,
+    dy_box: &'a mut Vec<Interval>,
+    /// Whether the mode's guards have enclosures (asked at mode entry).
+    enclosable: bool,
+}
+
+impl<M: HybridModel> GuardEval for StepGuards<'_, M> {
+    fn eval(&mut self, t: f64, g: &mut [f64]) {
+        let mut rhs = ModeFlow {
+            model: self.model,
+            mode: self.mode,
+        };
+        // Every slot the model leaves unwritten (or all of them, without
+        // an interpolant) reads as UNWRITTEN: the locator stops on it.
+        g.fill(UNWRITTEN);
+        if let Some(dense) = self.stepper.dense(&mut rhs) {
+            dense.eval(t, self.y);
+            self.model.eval_guards(self.mode, t, self.y, g);
+        }
+    }
+
+    fn enclose(&mut self, t_lo: f64, t_hi: f64, g: &mut [Interval]) -> bool {
+        self.enclose_with(t_lo, t_hi, g, None, Enclosure::Tight)
+    }
+
+    fn enclose_coarse(&mut self, t_lo: f64, t_hi: f64, g: &mut [Interval]) -> bool {
+        self.enclose_with(t_lo, t_hi, g, None, Enclosure::Coarse)
+    }
+
+    fn enclose_slopes(&mut self, t_lo: f64, t_hi: f64, g: &mut [Interval], dg: &mut [Interval]) -> bool {
+        self.enclose_with(t_lo, t_hi, g, Some(dg), Enclosure::Tight)
+    }
+
+    fn tangent_controls(&mut self, rows: &mut [f64]) -> bool {
+        let ng = rows.len() / 3;
+        rows.fill(UNWRITTEN);
+        let Some((t_near, t_far, y1)) = self.stepper.end_tangents(self.near, self.y) else {
+            return false;
+        };
+        let (b1, rest) = rows.split_at_mut(ng);
+        let (b2, g1) = rest.split_at_mut(ng);
+        self.model.eval_guards(self.mode, t_near, self.near, b1);
+        self.model.eval_guards(self.mode, t_far, self.y, b2);
+        let t1 = self.stepper.t();
+        self.model.eval_guards(self.mode, t1, y1, g1);
+        true
+    }
+}
+
+/// Whether a guard's value is the one it had before a jump, to within
+/// the rounding of re-evaluating the same expression on the same state.
+fn unchanged(before: f64, now: f64) -> bool {
+    (now - before).abs() <= 4.0 * f64::EPSILON * before.abs().max(now.abs())
+}

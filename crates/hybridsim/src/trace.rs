@@ -1,0 +1,589 @@
+//! What a run leaves behind: samples, the event log, statistics and the
+//! outcome. Everything serializes with serde (the CSV of a trajectory is
+//! written by `io::csv`).
+
+use crate::dense::DenseOutput;
+use crate::step::StepError;
+use std::borrow::Cow;
+
+/// Where a trajectory sample comes from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
+#[cfg_attr(feature = "serde", serde(rename_all = "snake_case"))]
+#[non_exhaustive]
+pub enum SampleKind {
+    /// The initial point.
+    Start,
+    /// The end of an accepted step.
+    Step,
+    /// A point of the fixed output grid (from the dense output).
+    Grid,
+    /// An interior point of a step (from the dense output), for smooth plots.
+    Refine,
+    /// The left limit `y(t⁻)` of a jump, at hybrid time `(t, j)`.
+    PreJump,
+    /// The right limit `y(t⁺)` of a jump, at hybrid time `(t, j + 1)`.
+    PostJump,
+}
+
+impl SampleKind {
+    /// The name used in the CSV.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            SampleKind::Start => "start",
+            SampleKind::Step => "step",
+            SampleKind::Grid => "grid",
+            SampleKind::Refine => "refine",
+            SampleKind::PreJump => "pre_jump",
+            SampleKind::PostJump => "post_jump",
+        }
+    }
+}
+
+/// Samples of a hybrid arc, stored column-wise (`y` flattened row by row) so
+/// that recording does not allocate per sample.
+#[derive(Debug, Clone, Default)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
+pub struct Trajectory {
+    /// State dimension.
+    pub dim: usize,
+    /// Times.
+    pub t: Vec<f64>,
+    /// Jump counters: the `j` of hybrid time `(t, j)`.
+    pub j: Vec<u64>,
+    /// Sample origins.
+    pub kind: Vec<SampleKind>,
+    /// States, `dim` values per sample.
+    pub y: Vec<f64>,
+}
+
+impl Trajectory {
+    /// An empty trajectory of dimension `dim`.
+    pub fn new(dim: usize) -> Self {
+        Trajectory {
+            dim,
+            ..Default::default()
+        }
+    }
+
+    /// Number of samples.
+    pub fn len(&self) -> usize {
+        self.t.len()
+    }
+
+    /// Whether there are no samples.
+    pub fn is_empty(&self) -> bool {
+        self.t.is_empty()
+    }
+
+    /// The state of sample `k`.
+    pub fn y_at(&self, k: usize) -> &[f64] {
+        &self.y[k * self.dim..(k + 1) * self.dim]
+    }
+
+    /// Appends the sample `(t, j)` of `kind` with state `y` (of `dim`
+    /// components); a model that adds output columns builds its own
+    /// trajectory this way.
+    pub fn push(&mut self, t: f64, j: u64, kind: SampleKind, y: &[f64]) {
+        self.t.push(t);
+        self.j.push(j);
+        self.kind.push(kind);
+        self.y.extend_from_slice(y);
+    }
+}
+
+/// The engine's kind of an event.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
+#[cfg_attr(feature = "serde", serde(rename_all = "snake_case"))]
+// Exhaustive: the report matches every kind, and a new one must make it say what it is.
+pub enum EventKind {
+    /// One or more guards changed domain (or a jump set holds).
+    Guard,
+    /// A time event.
+    Time,
+}
+
+/// One jump `(t, j) → (t, j + 1)`.
+#[derive(Debug, Clone, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
+pub struct EventRecord<M> {
+    /// Time of the jump.
+    pub t: f64,
+    /// Jump counter before the jump.
+    pub j: u64,
+    /// Engine kind.
+    pub kind: EventKind,
+    /// The model's label, if it gives one.
+    #[cfg_attr(feature = "serde", serde(skip_serializing_if = "Option::is_none"))]
+    pub label: Option<Cow<'static, str>>,
+    /// Names of the guards that fired together, in guard order (empty for a
+    /// time event).
+    pub guards: Vec<String>,
+    /// Mode before.
+    pub from: M,
+    /// Mode after.
+    pub to: M,
+    /// `y(t⁻)`.
+    pub y_minus: Vec<f64>,
+    /// `y(t⁺)`.
+    pub y_plus: Vec<f64>,
+}
+
+/// Counters of a run, kept by the engine around the model.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
+#[non_exhaustive]
+pub struct Stats {
+    /// The integration method (its name in option files).
+    pub method: &'static str,
+    /// Right-hand-side (flow) evaluations, those of finite-difference
+    /// Jacobians included.
+    pub rhs_evals: u64,
+    /// Accepted steps.
+    pub steps_accepted: u64,
+    /// Rejected steps.
+    pub steps_rejected: u64,
+    /// Jacobian evaluations (the model's, or by finite differences).
+    pub jac_evals: u64,
+    /// Flow evaluations spent on finite-difference Jacobians and `∂f/∂t`
+    /// (part of `rhs_evals`).
+    pub jac_rhs_evals: u64,
+    /// LU factorizations (Radau IIA: a real and a complex one per matrix).
+    pub lu_decompositions: u64,
+    /// Newton iterations (Radau IIA).
+    pub newton_iterations: u64,
+    /// Steps whose Newton iteration failed (and were retried smaller).
+    pub newton_failures: u64,
+    /// Accepted steps taken by `auto`'s implicit method (Radau IIA); the
+    /// rest were DP5's.
+    pub implicit_steps: u64,
+    /// Switches of `auto` between DP5 and Radau IIA.
+    pub method_switches: u64,
+    /// Evaluations of a mode's guard vector (all its guards at one point).
+    pub guard_evals: u64,
+    /// Iterations of the root refinement.
+    pub root_iterations: u64,
+    /// Interval enclosures of a mode's guard vector over a step or a piece
+    /// of one (models with `eval_guards_interval`).
+    pub guard_enclosures: u64,
+    /// Steps on which the interval search found a crossing that the samples
+    /// had missed.
+    pub crossings_recovered: u64,
+    /// Steps moved back to a zero that a guard crossed into its band.
+    pub pauses: u64,
+    /// Jumps.
+    pub jumps: u64,
+    /// Wall-clock seconds of the run (not deterministic).
+    pub wall_s: f64,
+}
+
+/// Why the run ended with an error.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
+#[cfg_attr(feature = "serde", serde(tag = "kind", rename_all = "snake_case"))]
+#[non_exhaustive]
+pub enum SimError {
+    /// A state component or its derivative became non-finite: at once, in
+    /// any stage of a trial step, without shrinking the step first.
+    #[error("non-finite {what} of `{variable}` at t = {t} in mode {mode}")]
+    NonFinite {
+        /// Time (of the stage where it appeared).
+        t: f64,
+        /// `state` or `derivative`.
+        what: &'static str,
+        /// Index of the component.
+        component: usize,
+        /// Its name (the model's, else `component i`).
+        variable: String,
+        /// The mode, as the model prints it.
+        mode: String,
+    },
+    /// The Jacobian of the flow has a non-finite entry.
+    #[error("non-finite Jacobian entry {entry} at t = {t} in mode {mode} ({method})")]
+    NonFiniteJacobian {
+        /// Time.
+        t: f64,
+        /// The entry, as `∂(x')/∂(v)`: the derivative of variable `x`'s
+        /// flow by variable `v`.
+        entry: String,
+        /// The mode, as the model prints it.
+        mode: String,
+        /// The method.
+        method: &'static str,
+    },
+    /// An implicit method's iteration failed at the smallest step the time
+    /// axis resolves: Newton did not converge, or the iteration matrix
+    /// stayed singular.
+    #[error("{method}: {} at t = {t} in mode {mode}, even with step size {h:e}", if *singular { "the iteration matrix stays singular" } else { "the Newton iteration does not converge" })]
+    Implicit {
+        /// Time.
+        t: f64,
+        /// The last step size tried.
+        h: f64,
+        /// The mode, as the model prints it.
+        mode: String,
+        /// The method.
+        method: &'static str,
+        /// Whether the matrix was singular (else Newton diverged).
+        singular: bool,
+    },
+    /// A guard returned a non-finite value.
+    #[error("guard `{guard}` is not finite ({value}) at t = {t} in mode {mode}")]
+    NonFiniteGuard {
+        /// Time.
+        t: f64,
+        /// Guard name.
+        guard: String,
+        /// The value.
+        value: f64,
+        /// The mode, as the model prints it.
+        mode: String,
+    },
+    /// The model lists a guard that its `eval_guards` does not write.
+    #[error("guard `{guard}` of mode {mode} was not written by eval_guards at t = {t}: a model with guards must implement eval_guards and write every guard")]
+    GuardNotWritten {
+        /// Time.
+        t: f64,
+        /// Guard name.
+        guard: String,
+        /// The mode, as the model prints it.
+        mode: String,
+    },
+    /// A jump produced a non-finite state.
+    #[error("the jump at t = {t} produced a non-finite state component {component}")]
+    NonFiniteReset {
+        /// Time.
+        t: f64,
+        /// Index of the component.
+        component: usize,
+    },
+    /// The model asked for a time event at a non-finite instant.
+    #[error("time event at a non-finite instant ({t_event}) requested at t = {t}")]
+    InvalidTimeEvent {
+        /// Current time.
+        t: f64,
+        /// Requested instant.
+        t_event: f64,
+    },
+    /// The model found its own invariants violated right after a jump
+    /// ([`crate::model::HybridModel::after_jump`]).
+    #[error("the model stopped the run at t = {t}: {message}")]
+    Model {
+        /// Time of the jump.
+        t: f64,
+        /// The model's explanation.
+        message: String,
+    },
+    /// The sample limit of the run was reached.
+    #[error("sample limit of {samples} samples reached at t = {t} (output.max_samples; default: what fits in 2 GB)")]
+    SampleLimit {
+        /// Time.
+        t: f64,
+        /// Samples recorded.
+        samples: u64,
+    },
+    /// The sink could not take a sample (a stream's write failed).
+    #[error("cannot write a sample at t = {t}: {message}")]
+    Output {
+        /// Time.
+        t: f64,
+        /// The sink's error.
+        message: String,
+    },
+    /// The jump limit of the run was reached.
+    #[error("jump limit of {jumps} jumps reached at t = {t}")]
+    JumpLimit {
+        /// Time.
+        t: f64,
+        /// Jumps made.
+        jumps: u64,
+    },
+    /// The stepper failed. Serialized as the stepper's error itself (its
+    /// `kind` is the document's one `kind`, such as `step_limit`): a second
+    /// tag would repeat the key. Last, as serde wants untagged variants.
+    #[error(transparent)]
+    #[cfg_attr(feature = "serde", serde(untagged))]
+    Step(#[from] StepError),
+}
+
+/// How a run ended.
+#[derive(Debug, Clone, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
+#[cfg_attr(feature = "serde", serde(tag = "status", rename_all = "snake_case"))]
+// Exhaustive: reports and exit codes match every outcome, and a new one must make them decide.
+pub enum Outcome<M> {
+    /// Reached `t_end`.
+    Completed {
+        /// The end time.
+        t: f64,
+    },
+    /// Jump instants accumulate: Zeno behaviour.
+    Zeno {
+        /// Time of the last jump.
+        t: f64,
+        /// Estimated accumulation time, from the ratio of the last intervals.
+        t_accumulation: f64,
+        /// Jumps made.
+        jumps: u64,
+        /// Human-readable summary.
+        message: String,
+    },
+    /// Too many jumps at one instant.
+    Chattering {
+        /// The instant.
+        t: f64,
+        /// Mode at that instant.
+        mode: M,
+        /// Guards that kept firing.
+        guards: Vec<String>,
+        /// Jumps made at that instant.
+        jumps: u64,
+        /// Human-readable summary.
+        message: String,
+    },
+    /// A terminal jump ended the run (exit code 0, like `completed`).
+    Stopped {
+        /// Time of the terminal jump.
+        t: f64,
+        /// What ended it (for an automaton, the edge's name).
+        by: String,
+        /// Human-readable summary.
+        message: String,
+    },
+    /// The run failed.
+    Error {
+        /// Time reached.
+        t: f64,
+        /// What went wrong.
+        error: SimError,
+        /// Human-readable summary.
+        message: String,
+    },
+}
+
+impl<M> Outcome<M> {
+    /// The outcome of `error` at `t`, its message the error's `Display`
+    /// (the one place that forms it).
+    pub fn error(t: f64, error: SimError) -> Self {
+        Outcome::Error {
+            t,
+            message: error.to_string(),
+            error,
+        }
+    }
+
+    /// The outcome of an output (a sink, a stream, a serialization) that
+    /// failed at `t` with `message`.
+    pub fn output_error(t: f64, message: impl std::fmt::Display) -> Self {
+        Outcome::error(
+            t,
+            SimError::Output {
+                t,
+                message: message.to_string(),
+            },
+        )
+    }
+
+    /// Short status word: `completed`, `stopped`, `zeno`, `chattering` or
+    /// `error`.
+    pub fn status(&self) -> &'static str {
+        match self {
+            Outcome::Completed { .. } => "completed",
+            Outcome::Zeno { .. } => "zeno",
+            Outcome::Chattering { .. } => "chattering",
+            Outcome::Stopped { .. } => "stopped",
+            Outcome::Error { .. } => "error",
+        }
+    }
+}
+
+/// One step's interpolant, kept with `output.dense`: valid on
+/// `[t_start, t_end]` (the part of the step the run used) at jump count `j`.
+#[derive(Debug, Clone)]
+pub struct DenseSegment {
+    /// Jump count of the flow.
+    pub j: u64,
+    /// Start of the segment.
+    pub t_start: f64,
+    /// End of the segment (an event time, or the step's end).
+    pub t_end: f64,
+    /// The step's dense output.
+    pub interpolant: DenseOutput,
+}
+
+/// Everything a run produced.
+#[derive(Debug, Clone)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
+pub struct Trace<M> {
+    /// Samples.
+    pub trajectory: Trajectory,
+    /// The event log, in order.
+    pub events: Vec<EventRecord<M>>,
+    /// Counters.
+    pub stats: Stats,
+    /// How it ended.
+    pub outcome: Outcome<M>,
+    /// Final time.
+    pub t_final: f64,
+    /// Final jump counter.
+    pub j_final: u64,
+    /// Final state.
+    pub y_final: Vec<f64>,
+    /// Final mode.
+    pub mode_final: M,
+    /// Every step's interpolant, in order, when `output.dense` was set
+    /// (else empty); read with [`Trace::at`].
+    #[cfg_attr(feature = "serde", serde(skip))]
+    pub dense: Vec<DenseSegment>,
+    /// What each guard did over the run, by name: the diagnostics of a
+    /// guard that never fires.
+    pub guards: Vec<GuardReport>,
+}
+
+/// What one guard (all guards of one name, over every mode that has it)
+/// did over a run, seen at the ends of the accepted steps: how close it
+/// came to zero, and how often a crossing guard changed side in the
+/// direction it does not watch (a falling crossing of a `rising` guard),
+/// which is no event. A guard that never fires and crossed the other way
+/// is most often written with the wrong sign.
+#[derive(Debug, Clone, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
+pub struct GuardReport {
+    /// The guard's name.
+    pub name: String,
+    /// Its kind.
+    pub kind: crate::model::GuardKind,
+    /// Accepted steps during which it was watched.
+    pub steps: u64,
+    /// Changes of side that its kind ignores (always 0 for a jump set,
+    /// and for `either`).
+    pub crossed_other_way: u64,
+    /// The smallest `|g|` at a step's end or a mode entry (`null` if it
+    /// was never evaluated).
+    pub nearest: Option<f64>,
+}
+
+impl<M> Trace<M> {
+    /// The same trace with every mode mapped by `f` (for example to a
+    /// serialized form), the rest moved as it is.
+    pub fn map_modes<N>(self, mut f: impl FnMut(M) -> N) -> Trace<N> {
+        // From the back, releasing the old log as the new one grows, so that
+        // a long log is not held twice.
+        let mut old = self.events;
+        let mut events = Vec::with_capacity(old.len());
+        while let Some(e) = old.pop() {
+            // `to` before `from`: the modes come in reverse order of time.
+            let to = f(e.to);
+            let from = f(e.from);
+            events.push(EventRecord {
+                t: e.t,
+                j: e.j,
+                kind: e.kind,
+                label: e.label,
+                guards: e.guards,
+                from,
+                to,
+                y_minus: e.y_minus,
+                y_plus: e.y_plus,
+            });
+            if old.len().is_multiple_of(4096) {
+                old.shrink_to_fit();
+            }
+        }
+        events.reverse();
+        let outcome = match self.outcome {
+            Outcome::Completed { t } => Outcome::Completed { t },
+            Outcome::Zeno {
+                t,
+                t_accumulation,
+                jumps,
+                message,
+            } => Outcome::Zeno {
+                t,
+                t_accumulation,
+                jumps,
+                message,
+            },
+            Outcome::Chattering {
+                t,
+                mode,
+                guards,
+                jumps,
+                message,
+            } => Outcome::Chattering {
+                t,
+                mode: f(mode),
+                guards,
+                jumps,
+                message,
+            },
+            Outcome::Stopped { t, by, message } => Outcome::Stopped { t, by, message },
+            Outcome::Error { t, error, message } => Outcome::Error { t, error, message },
+        };
+        Trace {
+            trajectory: self.trajectory,
+            events,
+            stats: self.stats,
+            outcome,
+            t_final: self.t_final,
+            j_final: self.j_final,
+            y_final: self.y_final,
+            mode_final: f(self.mode_final),
+            dense: self.dense,
+            guards: self.guards,
+        }
+    }
+
+    /// `y(t)` from the kept interpolants (`output.dense`), the right limit
+    /// `y(t⁺)` at a jump instant (after the last jump there); `None`
+    /// outside the run or without dense output. See [`Trace::at_left`] and
+    /// [`Trace::at_hybrid`].
+    pub fn at(&self, t: f64) -> Option<Vec<f64>> {
+        // The last segment that starts at or before t.
+        let k = self.dense.partition_point(|s| s.t_start <= t);
+        let seg = self.dense[..k].iter().rev().find(|s| t <= s.t_end)?;
+        Some(eval_at(seg, t))
+    }
+
+    /// The left limit `y(t⁻)` (before the first jump at `t`); at the start
+    /// of the run, `y(t0)`.
+    pub fn at_left(&self, t: f64) -> Option<Vec<f64>> {
+        let k = self.dense.partition_point(|s| s.t_end < t);
+        let seg = self.dense.get(k).filter(|s| s.t_start <= t)?;
+        Some(eval_at(seg, t))
+    }
+
+    /// `y` at hybrid time `(t, j)`: on the flow after `j` jumps.
+    pub fn at_hybrid(&self, t: f64, j: u64) -> Option<Vec<f64>> {
+        let k = self.dense.partition_point(|s| (s.j, s.t_end) < (j, t));
+        let seg = self
+            .dense
+            .get(k)
+            .filter(|s| s.j == j && s.t_start <= t && t <= s.t_end)?;
+        Some(eval_at(seg, t))
+    }
+
+    /// The mode in force at hybrid time `(·, j)`: the mode after the last
+    /// jump with a counter below `j`, or `mode0` (the mode the run started
+    /// in) before the first jump. With `j = trajectory.j[k]` it is the mode
+    /// of sample `k`.
+    pub fn mode_at<'a>(&'a self, mode0: &'a M, j: u64) -> &'a M {
+        mode_at(&self.events, mode0, j)
+    }
+}
+
+fn eval_at(seg: &DenseSegment, t: f64) -> Vec<f64> {
+    let mut y = vec![0.0; seg.interpolant.dim()];
+    seg.interpolant.eval(t, &mut y);
+    y
+}
+
+/// The mode in force at jump count `j` after the events `events` (in jump
+/// order) from `mode0`: see [`Trace::mode_at`].
+pub fn mode_at<'a, M>(events: &'a [EventRecord<M>], mode0: &'a M, j: u64) -> &'a M {
+    match events.partition_point(|e| e.j < j) {
+        0 => mode0,
+        k => &events[k - 1].to,
+    }
+}
