@@ -3,8 +3,7 @@
 //! second. Run: `cargo bench --bench automaton`.
 
 use criterion::{black_box, criterion_group, criterion_main, Criterion};
-use hybridsim::simulate;
-use hybridsim_io::scenario;
+use hybridsim::{simulate, Problem};
 use hybridsim_models::automaton::Automaton;
 use hybridsim_models::bouncing_ball::BallMode;
 use hybridsim_models::BouncingBall;
@@ -12,8 +11,9 @@ use std::path::Path;
 
 fn bench(c: &mut Criterion) {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("models/automaton-bouncing-ball.json");
-    let s = scenario::load(hybridsim_cli::registry(), &path).expect("the shipped automaton is valid");
-    let a: &Automaton = s.setup().expect("an automaton scenario");
+    let s = hybridsim_io::scenario::load_typed(&hybridsim_models::automaton::scenario::AutomatonEntry, &path, &[])
+        .expect("the shipped automaton is valid");
+    let a: &Automaton = &s.model;
     let ball = BouncingBall {
         gravity: 9.81,
         restitution: 0.8,
@@ -22,8 +22,8 @@ fn bench(c: &mut Criterion) {
     let t_end = 0.5 * (impacts[49] + impacts[50]);
     let mut opts = s.options.clone();
     opts.output.refine = 0;
-    let json_trace = simulate(a, a.mode0(0.0), 0.0, &a.init, t_end, &opts).unwrap();
-    let rust_trace = simulate(&ball, BallMode::Flight, 0.0, &[10.0, 0.0], t_end, &opts).unwrap();
+    let json_trace = simulate(a, Problem::new(a.mode0(0.0), 0.0, &a.init, t_end), &opts).unwrap();
+    let rust_trace = simulate(&ball, Problem::new(BallMode::Flight, 0.0, &[10.0, 0.0], t_end), &opts).unwrap();
     assert_eq!(json_trace.events.len(), 50);
     assert_eq!(json_trace.stats.rhs_evals, rust_trace.stats.rhs_evals, "the same steps");
     eprintln!(
@@ -32,10 +32,19 @@ fn bench(c: &mut Criterion) {
     );
     let mut g = c.benchmark_group("ball50");
     g.bench_function("rust", |b| {
-        b.iter(|| black_box(simulate(&ball, BallMode::Flight, 0.0, black_box(&[10.0, 0.0]), t_end, &opts).unwrap()))
+        b.iter(|| {
+            black_box(
+                simulate(
+                    &ball,
+                    Problem::new(BallMode::Flight, 0.0, black_box(&[10.0, 0.0]), t_end),
+                    &opts,
+                )
+                .unwrap(),
+            )
+        })
     });
     g.bench_function("json", |b| {
-        b.iter(|| black_box(simulate(a, a.mode0(0.0), 0.0, black_box(&a.init), t_end, &opts).unwrap()))
+        b.iter(|| black_box(simulate(a, Problem::new(a.mode0(0.0), 0.0, black_box(&a.init), t_end), &opts).unwrap()))
     });
     // The flow alone, to count RHS evaluations per second.
     let mode = a.mode0(0.0);

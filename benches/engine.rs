@@ -16,7 +16,7 @@ use hybridsim_models::BouncingBall;
 mod problems;
 use hybridsim::options::Method;
 use hybridsim::stepper::Stepper;
-use hybridsim::{simulate, SimOptions, StepControl, Tolerance};
+use hybridsim::{simulate, Problem, SimOptions, StepControl, Tolerance};
 use problems::{Flow, Ode, Single, SmoothRing};
 
 const T_END: f64 = 10.0;
@@ -107,7 +107,7 @@ fn smooth853(c: &mut Criterion) {
     let y0 = SmoothRing::y0();
     let mut opts = options();
     opts.step.method = Method::Dop853;
-    let run = simulate(&Single(SmoothRing), Flow::Flow, 0.0, &y0, T_END, &opts).unwrap();
+    let run = simulate(&Single(SmoothRing), Problem::new(Flow::Flow, 0.0, &y0, T_END), &opts).unwrap();
     let rhs_evals = run.stats.rhs_evals;
     eprintln!(
         "smooth39 dop853: {} RHS evaluations, {} steps ({} rejected)",
@@ -119,7 +119,16 @@ fn smooth853(c: &mut Criterion) {
         b.iter(|| black_box(stepper_loop(black_box(&y0), Method::Dop853)))
     });
     g.bench_function("engine_no_guards", |b| {
-        b.iter(|| black_box(simulate(&Single(SmoothRing), Flow::Flow, 0.0, black_box(&y0), T_END, &opts).unwrap()))
+        b.iter(|| {
+            black_box(
+                simulate(
+                    &Single(SmoothRing),
+                    Problem::new(Flow::Flow, 0.0, black_box(&y0), T_END),
+                    &opts,
+                )
+                .unwrap(),
+            )
+        })
     });
     g.finish();
 }
@@ -127,8 +136,8 @@ fn smooth853(c: &mut Criterion) {
 fn smooth(c: &mut Criterion) {
     let y0 = SmoothRing::y0();
     let opts = options();
-    let plain = simulate(&Single(SmoothRing), Flow::Flow, 0.0, &y0, T_END, &opts).unwrap();
-    let guarded = simulate(&Guarded, Flow::Flow, 0.0, &y0, T_END, &opts).unwrap();
+    let plain = simulate(&Single(SmoothRing), Problem::new(Flow::Flow, 0.0, &y0, T_END), &opts).unwrap();
+    let guarded = simulate(&Guarded, Problem::new(Flow::Flow, 0.0, &y0, T_END), &opts).unwrap();
     let mut od = ode_solvers::Dopri5::new(
         RingD,
         0.0,
@@ -157,10 +166,19 @@ fn smooth(c: &mut Criterion) {
         b.iter(|| black_box(stepper_loop(black_box(&y0), Method::Dopri5)))
     });
     g.bench_function("engine_no_guards", |b| {
-        b.iter(|| black_box(simulate(&Single(SmoothRing), Flow::Flow, 0.0, black_box(&y0), T_END, &opts).unwrap()))
+        b.iter(|| {
+            black_box(
+                simulate(
+                    &Single(SmoothRing),
+                    Problem::new(Flow::Flow, 0.0, black_box(&y0), T_END),
+                    &opts,
+                )
+                .unwrap(),
+            )
+        })
     });
     g.bench_function("engine_10_guards", |b| {
-        b.iter(|| black_box(simulate(&Guarded, Flow::Flow, 0.0, black_box(&y0), T_END, &opts).unwrap()))
+        b.iter(|| black_box(simulate(&Guarded, Problem::new(Flow::Flow, 0.0, black_box(&y0), T_END), &opts).unwrap()))
     });
     g.bench_function("ode_solvers_dvector", |b| {
         b.iter(|| {
@@ -190,7 +208,7 @@ fn ball(c: &mut Criterion) {
     let mut opts = SimOptions::default();
     opts.step.rtol = Tolerance::Scalar(1e-10);
     opts.step.atol = Tolerance::Scalar(1e-12);
-    let trace = simulate(&ball, BallMode::Flight, 0.0, &[10.0, 0.0], t_end, &opts).unwrap();
+    let trace = simulate(&ball, Problem::new(BallMode::Flight, 0.0, &[10.0, 0.0], t_end), &opts).unwrap();
     assert_eq!(trace.events.len(), 50);
     let s = trace.stats;
     eprintln!(
@@ -203,7 +221,16 @@ fn ball(c: &mut Criterion) {
         s.steps_accepted
     );
     c.bench_function("bouncing_ball_50_impacts", |b| {
-        b.iter(|| black_box(simulate(&ball, BallMode::Flight, 0.0, black_box(&[10.0, 0.0]), t_end, &opts).unwrap()))
+        b.iter(|| {
+            black_box(
+                simulate(
+                    &ball,
+                    Problem::new(BallMode::Flight, 0.0, black_box(&[10.0, 0.0]), t_end),
+                    &opts,
+                )
+                .unwrap(),
+            )
+        })
     });
 }
 

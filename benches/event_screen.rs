@@ -14,8 +14,7 @@
 
 use criterion::{black_box, criterion_group, criterion_main, Criterion};
 use hybridsim::model::{Cause, Guard, HybridModel};
-use hybridsim::{simulate, SimOptions};
-use hybridsim_io::scenario::parse;
+use hybridsim::{simulate, Problem, SimOptions};
 use hybridsim_models::automaton::{Automaton, AutomatonMode};
 use serde_json::{json, Value};
 use std::borrow::Cow;
@@ -56,13 +55,14 @@ impl<M: HybridModel> HybridModel for Sampled<'_, M> {
 }
 
 fn automaton(doc: Value) -> (Automaton, SimOptions, f64) {
-    let s = parse(
-        hybridsim_cli::registry(),
+    let s = hybridsim_io::scenario::parse_typed(
+        &hybridsim_models::automaton::scenario::AutomatonEntry,
         Path::new("bench.json"),
         &serde_json::to_vec(&doc).unwrap(),
+        &[],
     )
     .unwrap();
-    let a: &Automaton = s.setup().unwrap();
+    let a: &Automaton = &s.model;
     (a.clone(), s.options.clone(), s.t_end)
 }
 
@@ -98,7 +98,7 @@ fn many_guards(guards: usize) -> Value {
 }
 
 fn run<M: HybridModel<Mode = AutomatonMode>>(m: &M, a: &Automaton, o: &SimOptions, t_end: f64) -> usize {
-    simulate(m, a.mode0(0.0), 0.0, black_box(&a.init), t_end, o)
+    simulate(m, Problem::new(a.mode0(0.0), 0.0, black_box(&a.init), t_end), o)
         .unwrap()
         .events
         .len()

@@ -9,14 +9,15 @@
 
 use criterion::{black_box, criterion_group, criterion_main, Criterion};
 use hybridsim::options::Method;
-use hybridsim::{simulate, HybridModel, Tolerance};
-use hybridsim_hlm1999::config::{BoxSetup, ParkingSetup};
-use hybridsim_io::scenario::{self, Scenario};
+use hybridsim::{simulate, HybridModel, Problem, Tolerance};
+use hybridsim_hlm1999::config::Validated;
+use hybridsim_hlm1999::scenario::{ParkingEntry, ParkingScenario};
+use hybridsim_io::scenario;
 use std::path::Path;
 
-fn load(rtol: f64) -> Scenario {
+fn load(rtol: f64) -> ParkingScenario {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("models/parking-exact.json");
-    let mut s = scenario::load(hybridsim_cli::registry(), &path).expect("the shipped scenario is valid");
+    let mut s = scenario::load_typed(&ParkingEntry, &path, &[]).expect("the shipped scenario is valid");
     s.options.step.rtol = Tolerance::Scalar(rtol);
     // The scenario's per-component atol (π̄ scaled by π0) moves with rtol.
     let scale = rtol / 1e-10;
@@ -30,8 +31,15 @@ fn bench(c: &mut Criterion) {
     let mut g = c.benchmark_group("parking_exact_3x3_t30");
     for rtol in [1e-8, 1e-10] {
         let s = load(rtol);
-        let p: &ParkingSetup = s.setup().expect("a grid scenario");
-        let trace = simulate(&p.model, p.mode0.clone(), s.t0, &p.y0, s.t_end, &s.options).unwrap();
+        let Validated::Grid(p) = &*s.model else {
+            panic!("a grid scenario")
+        };
+        let trace = simulate(
+            &p.model,
+            Problem::new(p.mode0.clone(), s.t0, &p.y0, s.t_end),
+            &s.options,
+        )
+        .unwrap();
         let st = trace.stats;
         eprintln!(
             "parking rtol {rtol:e}: {} RHS evaluations, {} steps ({} rejected), {} guard evaluations, {} switches",
@@ -47,7 +55,14 @@ fn bench(c: &mut Criterion) {
         );
         g.bench_function(format!("run_rtol_{rtol:e}"), |b| {
             b.iter(|| {
-                black_box(simulate(&p.model, p.mode0.clone(), s.t0, black_box(&p.y0), s.t_end, &s.options).unwrap())
+                black_box(
+                    simulate(
+                        &p.model,
+                        Problem::new(p.mode0.clone(), s.t0, black_box(&p.y0), s.t_end),
+                        &s.options,
+                    )
+                    .unwrap(),
+                )
             })
         });
         let states: Vec<Vec<f64>> = (0..trace.trajectory.len())
@@ -80,20 +95,26 @@ fn long(c: &mut Criterion) {
         let mut doc: serde_json::Value = serde_json::from_slice(&std::fs::read(&path).unwrap()).unwrap();
         doc["t_end"] = serde_json::json!(3000.0);
         doc["output"] = serde_json::json!({"refine": 0});
-        let s = hybridsim_io::scenario::parse(hybridsim_cli::registry(), &path, &serde_json::to_vec(&doc).unwrap())
-            .unwrap();
-        let run = || match (s.setup::<ParkingSetup>(), s.setup::<BoxSetup>()) {
-            (Some(p), _) => {
-                simulate(&p.model, p.mode0.clone(), s.t0, &p.y0, s.t_end, &s.options)
-                    .unwrap()
-                    .stats
+        let s = scenario::parse_typed(&ParkingEntry, &path, &serde_json::to_vec(&doc).unwrap(), &[]).unwrap();
+        let run = || match &*s.model {
+            Validated::Grid(p) => {
+                simulate(
+                    &p.model,
+                    Problem::new(p.mode0.clone(), s.t0, &p.y0, s.t_end),
+                    &s.options,
+                )
+                .unwrap()
+                .stats
             }
-            (_, Some(b)) => {
-                simulate(&b.model, b.mode0.clone(), s.t0, &b.y0, s.t_end, &s.options)
-                    .unwrap()
-                    .stats
+            Validated::Box(b) => {
+                simulate(
+                    &b.model,
+                    Problem::new(b.mode0.clone(), s.t0, &b.y0, s.t_end),
+                    &s.options,
+                )
+                .unwrap()
+                .stats
             }
-            _ => unreachable!("a parking scenario"),
         };
         let st = run();
         eprintln!(
@@ -113,8 +134,15 @@ fn methods(c: &mut Criterion) {
         for method in [Method::Dopri5, Method::Dop853] {
             let mut s = load(rtol);
             s.options.step.method = method;
-            let p: &ParkingSetup = s.setup().expect("a grid scenario");
-            let trace = simulate(&p.model, p.mode0.clone(), s.t0, &p.y0, s.t_end, &s.options).unwrap();
+            let Validated::Grid(p) = &*s.model else {
+                panic!("a grid scenario")
+            };
+            let trace = simulate(
+                &p.model,
+                Problem::new(p.mode0.clone(), s.t0, &p.y0, s.t_end),
+                &s.options,
+            )
+            .unwrap();
             let last_switch = trace
                 .events
                 .iter()
@@ -131,7 +159,14 @@ fn methods(c: &mut Criterion) {
             );
             g.bench_function(format!("{}_rtol_{rtol:e}", method.name()), |b| {
                 b.iter(|| {
-                    black_box(simulate(&p.model, p.mode0.clone(), s.t0, black_box(&p.y0), s.t_end, &s.options).unwrap())
+                    black_box(
+                        simulate(
+                            &p.model,
+                            Problem::new(p.mode0.clone(), s.t0, black_box(&p.y0), s.t_end),
+                            &s.options,
+                        )
+                        .unwrap(),
+                    )
                 })
             });
         }

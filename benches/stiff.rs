@@ -5,18 +5,19 @@
 
 use criterion::{black_box, criterion_group, criterion_main, Criterion};
 use hybridsim::options::Method;
-use hybridsim::{simulate, SimOptions};
-use hybridsim_io::scenario::{self, Scenario};
+use hybridsim::{simulate, Problem, SimOptions};
+use hybridsim_io::scenario::Scenario;
 use hybridsim_models::automaton::Automaton;
 use std::path::Path;
 use std::time::Duration;
 
-fn load(file: &str) -> Scenario {
+fn load(file: &str) -> Scenario<Automaton> {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("models").join(file);
-    scenario::load(hybridsim_cli::registry(), &path).expect("a shipped scenario is valid")
+    hybridsim_io::scenario::load_typed(&hybridsim_models::automaton::scenario::AutomatonEntry, &path, &[])
+        .expect("a shipped scenario is valid")
 }
 
-fn options(s: &Scenario, method: Method) -> SimOptions {
+fn options(s: &Scenario<Automaton>, method: Method) -> SimOptions {
     let mut o = s.options.clone();
     o.step.method = method;
     o.output.steps = false;
@@ -25,14 +26,14 @@ fn options(s: &Scenario, method: Method) -> SimOptions {
 
 fn bench_file(c: &mut Criterion, file: &str, methods: &[Method]) {
     let s = load(file);
-    let a: &Automaton = s.setup().expect("an automaton scenario");
+    let a: &Automaton = &s.model;
     let mut g = c.benchmark_group(file.trim_end_matches(".json"));
     g.warm_up_time(Duration::from_millis(500));
     g.measurement_time(Duration::from_secs(2));
     g.sample_size(20);
     for &method in methods {
         let o = options(&s, method);
-        let trace = simulate(a, a.mode0(s.t0), s.t0, &a.init, s.t_end, &o).unwrap();
+        let trace = simulate(a, Problem::new(a.mode0(s.t0), s.t0, &a.init, s.t_end), &o).unwrap();
         let st = trace.stats;
         eprintln!(
             "{file} {}: {:?}; {} rhs, {} jac ({} rhs for them), {} LU, {} Newton, {} steps ({} rejected, {} implicit), {} events",
@@ -49,7 +50,9 @@ fn bench_file(c: &mut Criterion, file: &str, methods: &[Method]) {
             trace.events.len()
         );
         g.bench_function(method.name(), |b| {
-            b.iter(|| black_box(simulate(a, a.mode0(s.t0), s.t0, black_box(&a.init), s.t_end, &o).unwrap()))
+            b.iter(|| {
+                black_box(simulate(a, Problem::new(a.mode0(s.t0), s.t0, black_box(&a.init), s.t_end), &o).unwrap())
+            })
         });
     }
     g.finish();

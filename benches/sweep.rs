@@ -6,8 +6,9 @@
 //! Run: `cargo bench --bench sweep`.
 
 use criterion::{black_box, criterion_group, criterion_main, Criterion};
-use hybridsim::simulate;
-use hybridsim_hlm1999::config::ParkingSetup;
+use hybridsim::{simulate, Problem};
+use hybridsim_hlm1999::config::Validated;
+use hybridsim_hlm1999::scenario::ParkingEntry;
 use hybridsim_io::sweep;
 use serde_json::json;
 use std::path::Path;
@@ -21,23 +22,19 @@ fn bench(c: &mut Criterion) {
     let plan = sweep::plan(hybridsim_cli::registry(), &dir.join("benches/sweep.json"), doc).expect("a valid sweep");
     let mut base = plan.base.clone();
     base["solver"] = json!({"rtol": 1e-8, "atol": 1e-10});
-    let scenario = hybridsim_io::scenario::parse(
-        hybridsim_cli::registry(),
-        &plan.base_file,
-        &serde_json::to_vec(&base).unwrap(),
-    )
-    .unwrap();
-    let p: &ParkingSetup = scenario.setup().expect("a grid scenario");
+    let scenario =
+        hybridsim_io::scenario::parse_typed(&ParkingEntry, &plan.base_file, &serde_json::to_vec(&base).unwrap(), &[])
+            .unwrap();
+    let Validated::Grid(p) = &*scenario.model else {
+        panic!("a grid scenario")
+    };
     let mut g = c.benchmark_group("sweep_overhead_3x3_rtol_1e-8");
     g.bench_function("simulate", |b| {
         b.iter(|| {
             black_box(
                 simulate(
                     &p.model,
-                    p.mode0.clone(),
-                    scenario.t0,
-                    &p.y0,
-                    scenario.t_end,
+                    Problem::new(p.mode0.clone(), scenario.t0, &p.y0, scenario.t_end),
                     &scenario.options,
                 )
                 .unwrap(),

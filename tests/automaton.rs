@@ -2,9 +2,10 @@
 //! validation errors with their messages, a loader that never panics, and
 //! the documented outcomes of the shipped automata.
 
-use hybridsim::{simulate, Outcome};
+use hybridsim::{simulate, Outcome, Problem};
 use hybridsim_io::report::run_scenario;
 use hybridsim_io::scenario::{parse, Scenario};
+use hybridsim_models::automaton::scenario::AutomatonEntry;
 use hybridsim_models::automaton::Automaton;
 use proptest::prelude::*;
 use serde_json::{json, Value};
@@ -13,6 +14,11 @@ use std::path::Path;
 fn shipped(file: &str) -> Scenario {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("models").join(file);
     hybridsim_io::scenario::load(hybridsim_cli::registry(), &path).unwrap()
+}
+
+fn shipped_automaton(file: &str) -> Scenario<Automaton> {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("models").join(file);
+    hybridsim_io::scenario::load_typed(&AutomatonEntry, &path, &[]).unwrap()
 }
 
 fn event_times(s: &Scenario) -> (Vec<f64>, String) {
@@ -78,7 +84,7 @@ fn base_document_is_valid() {
         &serde_json::to_vec(&base()).unwrap(),
     )
     .unwrap();
-    assert!(s.setup::<Automaton>().is_some());
+    assert_eq!(s.model_name, "automaton");
 }
 
 #[test]
@@ -219,14 +225,15 @@ fn every_timer_fires_at_exact_multiples_and_after_once() {
         "initial_mode": "tick",
         "t_end": 1.0
     });
-    let s = parse(
-        hybridsim_cli::registry(),
+    let s = hybridsim_io::scenario::parse_typed(
+        &hybridsim_models::automaton::scenario::AutomatonEntry,
         Path::new("timer.json"),
         &serde_json::to_vec(&d).unwrap(),
+        &[],
     )
     .unwrap();
-    let a = s.setup::<Automaton>().unwrap();
-    let trace = simulate(a, a.mode0(0.0), 0.0, &a.init, 1.0, &s.options).unwrap();
+    let a = &*s.model;
+    let trace = simulate(a, Problem::new(a.mode0(0.0), 0.0, &a.init, 1.0), &s.options).unwrap();
     let times: Vec<f64> = trace.events.iter().map(|e| e.t).collect();
     let want: Vec<f64> = (1..=5).map(|k| k as f64 * 0.1).chain([0.55]).collect();
     assert_eq!(times, want);
@@ -288,13 +295,13 @@ fn shipped_two_tank_is_zeno_at_the_closed_form_time() {
 
 #[test]
 fn shipped_lotka_volterra_nominal_orbit_passes_the_circle_tangentially() {
-    let s = shipped("automaton-lotka-volterra.json");
-    let a = s.setup::<Automaton>().unwrap();
+    let s = shipped_automaton("automaton-lotka-volterra.json");
+    let a = &*s.model;
     // Samples every 1e-4 so that the sampled closest approach is within
     // ~1e-9 of the trajectory's.
     let mut options = s.options.clone();
     options.output.dt = Some(1e-4);
-    let trace = simulate(a, a.mode0(0.0), 0.0, &a.init, s.t_end, &options).unwrap();
+    let trace = simulate(a, Problem::new(a.mode0(0.0), 0.0, &a.init, s.t_end), &options).unwrap();
     assert!(matches!(trace.outcome, Outcome::Completed { .. }));
     assert!(
         trace.events.is_empty(),
@@ -355,9 +362,15 @@ fn lotka_volterra_from_the_edge_of_the_initial_box_crosses_the_circle() {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("models/automaton-lotka-volterra.json");
     let mut d: Value = serde_json::from_slice(&std::fs::read(&path).unwrap()).unwrap();
     d["variables"][0]["init"] = json!(1.292);
-    let s = parse(hybridsim_cli::registry(), &path, &serde_json::to_vec(&d).unwrap()).unwrap();
-    let a = s.setup::<Automaton>().unwrap();
-    let trace = simulate(a, a.mode0(0.0), 0.0, &a.init, s.t_end, &s.options).unwrap();
+    let s = hybridsim_io::scenario::parse_typed(
+        &hybridsim_models::automaton::scenario::AutomatonEntry,
+        &path,
+        &serde_json::to_vec(&d).unwrap(),
+        &[],
+    )
+    .unwrap();
+    let a = &*s.model;
+    let trace = simulate(a, Problem::new(a.mode0(0.0), 0.0, &a.init, s.t_end), &s.options).unwrap();
     let names: Vec<&str> = trace.events.iter().map(|e| e.label.as_deref().unwrap()).collect();
     assert_eq!(names, ["enter", "leave"]);
     for e in &trace.events {
@@ -371,9 +384,9 @@ fn lotka_volterra_from_the_edge_of_the_initial_box_crosses_the_circle() {
 
 #[test]
 fn shipped_spacecraft_closes_in_then_aborts_at_120() {
-    let s = shipped("automaton-spacecraft.json");
-    let a = s.setup::<Automaton>().unwrap();
-    let trace = simulate(a, a.mode0(0.0), 0.0, &a.init, s.t_end, &s.options).unwrap();
+    let s = shipped_automaton("automaton-spacecraft.json");
+    let a = &*s.model;
+    let trace = simulate(a, Problem::new(a.mode0(0.0), 0.0, &a.init, s.t_end), &s.options).unwrap();
     assert!(matches!(trace.outcome, Outcome::Completed { .. }));
     let names: Vec<&str> = trace.events.iter().map(|e| e.label.as_deref().unwrap()).collect();
     assert_eq!(names, ["close_in", "abort"]);

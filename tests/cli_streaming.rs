@@ -186,8 +186,8 @@ fn ten_million_samples_stream_to_csv_in_bounded_memory() {
     let _ = std::fs::remove_dir_all(&root);
 }
 
-/// A model that implements only `LoadedModel::run` (as the guide's first
-/// example does): `run_streaming` replays its samples after the run.
+/// A hand-written `LoadedModel` that does not stream while it runs: it
+/// hands its samples to the stream after the run with `registry::replay`.
 #[derive(Debug)]
 struct OnlyRun(Box<dyn hybridsim_io::registry::LoadedModel>);
 
@@ -198,18 +198,27 @@ impl hybridsim_io::registry::LoadedModel for OnlyRun {
     fn state_names(&self) -> Vec<String> {
         self.0.state_names()
     }
+    fn output_names(&self) -> Vec<String> {
+        self.0.output_names()
+    }
+    fn unused_fields(&self) -> Vec<hybridsim_io::registry::FieldError> {
+        self.0.unused_fields()
+    }
     fn run(
         &self,
-        t0: f64,
-        t_end: f64,
-        options: &hybridsim::SimOptions,
+        request: &hybridsim_io::registry::RunRequest<'_>,
+        stream: &mut dyn hybridsim::sink::Sink<serde_json::Value>,
     ) -> Result<hybridsim_io::registry::ModelRun, hybridsim::SetupError> {
-        self.0.run(t0, t_end, options)
+        let mut run = self.0.run(request, &mut hybridsim::sink::Discard::default())?;
+        if let Err(e) = hybridsim_io::registry::replay(&run.trace, stream) {
+            run.trace.outcome = hybridsim::Outcome::output_error(run.trace.t_final, e);
+        }
+        Ok(run)
     }
 }
 
 #[test]
-fn a_model_without_run_streaming_streams_its_samples_after_the_run() {
+fn a_run_replayed_after_it_ends_streams_the_samples_it_would_have_streamed() {
     let root = scratch("replay");
     let file = write_json(&root, "relay.json", &relay(200.0, serde_json::json!({"dt": 0.01})));
     let s = scenario::load(hybridsim_cli::registry(), &file).unwrap();
@@ -238,7 +247,13 @@ fn a_model_without_run_streaming_streams_its_samples_after_the_run() {
     let model = OnlyRun(loaded);
     use hybridsim_io::registry::LoadedModel;
     let mut csv = hybridsim_io::csv::CsvSink::new(Vec::new(), &names, model.dim()).unwrap();
-    let run = model.run_streaming(0.0, 200.0, &s.options, &mut csv).unwrap();
+    let request = hybridsim_io::registry::RunRequest {
+        t0: 0.0,
+        t_end: 200.0,
+        options: &s.options,
+        charts: true,
+    };
+    let run = model.run(&request, &mut csv).unwrap();
     let mut direct = Vec::new();
     let report = run_scenario(&s).unwrap();
     report.write_csv(&mut direct).unwrap();

@@ -17,8 +17,7 @@ mod common;
 
 use common::SplitMix;
 use hybridsim::options::Method;
-use hybridsim::{simulate, Outcome};
-use hybridsim_io::scenario::parse;
+use hybridsim::{simulate, Outcome, Problem};
 use hybridsim_models::automaton::Automaton;
 use serde_json::{json, Value};
 use std::path::Path;
@@ -355,17 +354,18 @@ fn hunt(cases: u64, t0: f64, seed0: u64) -> [usize; 4] {
     let mut failures = Vec::new();
     for seed in seed0..seed0 + cases {
         let c = case(seed, t0, &mut redrawn);
-        let s = parse(
-            hybridsim_cli::registry(),
+        let s = hybridsim_io::scenario::parse_typed(
+            &hybridsim_models::automaton::scenario::AutomatonEntry,
             Path::new("differential.json"),
             &serde_json::to_vec(&c.doc).unwrap(),
+            &[],
         )
         .unwrap_or_else(|e| panic!("seed {seed}: {e:?}\n{}", c.doc));
-        let a: &Automaton = s.setup().unwrap();
+        let a: &Automaton = &s.model;
         for method in Method::ALL {
             let mut o = s.options.clone();
             o.step.method = method;
-            let trace = simulate(a, a.mode0(t0), t0, &a.init, t0 + T, &o).unwrap();
+            let trace = simulate(a, Problem::new(a.mode0(t0), t0, &a.init, t0 + T), &o).unwrap();
             let got: Vec<(String, f64)> = trace
                 .events
                 .iter()

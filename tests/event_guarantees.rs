@@ -9,7 +9,7 @@ use common::{options, Closures};
 use hybridsim::model::{Direction, Guard};
 use hybridsim::options::Method;
 use hybridsim::root::TIME_RESOLUTION;
-use hybridsim::{simulate, Outcome, SimError, SimOptions, Trace};
+use hybridsim::{simulate, Outcome, Problem, SimError, SimOptions, Trace};
 use hybridsim_io::scenario::parse;
 use hybridsim_models::automaton::{Automaton, AutomatonMode};
 use serde_json::{json, Value};
@@ -17,16 +17,17 @@ use std::path::Path;
 
 /// The automaton of `doc`, run with `method` from its `t0`.
 fn run(method: Method, doc: Value) -> Trace<AutomatonMode> {
-    let s = parse(
-        hybridsim_cli::registry(),
+    let s = hybridsim_io::scenario::parse_typed(
+        &hybridsim_models::automaton::scenario::AutomatonEntry,
         Path::new("test.json"),
         &serde_json::to_vec(&doc).unwrap(),
+        &[],
     )
     .unwrap();
-    let a: &Automaton = s.setup().unwrap();
+    let a: &Automaton = &s.model;
     let mut o = s.options.clone();
     o.step.method = method;
-    simulate(a, a.mode0(s.t0), s.t0, &a.init, s.t_end, &o).unwrap()
+    simulate(a, Problem::new(a.mode0(s.t0), s.t0, &a.init, s.t_end), &o).unwrap()
 }
 
 /// One variable `x` with `x' = 1` from `x0`, self-loops of the given edges.
@@ -101,7 +102,7 @@ fn two_crossings_within_the_resolution_are_one_event_naming_both() {
             g[1] = y[0] - c;
         },
     );
-    let trace = simulate(&model, 0, 0.0, &[0.0], 3.0, &options(1e-9, 1e-12)).unwrap();
+    let trace = simulate(&model, Problem::new(0, 0.0, &[0.0], 3.0), &options(1e-9, 1e-12)).unwrap();
     assert_eq!(trace.events.len(), 1, "{:?}", times(&trace));
     assert_eq!(trace.events[0].guards, ["one", "two"]);
     // Sides persist for a Rust model too: 1e-11 apart, two events.
@@ -116,7 +117,7 @@ fn two_crossings_within_the_resolution_are_one_event_naming_both() {
             g[1] = y[0] - c2;
         },
     );
-    let trace = simulate(&model, 0, 0.0, &[0.0], 3.0, &options(1e-9, 1e-12)).unwrap();
+    let trace = simulate(&model, Problem::new(0, 0.0, &[0.0], 3.0), &options(1e-9, 1e-12)).unwrap();
     assert_times(&times(&trace), &[1.0, c2], 4.0);
 }
 
@@ -192,11 +193,16 @@ fn a_rust_guard_with_a_time_scale_is_not_undersampled() {
         .collect();
     let o = options(1e-9, 1e-12);
     // Half a period: no step can hold a crossing and come back unseen.
-    let trace = simulate(&model(Some(std::f64::consts::PI)), 0, 0.0, &[0.0], 50.0, &o).unwrap();
+    let trace = simulate(
+        &model(Some(std::f64::consts::PI)),
+        Problem::new(0, 0.0, &[0.0], 50.0),
+        &o,
+    )
+    .unwrap();
     assert_times(&times(&trace), &want, 4.0);
     // Without it, sampling is all a model without enclosures gets (the
     // README says so): fewer crossings.
-    let trace = simulate(&model(None), 0, 0.0, &[0.0], 50.0, &o).unwrap();
+    let trace = simulate(&model(None), Problem::new(0, 0.0, &[0.0], 50.0), &o).unwrap();
     assert!(trace.events.len() < want.len());
 }
 
@@ -213,7 +219,12 @@ fn harmonic_intervals_are_not_zeno() {
     let mut o: SimOptions = options(1e-9, 1e-12);
     o.events.zeno_shrink = 1e-3;
     o.events.max_jumps = Some(50_000);
-    let trace = simulate(&timer(|k| 1.0 / (k as f64 + 1.0)), 0, 0.0, &[0.0], 1e3, &o).unwrap();
+    let trace = simulate(
+        &timer(|k| 1.0 / (k as f64 + 1.0)),
+        Problem::new(0, 0.0, &[0.0], 1e3),
+        &o,
+    )
+    .unwrap();
     assert!(
         matches!(
             trace.outcome,
@@ -226,7 +237,12 @@ fn harmonic_intervals_are_not_zeno() {
         trace.outcome
     );
     // Nor are intervals that shrink like 1/√k... (also divergent).
-    let trace = simulate(&timer(|k| 1.0 / (k as f64 + 1.0).sqrt()), 0, 0.0, &[0.0], 1e5, &o).unwrap();
+    let trace = simulate(
+        &timer(|k| 1.0 / (k as f64 + 1.0).sqrt()),
+        Problem::new(0, 0.0, &[0.0], 1e5),
+        &o,
+    )
+    .unwrap();
     assert!(!matches!(trace.outcome, Outcome::Zeno { .. }), "{:?}", trace.outcome);
 }
 
@@ -239,7 +255,7 @@ fn geometric_intervals_are_zeno_at_their_accumulation_time() {
         let model = Closures::new(1, |_, _, _, dy| dy[0] = 0.0).time(move |k, t| Some(t + interval(k)));
         let mut o = options(1e-9, 1e-12);
         o.events.max_jumps = Some(1_000_000);
-        let trace = simulate(&model, 0, 0.0, &[0.0], 1e3, &o).unwrap();
+        let trace = simulate(&model, Problem::new(0, 0.0, &[0.0], 1e3), &o).unwrap();
         let Outcome::Zeno { t_accumulation, .. } = trace.outcome else {
             panic!("ratio {r}: {:?}", trace.outcome)
         };
@@ -271,7 +287,7 @@ fn the_ball_with_restitution_0_95_is_zeno_at_its_accumulation_time() {
         y[1] *= -e;
         m
     });
-    let trace = simulate(&model, 0, 0.0, &[h0, 0.0], 100.0, &options(1e-10, 1e-12)).unwrap();
+    let trace = simulate(&model, Problem::new(0, 0.0, &[h0, 0.0], 100.0), &options(1e-10, 1e-12)).unwrap();
     let Outcome::Zeno { t_accumulation, .. } = trace.outcome else {
         panic!("{:?}", trace.outcome)
     };
@@ -469,7 +485,7 @@ fn a_guard_slot_left_unwritten_inside_a_step_stops_the_run() {
             }
         },
     );
-    let trace = simulate(&model, 0, 0.0, &[0.0], 3.0, &options(1e-9, 1e-12)).unwrap();
+    let trace = simulate(&model, Problem::new(0, 0.0, &[0.0], 3.0), &options(1e-9, 1e-12)).unwrap();
     match &trace.outcome {
         Outcome::Error {
             error: SimError::GuardNotWritten { guard, t, .. },

@@ -8,7 +8,7 @@ mod common;
 use common::{options, Closures};
 use hybridsim::model::{Cause, Direction, Guard, HybridModel};
 use hybridsim::options::Method;
-use hybridsim::{simulate, Outcome, SimError, SimOptions, Trace};
+use hybridsim::{simulate, Outcome, Problem, SimError, SimOptions, Trace};
 use hybridsim_io::scenario::parse;
 use hybridsim_models::automaton::Automaton;
 use proptest::prelude::*;
@@ -57,10 +57,7 @@ fn either_ball_does_not_refire_after_its_jump(method: Method) {
     let (h0, e) = (10.0, 0.5);
     let trace = simulate(
         &ball(e, true),
-        0,
-        0.0,
-        &[h0, 0.0],
-        5.0,
+        Problem::new(0, 0.0, &[h0, 0.0], 5.0),
         &options_for(method, 1e-10, 1e-12),
     )
     .unwrap();
@@ -94,7 +91,7 @@ fn both_balls_bounce_at_the_closed_form_times_with_dop853() {
     let mut opts = options(1e-10, 1e-12);
     opts.step.method = hybridsim::options::Method::Dop853;
     for either in [true, false] {
-        let trace = simulate(&ball(e, either), 0, 0.0, &[h0, 0.0], 5.0, &opts).unwrap();
+        let trace = simulate(&ball(e, either), Problem::new(0, 0.0, &[h0, 0.0], 5.0), &opts).unwrap();
         assert!(matches!(trace.outcome, Outcome::Zeno { .. }), "{:?}", trace.outcome);
         assert!(trace.events.len() > 20, "{} impacts", trace.events.len());
         for (k, ev) in trace.events.iter().enumerate() {
@@ -109,8 +106,8 @@ fn both_balls_bounce_at_the_closed_form_times_with_dop853() {
 fn same_bounces(e: f64, h0: f64) -> Result<(), String> {
     let opts = options(1e-10, 1e-12);
     let t_end = 0.9 * impact(h0, e, 0) * (1.0 + e) / (1.0 - e);
-    let a = simulate(&ball(e, true), 0, 0.0, &[h0, 0.0], t_end, &opts).unwrap();
-    let b = simulate(&ball(e, false), 0, 0.0, &[h0, 0.0], t_end, &opts).unwrap();
+    let a = simulate(&ball(e, true), Problem::new(0, 0.0, &[h0, 0.0], t_end), &opts).unwrap();
+    let b = simulate(&ball(e, false), Problem::new(0, 0.0, &[h0, 0.0], t_end), &opts).unwrap();
     if a.events.len() != b.events.len() {
         return Err(format!(
             "e {e}, h0 {h0}: {} against {} impacts",
@@ -161,7 +158,12 @@ fn a_reset_that_lands_exactly_on_the_surface_does_not_refire(method: Method) {
         y[1] *= -e;
         m
     });
-    let trace = simulate(&model, 0, 0.0, &[1.0, 0.0], 3.0, &options_for(method, 1e-10, 1e-12)).unwrap();
+    let trace = simulate(
+        &model,
+        Problem::new(0, 0.0, &[1.0, 0.0], 3.0),
+        &options_for(method, 1e-10, 1e-12),
+    )
+    .unwrap();
     assert!(!trace.events.is_empty());
     for (k, ev) in trace.events.iter().enumerate() {
         assert!((ev.t - impact(1.0, e, k)).abs() < 1e-8, "impact {k} at {}", ev.t);
@@ -177,7 +179,12 @@ fn a_mode_flip_that_leaves_the_state_on_the_surface_does_not_refire(method: Meth
             g[0] = y[0] * y[0] - 1.0
         })
         .jump(|m, _, _, _| m + 1);
-    let trace = simulate(&model, 0, 0.0, &[0.0], 10.0, &options_for(method, 1e-10, 1e-12)).unwrap();
+    let trace = simulate(
+        &model,
+        Problem::new(0, 0.0, &[0.0], 10.0),
+        &options_for(method, 1e-10, 1e-12),
+    )
+    .unwrap();
     let times: Vec<f64> = trace.events.iter().map(|e| e.t).collect();
     assert_eq!(times.len(), 5, "{times:?}");
     for (k, t) in times.iter().enumerate() {
@@ -198,7 +205,7 @@ fn a_cascade_of_jumps_within_the_time_resolution_is_one_instant(method: Method) 
         .jump(|m, _, _, _| m + 1);
     let mut o = options_for(method, 1e-10, 1e-12);
     o.events.max_jumps_per_instant = 50;
-    let trace = simulate(&model, 0, 0.0, &[0.0], 2.0, &o).unwrap();
+    let trace = simulate(&model, Problem::new(0, 0.0, &[0.0], 2.0), &o).unwrap();
     assert!(
         matches!(trace.outcome, Outcome::Chattering { .. } | Outcome::Error { .. }),
         "a cascade within the resolution must stop: {:?} after {} jumps",
@@ -210,13 +217,14 @@ fn a_cascade_of_jumps_within_the_time_resolution_is_one_instant(method: Method) 
 
 /// A scenario from a JSON document.
 fn automaton(doc: Value) -> (Automaton, SimOptions, f64) {
-    let s = parse(
-        hybridsim_cli::registry(),
+    let s = hybridsim_io::scenario::parse_typed(
+        &hybridsim_models::automaton::scenario::AutomatonEntry,
         Path::new("test.json"),
         &serde_json::to_vec(&doc).unwrap(),
+        &[],
     )
     .unwrap();
-    let a: &Automaton = s.setup().unwrap();
+    let a: &Automaton = &s.model;
     (a.clone(), s.options.clone(), s.t_end)
 }
 
@@ -227,7 +235,7 @@ fn run_automaton(doc: Value) -> Trace<hybridsim_models::automaton::AutomatonMode
 fn run_automaton_with(method: Method, doc: Value) -> Trace<hybridsim_models::automaton::AutomatonMode> {
     let (a, mut o, t_end) = automaton(doc);
     o.step.method = method;
-    simulate(&a, a.mode0(0.0), 0.0, &a.init, t_end, &o).unwrap()
+    simulate(&a, Problem::new(a.mode0(0.0), 0.0, &a.init, t_end), &o).unwrap()
 }
 
 fn labels<M>(trace: &Trace<M>) -> Vec<String> {
@@ -501,7 +509,7 @@ impl HybridModel for Forgetful {
 
 #[test]
 fn a_model_that_forgets_eval_guards_is_told_so() {
-    let trace = simulate(&Forgetful, 0, 0.0, &[0.0], 1.0, &SimOptions::default()).unwrap();
+    let trace = simulate(&Forgetful, Problem::new(0, 0.0, &[0.0], 1.0), &SimOptions::default()).unwrap();
     let Outcome::Error {
         error: SimError::GuardNotWritten { guard, .. },
         ..
@@ -540,7 +548,7 @@ impl HybridModel for Pusher {
 #[test]
 fn the_engine_clears_the_guard_list_itself() {
     // Entering the mode 30 times must not list the guard 30 times.
-    let trace = simulate(&Pusher, 0, 0.0, &[0.0], 3.05, &options(1e-10, 1e-12)).unwrap();
+    let trace = simulate(&Pusher, Problem::new(0, 0.0, &[0.0], 3.05), &options(1e-10, 1e-12)).unwrap();
     assert_eq!(trace.events.len(), 30);
     for (k, e) in trace.events.iter().enumerate() {
         assert!((e.t - 0.1 * (k + 1) as f64).abs() < 1e-9);

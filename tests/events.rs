@@ -5,7 +5,7 @@ mod common;
 use common::{options, Closures};
 use hybridsim::model::{Cause, Direction, Guard};
 use hybridsim::trace::SampleKind;
-use hybridsim::{simulate, EventKind, Outcome, SimError};
+use hybridsim::{simulate, EventKind, Outcome, Problem, SimError};
 use std::f64::consts::PI;
 
 fn event_times<M>(trace: &hybridsim::Trace<M>) -> Vec<f64> {
@@ -34,7 +34,7 @@ fn exponential_decay_crosses_one_half_at_ln_2() {
             g[0] = y[0] - 0.5
         })
         .jump(|m, _, _, _| m);
-    let trace = simulate(&model, 0, 0.0, &[1.0], 2.0, &options(1e-10, 1e-12)).unwrap();
+    let trace = simulate(&model, Problem::new(0, 0.0, &[1.0], 2.0), &options(1e-10, 1e-12)).unwrap();
     assert_times(&event_times(&trace), &[2f64.ln()], 1e-9);
 }
 
@@ -44,7 +44,7 @@ fn exponential_decay_enters_a_jump_set_at_ln_2() {
         // Mode 1 has left the set for good.
         g[0] = if m == 0 { 0.5 - y[0] } else { -1.0 }
     });
-    let trace = simulate(&model, 0, 0.0, &[1.0], 2.0, &options(1e-10, 1e-12)).unwrap();
+    let trace = simulate(&model, Problem::new(0, 0.0, &[1.0], 2.0), &options(1e-10, 1e-12)).unwrap();
     assert_times(&event_times(&trace), &[2f64.ln()], 1e-9);
     // The reported time is the far side of the bracket: the guard holds there.
     assert!(0.5 - trace.events[0].y_minus[0] >= 0.0);
@@ -64,10 +64,7 @@ fn oscillator(direction: Direction) -> Closures {
 fn oscillator_rising_crossings_only() {
     let trace = simulate(
         &oscillator(Direction::Rising),
-        0,
-        0.0,
-        &[1.0, 0.0],
-        10.0,
+        Problem::new(0, 0.0, &[1.0, 0.0], 10.0),
         &options(1e-10, 1e-12),
     )
     .unwrap();
@@ -78,10 +75,7 @@ fn oscillator_rising_crossings_only() {
 fn oscillator_falling_crossings_only() {
     let trace = simulate(
         &oscillator(Direction::Falling),
-        0,
-        0.0,
-        &[1.0, 0.0],
-        10.0,
+        Problem::new(0, 0.0, &[1.0, 0.0], 10.0),
         &options(1e-10, 1e-12),
     )
     .unwrap();
@@ -92,10 +86,7 @@ fn oscillator_falling_crossings_only() {
 fn oscillator_crossings_in_either_direction() {
     let trace = simulate(
         &oscillator(Direction::Either),
-        0,
-        0.0,
-        &[1.0, 0.0],
-        10.0,
+        Problem::new(0, 0.0, &[1.0, 0.0], 10.0),
         &options(1e-10, 1e-12),
     )
     .unwrap();
@@ -111,7 +102,7 @@ fn two_crossings_of_one_guard_inside_one_step_are_both_found() {
             g[0] = 1e-4 - (y[0] - 1.0).powi(2)
         })
         .jump(|m, _, _, _| m);
-    let trace = simulate(&model, 0, 0.0, &[0.0], 3.0, &options(1e-8, 1e-10)).unwrap();
+    let trace = simulate(&model, Problem::new(0, 0.0, &[0.0], 3.0), &options(1e-8, 1e-10)).unwrap();
     assert_times(&event_times(&trace), &[0.99, 1.01], 1e-9);
     // The steps are far longer than the 0.02 between the crossings.
     let t = &trace.trajectory.t;
@@ -136,7 +127,7 @@ fn crossing_root_on_a_step_end_is_found_once() {
             g[0] = t - 1.0
         })
         .jump(|m, _, _, _| m);
-    let trace = simulate(&model, 0, 0.0, &[0.0], 2.0, &ramp_with_exact_steps()).unwrap();
+    let trace = simulate(&model, Problem::new(0, 0.0, &[0.0], 2.0), &ramp_with_exact_steps()).unwrap();
     assert!(trace.trajectory.t.contains(&1.0), "a step must end on the root");
     assert_times(&event_times(&trace), &[1.0], 1e-12);
 }
@@ -146,7 +137,7 @@ fn jump_set_root_on_a_step_end_fires_exactly_there() {
     let model = Closures::new(1, |_, _, _, dy| dy[0] = 1.0)
         .guards(vec![Guard::jump_set("next")], |m, t, _, g| g[0] = t - (m + 1) as f64)
         .jump(|m, _, _, _| m + 1);
-    let trace = simulate(&model, 0, 0.0, &[0.0], 2.5, &ramp_with_exact_steps()).unwrap();
+    let trace = simulate(&model, Problem::new(0, 0.0, &[0.0], 2.5), &ramp_with_exact_steps()).unwrap();
     assert_eq!(event_times(&trace), vec![1.0, 2.0]);
 }
 
@@ -155,10 +146,7 @@ fn crossing_guard_zero_at_t0_fires_nothing_there() {
     // y = sin t: the guard starts at zero and rises.
     let trace = simulate(
         &oscillator(Direction::Either),
-        0,
-        0.0,
-        &[0.0, 1.0],
-        10.0,
+        Problem::new(0, 0.0, &[0.0, 1.0], 10.0),
         &options(1e-10, 1e-12),
     )
     .unwrap();
@@ -177,7 +165,7 @@ fn crossing_guard_zero_right_after_a_jump_fires_nothing() {
             y[0] = 0.0;
             m + 1
         });
-    let trace = simulate(&model, 0, 0.0, &[-1.0], 3.0, &options(1e-10, 1e-12)).unwrap();
+    let trace = simulate(&model, Problem::new(0, 0.0, &[-1.0], 3.0), &options(1e-10, 1e-12)).unwrap();
     assert_times(&event_times(&trace), &[1.0], 1e-9);
     assert!(matches!(trace.outcome, Outcome::Completed { .. }));
 }
@@ -190,7 +178,7 @@ fn jump_set_that_holds_at_t0_fires_at_t0() {
             y[0] = 0.0;
             m + 1
         });
-    let trace = simulate(&model, 0, 0.0, &[1.0], 3.0, &options(1e-10, 1e-12)).unwrap();
+    let trace = simulate(&model, Problem::new(0, 0.0, &[1.0], 3.0), &options(1e-10, 1e-12)).unwrap();
     assert_eq!(event_times(&trace), vec![0.0]);
     assert_eq!(trace.events[0].j, 0);
     assert_eq!(trace.events[0].y_plus, vec![0.0]);
@@ -213,7 +201,7 @@ fn two_guards_crossing_at_one_instant_make_one_simultaneous_event() {
             assert_eq!(cause, Cause::Guards(&[0, 1]));
             m
         });
-    let trace = simulate(&model, 0, 0.0, &[1.0], 2.0, &options(1e-10, 1e-12)).unwrap();
+    let trace = simulate(&model, Problem::new(0, 0.0, &[1.0], 2.0), &options(1e-10, 1e-12)).unwrap();
     assert_eq!(trace.events.len(), 1);
     assert_eq!(trace.events[0].guards, vec!["a".to_string(), "b".to_string()]);
     assert!((trace.events[0].t - 2f64.ln()).abs() < 1e-9);
@@ -226,7 +214,7 @@ fn jump_set_that_still_holds_after_its_jump_stops_with_chattering() {
         .jump(|m, _, _, _| m);
     let mut o = options(1e-10, 1e-12);
     o.events.max_jumps_per_instant = 7;
-    let trace = simulate(&model, 0, 0.0, &[0.0], 3.0, &o).unwrap();
+    let trace = simulate(&model, Problem::new(0, 0.0, &[0.0], 3.0), &o).unwrap();
     match &trace.outcome {
         Outcome::Chattering { t, jumps, guards, .. } => {
             assert!((t - 1.0).abs() < 1e-9, "at t = {t}");
@@ -244,7 +232,7 @@ fn jump_set_that_still_holds_after_its_jump_stops_with_chattering() {
 #[test]
 fn time_event_is_hit_exactly_and_the_next_step_is_not_tiny() {
     let model = decay().time(|m, _| (m == 0).then_some(0.5));
-    let trace = simulate(&model, 0, 0.0, &[1.0], 3.0, &options(1e-8, 1e-10)).unwrap();
+    let trace = simulate(&model, Problem::new(0, 0.0, &[1.0], 3.0), &options(1e-8, 1e-10)).unwrap();
     assert_eq!(trace.events.len(), 1);
     assert_eq!(trace.events[0].t, 0.5);
     assert_eq!(trace.events[0].kind, EventKind::Time);
@@ -270,7 +258,7 @@ fn state_event_comes_before_a_time_event_at_the_same_instant() {
             g[0] = if m == 0 { t - 1.0 } else { -1.0 }
         })
         .time(|m, _| (m <= 1).then_some(1.0));
-    let trace = simulate(&model, 0, 0.0, &[0.0], 2.0, &ramp_with_exact_steps()).unwrap();
+    let trace = simulate(&model, Problem::new(0, 0.0, &[0.0], 2.0), &ramp_with_exact_steps()).unwrap();
     let kinds: Vec<(f64, EventKind)> = trace.events.iter().map(|e| (e.t, e.kind)).collect();
     assert_eq!(kinds, vec![(1.0, EventKind::Guard), (1.0, EventKind::Time)]);
 }
@@ -282,7 +270,7 @@ fn non_finite_guard_stops_with_an_error_naming_it() {
             g[0] = (1.0 - t).ln()
         })
         .jump(|m, _, _, _| m);
-    let trace = simulate(&model, 0, 0.0, &[1.0], 3.0, &options(1e-8, 1e-10)).unwrap();
+    let trace = simulate(&model, Problem::new(0, 0.0, &[1.0], 3.0), &options(1e-8, 1e-10)).unwrap();
     match &trace.outcome {
         Outcome::Error {
             error: SimError::NonFiniteGuard { guard, t, .. },
@@ -301,7 +289,7 @@ fn non_finite_reset_stops_with_an_error_naming_the_component() {
         y[0] = f64::INFINITY;
         m + 1
     });
-    let trace = simulate(&model, 0, 0.0, &[1.0], 3.0, &options(1e-8, 1e-10)).unwrap();
+    let trace = simulate(&model, Problem::new(0, 0.0, &[1.0], 3.0), &options(1e-8, 1e-10)).unwrap();
     match &trace.outcome {
         Outcome::Error {
             error: SimError::NonFiniteReset { t, component },

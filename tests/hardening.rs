@@ -56,10 +56,12 @@ fn ball_to(t_end: f64) -> (Vec<f64>, hybridsim::Outcome<hybridsim_models::bounci
     opts.step.atol = hybridsim::Tolerance::Scalar(1e-12);
     let trace = hybridsim::simulate(
         &model,
-        hybridsim_models::bouncing_ball::BallMode::Flight,
-        0.0,
-        &[10.0, 0.0],
-        t_end,
+        hybridsim::Problem::new(
+            hybridsim_models::bouncing_ball::BallMode::Flight,
+            0.0,
+            &[10.0, 0.0],
+            t_end,
+        ),
         &opts,
     )
     .unwrap();
@@ -327,13 +329,14 @@ fn numbers_in_scenario_files_are_read_as_the_nearest_f64() {
         let text = format!(
             r#"{{"model": "bouncing-ball", "gravity": 9.81, "restitution": 0.8, "x0": [{d}, 0.0], "t_end": 1.0}}"#
         );
-        let s = hybridsim_io::scenario::parse(
-            hybridsim_cli::registry(),
+        let s = hybridsim_io::scenario::parse_typed(
+            &hybridsim_models::bouncing_ball::BouncingBallEntry,
             std::path::Path::new("<test>"),
             text.as_bytes(),
+            &[],
         )
         .unwrap();
-        let setup: &hybridsim_models::bouncing_ball::BallSetup = s.setup().unwrap();
+        let setup: &hybridsim_models::bouncing_ball::BallSetup = &s.model;
         assert_eq!(setup.x0[0], d.parse::<f64>().unwrap(), "{d}");
     }
 }

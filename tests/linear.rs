@@ -1,6 +1,6 @@
 //! The linear supervisor of the appendix (MODEL.md section 9).
 
-use hybridsim::{simulate, Outcome, Trace};
+use hybridsim::{simulate, Outcome, Problem, Trace};
 use hybridsim_io::scenario::parse;
 use hybridsim_models::linear::scenario::LinearSetup;
 use hybridsim_models::linear::{place, spectral_abscissa, LinearSupervisor};
@@ -14,14 +14,15 @@ fn doc() -> Value {
 }
 
 fn run(d: &Value) -> (LinearSupervisor, Trace<hybridsim_models::linear::LinearMode>) {
-    let s = parse(
-        hybridsim_cli::registry(),
+    let s = hybridsim_io::scenario::parse_typed(
+        &hybridsim_models::linear::scenario::LinearEntry,
         Path::new("linear.json"),
         &serde_json::to_vec(d).unwrap(),
+        &[],
     )
     .unwrap();
-    let l: &LinearSetup = s.setup().expect("a linear-supervisor scenario");
-    let trace = simulate(&l.model, l.mode0.clone(), 0.0, &l.y0, s.t_end, &s.options).unwrap();
+    let l: &LinearSetup = &s.model;
+    let trace = simulate(&l.model, Problem::new(l.mode0.clone(), 0.0, &l.y0, s.t_end), &s.options).unwrap();
     (l.model.clone(), trace)
 }
 

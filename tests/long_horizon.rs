@@ -9,9 +9,9 @@ use common::family::WithFamily;
 use common::reference::{self, CoefficientBox, ScaledGrid};
 use common::{box_scenario, parking, run_parking, SplitMix};
 use hybridsim::model::{Cause, HybridModel};
-use hybridsim::{simulate, Outcome, Tolerance, Trace};
+use hybridsim::{simulate, Outcome, Problem, Tolerance, Trace};
 use hybridsim_hlm1999::boxlog::Offset;
-use hybridsim_hlm1999::config::{BoxSetup, ParkingSetup};
+use hybridsim_hlm1999::config::Validated;
 use hybridsim_hlm1999::control::brockett;
 use hybridsim_hlm1999::shared::Representation;
 use hybridsim_hlm1999::{EstimatorInit, Form, SupervisorMode};
@@ -45,13 +45,25 @@ type RunResult = (Vec<(f64, [f64; 2])>, (&'static str, String), Vec<f64>);
 
 fn run_any(file: &str, edits: Value) -> RunResult {
     let s = parking(file, edits);
-    if let Some(p) = s.setup::<ParkingSetup>() {
-        let trace = simulate(&p.model, p.mode0.clone(), s.t0, &p.y0, s.t_end, &s.options).unwrap();
-        (switch_list(&trace), summary(&trace.outcome), trace.y_final.clone())
-    } else {
-        let b: &BoxSetup = s.setup().expect("a parking scenario");
-        let trace = simulate(&b.model, b.mode0.clone(), s.t0, &b.y0, s.t_end, &s.options).unwrap();
-        (switch_list(&trace), summary(&trace.outcome), trace.y_final.clone())
+    match &*s.model {
+        Validated::Grid(p) => {
+            let trace = simulate(
+                &p.model,
+                Problem::new(p.mode0.clone(), s.t0, &p.y0, s.t_end),
+                &s.options,
+            )
+            .unwrap();
+            (switch_list(&trace), summary(&trace.outcome), trace.y_final.clone())
+        }
+        Validated::Box(b) => {
+            let trace = simulate(
+                &b.model,
+                Problem::new(b.mode0.clone(), s.t0, &b.y0, s.t_end),
+                &s.options,
+            )
+            .unwrap();
+            (switch_list(&trace), summary(&trace.outcome), trace.y_final.clone())
+        }
     }
 }
 
@@ -60,9 +72,9 @@ fn run_any(file: &str, edits: Value) -> RunResult {
 /// whatever switches come later).
 fn completes_at_long_horizon(file: &str) {
     let s = parking(file, json!({}));
-    let lambda = match s.setup::<ParkingSetup>() {
-        Some(p) => p.model.params.lambda,
-        None => s.setup::<BoxSetup>().expect("a parking scenario").model.params.lambda,
+    let lambda = match &*s.model {
+        Validated::Grid(p) => p.model.params.lambda,
+        Validated::Box(b) => b.model.params.lambda,
     };
     let (short, o_short, _) = run_any(file, json!({"t_end": 30.0}));
     let (long, o_long, _) = run_any(file, json!({"t_end": 3000.0 / lambda}));
@@ -230,7 +242,7 @@ fn log_form_and_the_previous_scaled_form_agree_on_the_grid_to_t_30() {
     assert_eq!(mode0.s, 0);
     let mut options = s.options.clone();
     options.step.atol = scaled_atol(old.dim(), 1e-12, p.pi0, (0..old.n()).map(|k| old.perf(k)));
-    let old_trace = simulate(&old, mode0, 0.0, &y0, 30.0, &options).unwrap();
+    let old_trace = simulate(&old, Problem::new(mode0, 0.0, &y0, 30.0), &options).unwrap();
     assert!(matches!(old_trace.outcome, Outcome::Completed { .. }));
     let old_switches: Vec<_> = old_trace
         .events
@@ -245,7 +257,7 @@ fn log_form_and_the_previous_scaled_form_agree_on_the_grid_to_t_30() {
 #[test]
 fn minimum_form_and_the_previous_coefficient_form_agree_on_the_box_to_t_12() {
     let (s, b) = box_scenario("fig4-exact-away.json", json!({"t_end": 12.0}));
-    let trace = simulate(&b.model, b.mode0.clone(), 0.0, &b.y0, 12.0, &s.options).unwrap();
+    let trace = simulate(&b.model, Problem::new(b.mode0.clone(), 0.0, &b.y0, 12.0), &s.options).unwrap();
     assert!(trace
         .events
         .iter()
@@ -270,7 +282,7 @@ fn minimum_form_and_the_previous_coefficient_form_agree_on_the_box_to_t_12() {
     let mode0 = old.select(0.0, &y0, 0);
     let mut options = s.options.clone();
     options.step.atol = scaled_atol(17, 1e-12, b.pi0, 11..17);
-    let old_trace = simulate(&old, mode0, 0.0, &y0, 12.0, &options).unwrap();
+    let old_trace = simulate(&old, Problem::new(mode0, 0.0, &y0, 12.0), &options).unwrap();
     assert!(
         matches!(old_trace.outcome, Outcome::Completed { .. }),
         "{:?}",
@@ -295,7 +307,7 @@ fn box_hysteresis_agrees_with_an_integration_that_does_not_use_the_quadratic_to_
     // to avoid).
     let t_end = 100.0;
     let (s, b) = box_scenario("fig4-exact-away.json", json!({"t_end": t_end}));
-    let first = simulate(&b.model, b.mode0.clone(), 0.0, &b.y0, t_end, &s.options).unwrap();
+    let first = simulate(&b.model, Problem::new(b.mode0.clone(), 0.0, &b.y0, t_end), &s.options).unwrap();
     let mut ps: Vec<[f64; 2]> = vec![b.mode0.sigma];
     ps.extend(switch_list(&first).iter().map(|(_, s)| *s));
     // The σ values near p* are p* to the last float; add points off it.
@@ -315,7 +327,7 @@ fn box_hysteresis_agrees_with_an_integration_that_does_not_use_the_quadratic_to_
     };
     options.step.rtol = per(1e-10, 1e6);
     options.step.atol = per(1e-12, 1e6);
-    let trace = simulate(&model, b.mode0.clone(), 0.0, &y0, t_end, &options).unwrap();
+    let trace = simulate(&model, Problem::new(b.mode0.clone(), 0.0, &y0, t_end), &options).unwrap();
     assert!(
         matches!(trace.outcome, Outcome::Completed { .. }),
         "{:?}",
@@ -494,7 +506,12 @@ fn box_switch_offsets(lambda: f64, t_end: f64, rtol: f64) -> Vec<(f64, f64)> {
         json!({"lambda": lambda, "t_end": t_end, "output": {"steps": false},
                "solver": {"rtol": rtol, "atol": rtol / 100.0, "max_steps": 20_000_000}}),
     );
-    let trace = simulate(&b.model, b.mode0.clone(), s.t0, &b.y0, s.t_end, &s.options).unwrap();
+    let trace = simulate(
+        &b.model,
+        Problem::new(b.mode0.clone(), s.t0, &b.y0, s.t_end),
+        &s.options,
+    )
+    .unwrap();
     assert_eq!(trace.outcome.status(), "completed", "λ = {lambda}: {:?}", trace.outcome);
     trace
         .events

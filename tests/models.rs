@@ -3,7 +3,7 @@
 mod common;
 
 use common::{options, ROOM};
-use hybridsim::{simulate, Outcome};
+use hybridsim::{simulate, Outcome, Problem};
 use hybridsim_models::bouncing_ball::BallMode;
 use hybridsim_models::{BouncingBall, Heater};
 
@@ -14,7 +14,12 @@ const BALL: BouncingBall = BouncingBall {
 
 #[test]
 fn bouncing_ball_first_20_impacts_match_the_closed_form() {
-    let trace = simulate(&BALL, BallMode::Flight, 0.0, &[10.0, 0.0], 20.0, &options(1e-10, 1e-12)).unwrap();
+    let trace = simulate(
+        &BALL,
+        Problem::new(BallMode::Flight, 0.0, &[10.0, 0.0], 20.0),
+        &options(1e-10, 1e-12),
+    )
+    .unwrap();
     let want = BALL.impact_times(10.0, 0.0, 20);
     assert!(trace.events.len() >= 20, "only {} impacts", trace.events.len());
     for (k, (e, w)) in trace.events.iter().zip(&want).enumerate() {
@@ -24,7 +29,12 @@ fn bouncing_ball_first_20_impacts_match_the_closed_form() {
 
 #[test]
 fn bouncing_ball_stops_with_zeno_near_the_closed_form_accumulation_time() {
-    let trace = simulate(&BALL, BallMode::Flight, 0.0, &[10.0, 0.0], 20.0, &options(1e-10, 1e-12)).unwrap();
+    let trace = simulate(
+        &BALL,
+        Problem::new(BallMode::Flight, 0.0, &[10.0, 0.0], 20.0),
+        &options(1e-10, 1e-12),
+    )
+    .unwrap();
     let t1 = (2.0 * 10.0 / 9.81_f64).sqrt();
     let e = BALL.restitution;
     let closed = t1 * (1.0 + e) / (1.0 - e);
@@ -47,7 +57,12 @@ fn bouncing_ball_thrown_upward_matches_the_closed_form() {
         gravity: 3.7,
         restitution: 0.6,
     };
-    let trace = simulate(&ball, BallMode::Flight, 0.0, &[2.0, 4.0], 8.0, &options(1e-10, 1e-12)).unwrap();
+    let trace = simulate(
+        &ball,
+        Problem::new(BallMode::Flight, 0.0, &[2.0, 4.0], 8.0),
+        &options(1e-10, 1e-12),
+    )
+    .unwrap();
     let want = ball.impact_times(2.0, 4.0, 15);
     for (k, w) in want.iter().enumerate() {
         assert!(
@@ -60,7 +75,12 @@ fn bouncing_ball_thrown_upward_matches_the_closed_form() {
 
 #[test]
 fn bouncing_ball_rebounds_with_the_restitution() {
-    let trace = simulate(&BALL, BallMode::Flight, 0.0, &[10.0, 0.0], 5.0, &options(1e-10, 1e-12)).unwrap();
+    let trace = simulate(
+        &BALL,
+        Problem::new(BallMode::Flight, 0.0, &[10.0, 0.0], 5.0),
+        &options(1e-10, 1e-12),
+    )
+    .unwrap();
     // Every impact before t = 5 (closed form), so that the loop below
     // checks something.
     let impacts = BALL.impact_times(10.0, 0.0, 10).iter().filter(|&&t| t < 5.0).count();
@@ -75,7 +95,12 @@ fn bouncing_ball_rebounds_with_the_restitution() {
 
 #[test]
 fn thermostat_switching_times_match_the_closed_form() {
-    let trace = simulate(&ROOM, Heater::On, 0.0, &[20.0], 20.0, &options(1e-10, 1e-12)).unwrap();
+    let trace = simulate(
+        &ROOM,
+        Problem::new(Heater::On, 0.0, &[20.0], 20.0),
+        &options(1e-10, 1e-12),
+    )
+    .unwrap();
     let want: Vec<f64> = ROOM
         .switching_times(20.0, Heater::On, 100)
         .into_iter()
@@ -89,7 +114,12 @@ fn thermostat_switching_times_match_the_closed_form() {
 
 #[test]
 fn thermostat_alternates_modes_and_switches_at_the_thresholds() {
-    let trace = simulate(&ROOM, Heater::Off, 0.0, &[19.0], 15.0, &options(1e-10, 1e-12)).unwrap();
+    let trace = simulate(
+        &ROOM,
+        Problem::new(Heater::Off, 0.0, &[19.0], 15.0),
+        &options(1e-10, 1e-12),
+    )
+    .unwrap();
     let mut mode = Heater::Off;
     for e in &trace.events {
         assert_eq!(e.from, mode);

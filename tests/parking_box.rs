@@ -5,7 +5,7 @@ mod common;
 
 use common::family::WithFamily;
 use common::{box_scenario, SplitMix};
-use hybridsim::{simulate, Outcome, Trace};
+use hybridsim::{simulate, Outcome, Problem, Trace};
 use hybridsim_hlm1999::boxlog::Offset;
 use hybridsim_hlm1999::boxmin::{minimize, value, Coefficients};
 use hybridsim_hlm1999::neighbourhood_entry;
@@ -126,7 +126,7 @@ fn with_family_run(t_end: f64) -> (WithFamily, BoxMode, Trace<BoxMode>) {
         .flat_map(|&a| [0.4, 1.2, 2.6].map(|c| [a, c]))
         .collect();
     let (model, y0) = WithFamily::new(&b, ps);
-    let trace = simulate(&model, b.mode0.clone(), 0.0, &y0, t_end, &s.options).unwrap();
+    let trace = simulate(&model, Problem::new(b.mode0.clone(), 0.0, &y0, t_end), &s.options).unwrap();
     assert!(matches!(trace.outcome, Outcome::Completed { .. }));
     assert!(trace.events.iter().any(|e| e.label.as_deref() == Some("switch")));
     assert!(
@@ -188,7 +188,7 @@ fn pi_from_the_quadratic_equals_pi_integrated_directly_in_both_representations()
 #[test]
 fn every_switch_of_a_box_run_has_a_zero_guard_at_its_left_limit() {
     let (s, b) = box_scenario("fig4-exact.json", json!({"estimator_init": "zero"}));
-    let trace = simulate(&b.model, b.mode0.clone(), 0.0, &b.y0, s.t_end, &s.options).unwrap();
+    let trace = simulate(&b.model, Problem::new(b.mode0.clone(), 0.0, &b.y0, s.t_end), &s.options).unwrap();
     let mut checked = 0;
     for (k, e) in trace.events.iter().enumerate() {
         if e.label.as_deref() != Some("switch") || (k > 0 && trace.events[k - 1].t == e.t) {
@@ -219,7 +219,7 @@ fn norm3(v: &[f64]) -> f64 {
 #[test]
 fn fig4_exact_law_drives_the_state_toward_zero() {
     let (s, b) = box_scenario("fig4-exact.json", json!({}));
-    let trace = simulate(&b.model, b.mode0.clone(), 0.0, &b.y0, s.t_end, &s.options).unwrap();
+    let trace = simulate(&b.model, Problem::new(b.mode0.clone(), 0.0, &b.y0, s.t_end), &s.options).unwrap();
     let tr = &trace.trajectory;
     // The envelope of |x_u| over successive windows decreases.
     let windows = [(0.0, 5.0), (5.0, 10.0), (10.0, 20.0), (20.0, 30.0), (30.0, 40.0)];
@@ -242,7 +242,7 @@ fn fig4_exact_law_drives_the_state_toward_zero() {
 fn entry_times(edits: serde_json::Value) -> (f64, f64) {
     let run = |file: &str| {
         let (s, b) = box_scenario(file, edits.clone());
-        let trace = simulate(&b.model, b.mode0.clone(), 0.0, &b.y0, s.t_end, &s.options).unwrap();
+        let trace = simulate(&b.model, Problem::new(b.mode0.clone(), 0.0, &b.y0, s.t_end), &s.options).unwrap();
         neighbourhood_entry(&trace.trajectory, 0.2).1.unwrap_or(f64::INFINITY)
     };
     (run("fig4-exact.json"), run("fig4-practical.json"))

@@ -8,7 +8,7 @@ use common::options;
 use hybridsim::options::{EventStates, Method};
 use hybridsim::sink::{Components, Discard, Every, Sink, Tee};
 use hybridsim::trace::SampleKind;
-use hybridsim::{simulate, simulate_with, SimOptions, Trajectory};
+use hybridsim::{simulate, Problem, SimOptions, Simulation, Trajectory};
 use hybridsim_io::csv::{write_trajectory, CsvSink};
 use hybridsim_io::report::mode_label;
 use hybridsim_models::bouncing_ball::BallMode;
@@ -18,6 +18,13 @@ const BALL: BouncingBall = BouncingBall {
     gravity: 9.81,
     restitution: 0.5,
 };
+
+/// `o` with nothing kept in the trace: every sample goes to the sink.
+fn streamed(o: &SimOptions) -> SimOptions {
+    let mut o = o.clone();
+    o.output.in_memory = false;
+    o
+}
 
 fn ball_options() -> SimOptions {
     let mut o = options(1e-10, 1e-12);
@@ -35,7 +42,7 @@ fn impact(h0: f64, k: usize) -> f64 {
 #[test]
 fn a_streamed_csv_is_the_csv_of_the_kept_trajectory() {
     let opts = ball_options();
-    let kept = simulate(&BALL, BallMode::Flight, 0.0, &[10.0, 0.0], 3.0, &opts).unwrap();
+    let kept = simulate(&BALL, Problem::new(BallMode::Flight, 0.0, &[10.0, 0.0], 3.0), &opts).unwrap();
     let names = vec!["h".to_string(), "v".to_string()];
     let mut expected = Vec::new();
     write_trajectory(&mut expected, &kept.trajectory, &names, |j| {
@@ -43,7 +50,13 @@ fn a_streamed_csv_is_the_csv_of_the_kept_trajectory() {
     })
     .unwrap();
     let mut sink = CsvSink::new(Vec::new(), &names, 2).unwrap();
-    let streamed = simulate_with(&BALL, BallMode::Flight, 0.0, &[10.0, 0.0], 3.0, &opts, &mut sink).unwrap();
+    let streamed = Simulation::new(
+        &BALL,
+        Problem::new(BallMode::Flight, 0.0, &[10.0, 0.0], 3.0),
+        &streamed(&opts),
+    )
+    .map(|s| s.with_sink(&mut sink).finish())
+    .unwrap();
     assert!(streamed.trajectory.is_empty());
     assert_eq!(sink.rows(), kept.trajectory.len() as u64);
     assert_eq!(
@@ -58,7 +71,7 @@ fn a_streamed_csv_is_the_csv_of_the_kept_trajectory() {
 #[test]
 fn decimating_components_and_discarding_sinks_pass_on_what_they_say() {
     let opts = ball_options();
-    let kept = simulate(&BALL, BallMode::Flight, 0.0, &[10.0, 0.0], 3.0, &opts).unwrap();
+    let kept = simulate(&BALL, Problem::new(BallMode::Flight, 0.0, &[10.0, 0.0], 3.0), &opts).unwrap();
     let tr = &kept.trajectory;
     let steps = (0..tr.len())
         .filter(|&k| matches!(tr.kind[k], SampleKind::Step | SampleKind::Refine))
@@ -66,11 +79,23 @@ fn decimating_components_and_discarding_sinks_pass_on_what_they_say() {
     let others = tr.len() - steps;
 
     let mut discard = Discard::default();
-    simulate_with(&BALL, BallMode::Flight, 0.0, &[10.0, 0.0], 3.0, &opts, &mut discard).unwrap();
+    Simulation::new(
+        &BALL,
+        Problem::new(BallMode::Flight, 0.0, &[10.0, 0.0], 3.0),
+        &streamed(&opts),
+    )
+    .map(|s| s.with_sink(&mut discard).finish())
+    .unwrap();
     assert_eq!(discard.samples, tr.len() as u64);
 
     let mut every = Every::new(4, Trajectory::new(2));
-    simulate_with(&BALL, BallMode::Flight, 0.0, &[10.0, 0.0], 3.0, &opts, &mut every).unwrap();
+    Simulation::new(
+        &BALL,
+        Problem::new(BallMode::Flight, 0.0, &[10.0, 0.0], 3.0),
+        &streamed(&opts),
+    )
+    .map(|s| s.with_sink(&mut every).finish())
+    .unwrap();
     assert_eq!(every.inner.len(), steps / 4 + others);
     // Every jump's two limits are kept.
     let limits = |t: &Trajectory| {
@@ -85,7 +110,13 @@ fn decimating_components_and_discarding_sinks_pass_on_what_they_say() {
         Components::new(vec![1], 2, Trajectory::new(1)).unwrap(),
         Trajectory::new(2),
     );
-    simulate_with(&BALL, BallMode::Flight, 0.0, &[10.0, 0.0], 3.0, &opts, &mut both).unwrap();
+    Simulation::new(
+        &BALL,
+        Problem::new(BallMode::Flight, 0.0, &[10.0, 0.0], 3.0),
+        &streamed(&opts),
+    )
+    .map(|s| s.with_sink(&mut both).finish())
+    .unwrap();
     let (velocity, all) = (&both.0.inner, &both.1);
     assert_eq!(all.y, tr.y);
     assert_eq!(velocity.len(), tr.len());
@@ -104,7 +135,12 @@ fn t_eval_samples_the_dense_output_at_exactly_those_times() {
     opts.output.t_eval = vec![0.0, 0.1, 0.5, 1.0, t1 * 0.99];
     for method in [Method::Dopri5, Method::Dop853] {
         opts.step.method = method;
-        let trace = simulate(&BALL, BallMode::Flight, 0.0, &[10.0, 0.0], t1 * 0.995, &opts).unwrap();
+        let trace = simulate(
+            &BALL,
+            Problem::new(BallMode::Flight, 0.0, &[10.0, 0.0], t1 * 0.995),
+            &opts,
+        )
+        .unwrap();
         let tr = &trace.trajectory;
         let grid: Vec<usize> = (0..tr.len()).filter(|&k| tr.kind[k] == SampleKind::Grid).collect();
         let times: Vec<f64> = grid.iter().map(|&k| tr.t[k]).collect();
@@ -125,7 +161,7 @@ fn t_eval_outside_the_run_or_out_of_order_is_an_error() {
     for bad in [vec![0.5, 0.2], vec![-1.0], vec![4.0], vec![f64::NAN]] {
         let mut opts = options(1e-8, 1e-10);
         opts.output.t_eval = bad.clone();
-        let r = simulate(&BALL, BallMode::Flight, 0.0, &[10.0, 0.0], 3.0, &opts);
+        let r = simulate(&BALL, Problem::new(BallMode::Flight, 0.0, &[10.0, 0.0], 3.0), &opts);
         assert!(r.is_err(), "{bad:?} was accepted");
     }
 }
@@ -137,7 +173,7 @@ fn kept_interpolants_answer_y_at_any_time_and_both_limits_at_a_jump() {
         let mut opts = options(1e-10, 1e-12);
         opts.step.method = method;
         opts.output.dense = true;
-        let trace = simulate(&BALL, BallMode::Flight, 0.0, &[h0, 0.0], 3.0, &opts).unwrap();
+        let trace = simulate(&BALL, Problem::new(BallMode::Flight, 0.0, &[h0, 0.0], 3.0), &opts).unwrap();
         assert!(trace.events.len() >= 2);
         let (ta, tb) = (impact(h0, 0), impact(h0, 1));
         // On the flight after the first impact: a parabola with v(ta⁺) = e·g·ta.
@@ -159,16 +195,21 @@ fn kept_interpolants_answer_y_at_any_time_and_both_limits_at_a_jump() {
         assert!(trace.at(-1.0).is_none() && trace.at(3.5).is_none());
     }
     // Without output.dense nothing is kept.
-    let trace = simulate(&BALL, BallMode::Flight, 0.0, &[h0, 0.0], 1.0, &options(1e-8, 1e-10)).unwrap();
+    let trace = simulate(
+        &BALL,
+        Problem::new(BallMode::Flight, 0.0, &[h0, 0.0], 1.0),
+        &options(1e-8, 1e-10),
+    )
+    .unwrap();
     assert!(trace.dense.is_empty() && trace.at(0.5).is_none());
 }
 
 #[test]
 fn events_without_states_keep_times_and_modes() {
     let mut opts = ball_options();
-    let all = simulate(&BALL, BallMode::Flight, 0.0, &[10.0, 0.0], 3.0, &opts).unwrap();
+    let all = simulate(&BALL, Problem::new(BallMode::Flight, 0.0, &[10.0, 0.0], 3.0), &opts).unwrap();
     opts.output.event_states = EventStates::None;
-    let none = simulate(&BALL, BallMode::Flight, 0.0, &[10.0, 0.0], 3.0, &opts).unwrap();
+    let none = simulate(&BALL, Problem::new(BallMode::Flight, 0.0, &[10.0, 0.0], 3.0), &opts).unwrap();
     assert_eq!(all.events.len(), none.events.len());
     for (a, b) in all.events.iter().zip(&none.events) {
         assert_eq!((a.t, a.j), (b.t, b.j));
@@ -199,7 +240,9 @@ fn child_streams_ten_million_samples() {
     opts.output.steps = false;
     opts.output.dt = Some(1e-6);
     let mut sink = CsvSink::new(std::io::BufWriter::new(std::io::sink()), &["y".into()], 1).unwrap();
-    let trace = simulate_with(&Decay, 0, 0.0, &[1.0], 10.0, &opts, &mut sink).unwrap();
+    let trace = Simulation::new(&Decay, Problem::new(0, 0.0, &[1.0], 10.0), &streamed(&opts))
+        .map(|s| s.with_sink(&mut sink).finish())
+        .unwrap();
     assert!(trace.outcome.status() == "completed", "{:?}", trace.outcome);
     assert!(sink.rows() >= 10_000_000, "{} rows", sink.rows());
 }
@@ -248,7 +291,7 @@ fn a_component_the_state_does_not_have_is_refused_where_it_is_named() {
     // the run, not left out of every event.
     let mut opts = options(1e-10, 1e-12);
     opts.output.event_states = EventStates::Components(vec![1, 5]);
-    let err = hybridsim::simulate(&BALL, BallMode::Flight, 0.0, &[10.0, 0.0], 3.0, &opts).unwrap_err();
+    let err = hybridsim::simulate(&BALL, Problem::new(BallMode::Flight, 0.0, &[10.0, 0.0], 3.0), &opts).unwrap_err();
     assert!(err.to_string().contains("event_states"), "{err}");
 }
 
@@ -277,11 +320,33 @@ impl hybridsim::HybridModel for Still {
     }
 }
 
+#[derive(Debug)]
+struct StillSetup;
+
+impl hybridsim_io::registry::Setup for StillSetup {
+    type Model = Still;
+    fn model(&self) -> &Still {
+        &Still
+    }
+    fn problem(&self, t0: f64, t_end: f64) -> Problem<Unwritable> {
+        Problem::new(Unwritable, t0, &[0.0], t_end)
+    }
+    fn state_names(&self) -> Vec<String> {
+        vec!["y".into()]
+    }
+}
+
 #[test]
 fn a_mode_that_cannot_be_serialized_is_an_error_not_a_null() {
-    use hybridsim_io::registry;
+    use hybridsim_io::registry::{LoadedModel, RunRequest};
     let opts = options(1e-8, 1e-10);
-    let trace = registry::run_erased(&Still, Unwritable, 0.0, &[0.0], 1.0, &opts).unwrap();
+    let request = RunRequest {
+        t0: 0.0,
+        t_end: 1.0,
+        options: &opts,
+        charts: false,
+    };
+    let trace = StillSetup.run(&request, &mut Discard::default()).unwrap().trace;
     let message = match &trace.outcome {
         hybridsim::trace::Outcome::Error { message, .. } => message.clone(),
         other => panic!("expected an error, found {other:?}"),

@@ -9,7 +9,7 @@ use hybridsim::norm::weighted_rms;
 use hybridsim::options::Method;
 use hybridsim::stepper::Stepper;
 use hybridsim::trace::{Outcome, SimError};
-use hybridsim::{simulate, SimOptions, StepControl, Tolerance};
+use hybridsim::{simulate, Problem, SimOptions, StepControl, Tolerance};
 use nalgebra::DMatrix;
 
 fn control(method: Method, tol: f64) -> StepControl {
@@ -275,7 +275,7 @@ fn events_are_located_on_every_method() {
         jac_nan: false,
     };
     for method in Method::ALL {
-        let trace = simulate(&model, 0, 0.0, &[1.0, 1.0], 2.5, &linear_options(method)).unwrap();
+        let trace = simulate(&model, Problem::new(0, 0.0, &[1.0, 1.0], 2.5), &linear_options(method)).unwrap();
         assert!(
             matches!(trace.outcome, Outcome::Completed { .. }),
             "{}: {:?}",
@@ -299,7 +299,12 @@ fn a_model_jacobian_replaces_the_finite_differences() {
             level: 0.5,
             jac_nan: false,
         };
-        simulate(&model, 0, 0.0, &[1.0, 1.0], 2.5, &linear_options(Method::Radau5)).unwrap()
+        simulate(
+            &model,
+            Problem::new(0, 0.0, &[1.0, 1.0], 2.5),
+            &linear_options(Method::Radau5),
+        )
+        .unwrap()
     };
     let (exact, fd) = (run(true), run(false));
     assert_eq!(exact.stats.jac_rhs_evals, 0);
@@ -320,7 +325,7 @@ fn a_non_finite_jacobian_entry_stops_the_run_naming_it() {
         jac_nan: true,
     };
     for method in [Method::Radau5, Method::Rodas5p] {
-        let trace = simulate(&model, 0, 0.0, &[1.0, 1.0], 2.5, &linear_options(method)).unwrap();
+        let trace = simulate(&model, Problem::new(0, 0.0, &[1.0, 1.0], 2.5), &linear_options(method)).unwrap();
         match &trace.outcome {
             Outcome::Error {
                 error: SimError::NonFiniteJacobian {
@@ -363,7 +368,7 @@ fn newton_failure_is_a_typed_error_naming_the_method() {
         step: control(Method::Radau5, 1e-8),
         ..SimOptions::default()
     };
-    let trace = simulate(&NoImplicitSolution, 0, 1.0, &[0.0], 2.0, &o).unwrap();
+    let trace = simulate(&NoImplicitSolution, Problem::new(0, 1.0, &[0.0], 2.0), &o).unwrap();
     match &trace.outcome {
         Outcome::Error {
             error: SimError::Implicit { method, singular, .. },
@@ -387,14 +392,15 @@ fn long_flow_jacobian_rhs_evals(k: usize) -> u64 {
         "edges": [], "initial_mode": "a", "t_end": 1.0,
         "solver": {"method": "radau5"}
     });
-    let s = hybridsim_io::scenario::parse(
-        hybridsim_cli::registry(),
+    let s = hybridsim_io::scenario::parse_typed(
+        &hybridsim_models::automaton::scenario::AutomatonEntry,
         std::path::Path::new("long.json"),
         &serde_json::to_vec(&doc).unwrap(),
+        &[],
     )
     .unwrap();
-    let a: &hybridsim_models::automaton::Automaton = s.setup().unwrap();
-    let trace = simulate(a, a.mode0(0.0), 0.0, &a.init, s.t_end, &s.options).unwrap();
+    let a: &hybridsim_models::automaton::Automaton = &s.model;
+    let trace = simulate(a, Problem::new(a.mode0(0.0), 0.0, &a.init, s.t_end), &s.options).unwrap();
     // x = e^{−t} either way.
     assert!((trace.y_final[0] - (-1.0f64).exp()).abs() < 1e-6);
     trace.stats.jac_rhs_evals

@@ -6,23 +6,23 @@
 //! agree with each other.
 
 use hybridsim::options::Method;
-use hybridsim::{simulate, Outcome, Tolerance, Trace};
+use hybridsim::{simulate, Outcome, Problem, Tolerance, Trace};
 use hybridsim_io::scenario::Scenario;
 use hybridsim_models::automaton::{Automaton, AutomatonMode};
 use std::path::Path;
 
 const STIFF: [Method; 3] = [Method::Radau5, Method::Rodas5p, Method::Auto];
 
-fn shipped(file: &str) -> Scenario {
+fn shipped(file: &str) -> Scenario<Automaton> {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("models").join(file);
-    hybridsim_io::scenario::load(hybridsim_cli::registry(), &path).unwrap()
+    hybridsim_io::scenario::load_typed(&hybridsim_models::automaton::scenario::AutomatonEntry, &path, &[]).unwrap()
 }
 
 /// Runs a shipped scenario with `method`, optionally at `tol` (rtol = tol,
 /// atol = tol·atol_scale).
 fn run(file: &str, method: Method, tol: Option<(f64, f64)>) -> Trace<AutomatonMode> {
     let s = shipped(file);
-    let a = s.setup::<Automaton>().unwrap();
+    let a = &*s.model;
     let mut options = s.options.clone();
     options.step.method = method;
     if let Some((rtol, atol)) = tol {
@@ -30,7 +30,7 @@ fn run(file: &str, method: Method, tol: Option<(f64, f64)>) -> Trace<AutomatonMo
         options.step.atol = Tolerance::Scalar(atol);
     }
     options.step.max_steps = 2_000_000;
-    let trace = simulate(a, a.mode0(s.t0), s.t0, &a.init, s.t_end, &options).unwrap();
+    let trace = simulate(a, Problem::new(a.mode0(s.t0), s.t0, &a.init, s.t_end), &options).unwrap();
     assert!(
         matches!(trace.outcome, Outcome::Completed { .. }),
         "{file} with {}: {:?}",
@@ -212,7 +212,7 @@ fn buck_converter_balances_the_capacitor_charge() {
     // whose error at the kinks of iL is far below the 1e-3 allowed).
     let (c, r, period, t_end) = (100e-6_f64, 10.0_f64, 1e-4_f64, 0.02_f64);
     let s = shipped("stiff-buck-converter.json");
-    let a = s.setup::<Automaton>().unwrap();
+    let a = &*s.model;
     let mut options = s.options.clone();
     options.step.rtol = Tolerance::Scalar(1e-9);
     options.step.atol = Tolerance::Scalar(1e-12);
@@ -221,7 +221,7 @@ fn buck_converter_balances_the_capacitor_charge() {
     options.output.t_eval = (0..=n)
         .map(|k| t_end - 2.0 * period + 2.0 * period * k as f64 / n as f64)
         .collect();
-    let trace = simulate(a, a.mode0(s.t0), s.t0, &a.init, s.t_end, &options).unwrap();
+    let trace = simulate(a, Problem::new(a.mode0(s.t0), s.t0, &a.init, s.t_end), &options).unwrap();
     let tr = &trace.trajectory;
     let grid: Vec<usize> = (0..tr.len())
         .filter(|&k| tr.kind[k] == hybridsim::trace::SampleKind::Grid)

@@ -5,7 +5,7 @@ mod common;
 
 use common::{options, ROOM};
 use hybridsim::trace::SampleKind;
-use hybridsim::{simulate, Outcome, Trace};
+use hybridsim::{simulate, Outcome, Problem, Trace};
 use hybridsim_models::bouncing_ball::BallMode;
 use hybridsim_models::{BouncingBall, Heater};
 
@@ -23,7 +23,7 @@ fn samples_of<M>(trace: &Trace<M>, kind: SampleKind) -> Vec<usize> {
 
 #[test]
 fn every_jump_appears_in_the_trajectory_with_both_limits() {
-    let trace = simulate(&ROOM, Heater::On, 0.0, &[20.0], 10.0, &with_grid(0.1)).unwrap();
+    let trace = simulate(&ROOM, Problem::new(Heater::On, 0.0, &[20.0], 10.0), &with_grid(0.1)).unwrap();
     let tr = &trace.trajectory;
     let pre = samples_of(&trace, SampleKind::PreJump);
     let post = samples_of(&trace, SampleKind::PostJump);
@@ -40,7 +40,7 @@ fn every_jump_appears_in_the_trajectory_with_both_limits() {
 
 #[test]
 fn output_grid_is_evenly_spaced_and_interleaved_in_time_order() {
-    let trace = simulate(&ROOM, Heater::On, 0.0, &[20.0], 10.0, &with_grid(0.1)).unwrap();
+    let trace = simulate(&ROOM, Problem::new(Heater::On, 0.0, &[20.0], 10.0), &with_grid(0.1)).unwrap();
     let tr = &trace.trajectory;
     let grid = samples_of(&trace, SampleKind::Grid);
     assert_eq!(grid.len(), 100, "grid points 0.1..=10");
@@ -55,7 +55,7 @@ fn output_grid_is_evenly_spaced_and_interleaved_in_time_order() {
 #[test]
 fn grid_values_agree_with_the_closed_form() {
     // In the first heating phase T(t) = 30 − 10 e^{−t/2}, until T = 22.
-    let trace = simulate(&ROOM, Heater::On, 0.0, &[20.0], 0.4, &with_grid(0.05)).unwrap();
+    let trace = simulate(&ROOM, Problem::new(Heater::On, 0.0, &[20.0], 0.4), &with_grid(0.05)).unwrap();
     let tr = &trace.trajectory;
     for i in samples_of(&trace, SampleKind::Grid) {
         let want = 30.0 - 10.0 * (-0.5 * tr.t[i]).exp();
@@ -74,7 +74,12 @@ fn no_grid_point_past_the_end_of_a_run_that_stopped_early() {
         gravity: 9.81,
         restitution: 0.8,
     };
-    let trace = simulate(&ball, BallMode::Flight, 0.0, &[10.0, 0.0], 20.0, &with_grid(0.01)).unwrap();
+    let trace = simulate(
+        &ball,
+        Problem::new(BallMode::Flight, 0.0, &[10.0, 0.0], 20.0),
+        &with_grid(0.01),
+    )
+    .unwrap();
     assert!(matches!(trace.outcome, Outcome::Zeno { .. }));
     let last = trace.trajectory.t.iter().copied().fold(f64::MIN, f64::max);
     assert!(
@@ -90,7 +95,7 @@ fn no_grid_point_past_the_end_of_a_run_that_stopped_early() {
 fn step_samples_can_be_switched_off() {
     let mut o = with_grid(0.5);
     o.output.steps = false;
-    let trace = simulate(&ROOM, Heater::On, 0.0, &[20.0], 5.0, &o).unwrap();
+    let trace = simulate(&ROOM, Problem::new(Heater::On, 0.0, &[20.0], 5.0), &o).unwrap();
     assert!(samples_of(&trace, SampleKind::Step).is_empty());
     assert_eq!(samples_of(&trace, SampleKind::Grid).len(), 10);
 }
@@ -114,7 +119,7 @@ fn statistics_are_counted_by_the_engine() {
         }
     }
     let model = Counting(Cell::new(0));
-    let trace = simulate(&model, 0, 0.0, &[1.0], 5.0, &options(1e-8, 1e-10)).unwrap();
+    let trace = simulate(&model, Problem::new(0, 0.0, &[1.0], 5.0), &options(1e-8, 1e-10)).unwrap();
     assert_eq!(trace.stats.rhs_evals, model.0.get());
     let st = trace.stats;
     assert!(st.rhs_evals >= 6 * (st.steps_accepted + st.steps_rejected));
@@ -125,7 +130,7 @@ fn statistics_are_counted_by_the_engine() {
 fn refine_points_lie_inside_steps_and_follow_the_closed_form() {
     let mut o = options(1e-9, 1e-11);
     o.output.refine = 3;
-    let trace = simulate(&ROOM, Heater::On, 0.0, &[20.0], 0.4, &o).unwrap();
+    let trace = simulate(&ROOM, Problem::new(Heater::On, 0.0, &[20.0], 0.4), &o).unwrap();
     let tr = &trace.trajectory;
     let refine = samples_of(&trace, SampleKind::Refine);
     let steps = samples_of(&trace, SampleKind::Step);

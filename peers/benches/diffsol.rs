@@ -7,8 +7,7 @@
 
 use criterion::{black_box, criterion_group, criterion_main, Criterion};
 use hybridsim::options::Method;
-use hybridsim::{simulate, Tolerance};
-use hybridsim_io::scenario;
+use hybridsim::{simulate, Problem, Tolerance};
 use hybridsim_models::automaton::Automaton;
 use hybridsim_peers::models::{BallFloor, Buck, Robertson, VanDerPolRelay};
 use hybridsim_peers::{run, Hybrid, Peer};
@@ -17,14 +16,15 @@ use std::time::Duration;
 
 fn bench_model<H: Hybrid>(c: &mut Criterion, file: &str, model: &H) {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../models").join(file);
-    let s = scenario::load(hybridsim_cli::registry(), &path).expect("a shipped scenario");
-    let a: &Automaton = s.setup().expect("an automaton");
+    let s = hybridsim_io::scenario::load_typed(&hybridsim_models::automaton::scenario::AutomatonEntry, &path, &[])
+        .expect("a shipped scenario");
+    let a: &Automaton = &s.model;
     let mut reference = s.options.clone();
     reference.step.method = Method::Radau5;
     reference.step.rtol = Tolerance::Scalar(1e-11);
     reference.step.atol = Tolerance::Scalar(model.span().2 * 1e-3);
     reference.step.max_steps = 10_000_000;
-    let ref_times: Vec<f64> = simulate(a, a.mode0(s.t0), s.t0, &a.init, s.t_end, &reference)
+    let ref_times: Vec<f64> = simulate(a, Problem::new(a.mode0(s.t0), s.t0, &a.init, s.t_end), &reference)
         .unwrap()
         .events
         .iter()
@@ -66,7 +66,7 @@ fn bench_model<H: Hybrid>(c: &mut Criterion, file: &str, model: &H) {
         let mut o = s.options.clone();
         o.step.method = method;
         o.output.steps = false;
-        let trace = simulate(a, a.mode0(s.t0), s.t0, &a.init, s.t_end, &o).unwrap();
+        let trace = simulate(a, Problem::new(a.mode0(s.t0), s.t0, &a.init, s.t_end), &o).unwrap();
         let times: Vec<f64> = trace.events.iter().map(|e| e.t).collect();
         eprintln!(
             "{file} hybridsim {}: {} rhs, {} steps, {} LU, {} events, max |dt| {:.2e}",
@@ -78,7 +78,9 @@ fn bench_model<H: Hybrid>(c: &mut Criterion, file: &str, model: &H) {
             worst(&times)
         );
         g.bench_function(format!("hybridsim_{}", method.name()), |b| {
-            b.iter(|| black_box(simulate(a, a.mode0(s.t0), s.t0, black_box(&a.init), s.t_end, &o).unwrap()))
+            b.iter(|| {
+                black_box(simulate(a, Problem::new(a.mode0(s.t0), s.t0, black_box(&a.init), s.t_end), &o).unwrap())
+            })
         });
     }
     g.finish();

@@ -154,7 +154,7 @@ impl SplitMix {
 }
 
 /// A parking scenario from a shipped file with some fields replaced.
-pub fn parking(file: &str, edits: serde_json::Value) -> hybridsim_io::scenario::Scenario {
+pub fn parking(file: &str, edits: serde_json::Value) -> hybridsim_hlm1999::scenario::ParkingScenario {
     let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
         .join("models")
         .join(file);
@@ -164,18 +164,31 @@ pub fn parking(file: &str, edits: serde_json::Value) -> hybridsim_io::scenario::
             doc[k] = v;
         }
     }
-    hybridsim_io::scenario::parse(hybridsim_cli::registry(), &path, &serde_json::to_vec(&doc).unwrap()).unwrap()
+    hybridsim_io::scenario::parse_typed(
+        &hybridsim_hlm1999::scenario::ParkingEntry,
+        &path,
+        &serde_json::to_vec(&doc).unwrap(),
+        &[],
+    )
+    .unwrap()
 }
 
 /// Runs a parking scenario; returns the setup and the trace.
 pub fn run_parking(
-    s: &hybridsim_io::scenario::Scenario,
+    s: &hybridsim_hlm1999::scenario::ParkingScenario,
 ) -> (
     hybridsim_hlm1999::config::ParkingSetup,
     hybridsim::Trace<hybridsim_hlm1999::SupervisorMode>,
 ) {
-    let p: &hybridsim_hlm1999::config::ParkingSetup = s.setup().expect("a grid parking scenario");
-    let trace = hybridsim::simulate(&p.model, p.mode0.clone(), s.t0, &p.y0, s.t_end, &s.options).unwrap();
+    let hybridsim_hlm1999::config::Validated::Grid(p) = &*s.model else {
+        panic!("a grid parking scenario")
+    };
+    let trace = hybridsim::simulate(
+        &p.model,
+        hybridsim::Problem::new(p.mode0.clone(), s.t0, &p.y0, s.t_end),
+        &s.options,
+    )
+    .unwrap();
     (p.clone(), trace)
 }
 
@@ -183,9 +196,15 @@ pub fn run_parking(
 pub fn box_scenario(
     file: &str,
     edits: serde_json::Value,
-) -> (hybridsim_io::scenario::Scenario, hybridsim_hlm1999::config::BoxSetup) {
+) -> (
+    hybridsim_hlm1999::scenario::ParkingScenario,
+    hybridsim_hlm1999::config::BoxSetup,
+) {
     let s = parking(file, edits);
-    let b: hybridsim_hlm1999::config::BoxSetup = s.setup().cloned().expect("a box scenario");
+    let hybridsim_hlm1999::config::Validated::Box(b) = &*s.model else {
+        panic!("a box scenario")
+    };
+    let b = b.clone();
     (s, b)
 }
 

@@ -2,14 +2,15 @@
 //! under the exact and the practical law over the box of candidates, side
 //! by side, both paths on one plot, and an animation of both manoeuvres.
 
-use crate::config::BoxSetup;
+use crate::config::{BoxSetup, Validated};
 use crate::control::Regulation;
 use crate::figures::{law_name, path_series, states_chart, switch_times};
-use crate::scenario::run_box;
+use crate::scenario::{ParkingEntry, ParkingScenario};
 use crate::shared::BoxMode;
 use crate::{animation, neighbourhood_entry};
 use hybridsim::trace::Trace;
 use hybridsim_io::figures::{Chart, PALETTE};
+use hybridsim_io::registry::{erase_modes, run_typed, ModelRun};
 use hybridsim_io::report::{build, files as report_files, Content, Report};
 use hybridsim_io::scenario::{self, Scenario, ScenarioError, ScenarioErrorKind};
 use serde_json::{json, Value};
@@ -48,17 +49,16 @@ pub struct Fig4 {
 }
 
 /// Reads a scenario given as a file, or the shipped text under `label`;
-/// its model is this crate's (`parking`).
-pub fn load(file: Option<&Path>, shipped: &str, label: &str) -> Result<Scenario, ScenarioError> {
-    let registry = hybridsim_io::registry::Registry::new().with(crate::MODELS);
+/// its model must be this crate's (`parking`).
+pub fn load(file: Option<&Path>, shipped: &str, label: &str) -> Result<ParkingScenario, ScenarioError> {
     match file {
-        Some(f) => scenario::load(&registry, f),
-        None => scenario::parse(&registry, &PathBuf::from(label), shipped.as_bytes()),
+        Some(f) => scenario::load_typed(&ParkingEntry, f, &[]),
+        None => scenario::parse_typed(&ParkingEntry, &PathBuf::from(label), shipped.as_bytes(), &[]),
     }
 }
 
-fn box_setup(s: &Scenario, want: &str) -> Result<BoxSetup, ScenarioError> {
-    let Some(b) = s.setup::<BoxSetup>() else {
+fn box_setup(s: &ParkingScenario, want: &str) -> Result<BoxSetup, ScenarioError> {
+    let Validated::Box(b) = &*s.model else {
         return Err(ScenarioError::new(
             &s.file,
             Some("candidates".into()),
@@ -79,17 +79,17 @@ fn box_setup(s: &Scenario, want: &str) -> Result<BoxSetup, ScenarioError> {
 }
 
 /// Runs both scenarios.
-pub fn run(exact: Scenario, practical: Scenario) -> Result<Fig4, ScenarioError> {
-    let one = |s: Scenario, want: &str, radius: Option<f64>| -> Result<(Run, f64), ScenarioError> {
+pub fn run(exact: ParkingScenario, practical: ParkingScenario) -> Result<Fig4, ScenarioError> {
+    let one = |s: ParkingScenario, want: &str, radius: Option<f64>| -> Result<(Run, f64), ScenarioError> {
         let setup = box_setup(&s, want)?;
-        let (run, trace) = run_box(
-            &setup,
-            s.t0,
-            s.t_end,
-            &s.options,
-            &mut hybridsim::sink::Discard::default(),
-        )
-        .map_err(|e| ScenarioError::new(&s.file, None, ScenarioErrorKind::Setup(Box::new(e))))?;
+        // The typed trace is kept for the figures and the animation.
+        let (trace, report) = run_typed(&setup, &s.request(true), &mut hybridsim::sink::Discard::default())
+            .map_err(|e| ScenarioError::new(&s.file, None, ScenarioErrorKind::Setup(Box::new(e))))?;
+        let run = ModelRun {
+            trace: erase_modes(trace.clone()),
+            report,
+        };
+        let s = s.erase();
         let report = build(&s, run);
         let r_star = match setup.model.params.law {
             Regulation::Practical { r_star } => r_star,

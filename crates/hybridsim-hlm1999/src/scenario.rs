@@ -7,29 +7,65 @@
 use super::config::{BoxSetup, ParkingFields, ParkingSetup, Validated};
 use super::figures::{box_charts, charts, switch_times};
 use super::shared::BoxMode;
+use super::shared::BoxSupervisor;
 use super::SupervisorState;
-use hybridsim::options::SimOptions;
-use hybridsim::simulator::SetupError;
-use hybridsim::sink::{Discard, Sink};
+use super::{GridSupervisor, SupervisorMode};
+use hybridsim::simulator::{Problem, SetupError};
+use hybridsim::sink::Sink;
 use hybridsim::trace::Trace;
-use hybridsim_io::registry::{self, FieldErrors, LoadContext, LoadedModel, ModelReport, ModelRun, ScenarioModel};
+use hybridsim_io::registry::{
+    self, FieldError, FieldErrors, LoadContext, LoadedModel, ModelReport, ModelRun, RunRequest, Setup, TypedModel,
+};
 use serde::Serialize;
 use serde_json::Value;
 
 /// The registry entry.
 pub struct ParkingEntry;
 
-impl ScenarioModel for ParkingEntry {
+/// A scenario of the 1999 supervisor, loaded typed
+/// ([`hybridsim_io::scenario::parse_typed`] with [`ParkingEntry`]): its
+/// model is the grid or the box setup, without a downcast.
+pub type ParkingScenario = hybridsim_io::scenario::Scenario<Validated>;
+
+impl TypedModel for ParkingEntry {
+    type Loaded = Validated;
+
     fn name(&self) -> &'static str {
         "parking"
     }
 
-    fn load(&self, fields: Value, ctx: &LoadContext) -> Result<Box<dyn LoadedModel>, FieldErrors> {
+    fn load_typed(&self, fields: Value, ctx: &LoadContext) -> Result<Validated, FieldErrors> {
         let f: ParkingFields = registry::parse_fields(fields)?;
-        Ok(match f.validate(ctx)? {
-            Validated::Grid(g) => Box::new(g),
-            Validated::Box(b) => Box::new(b),
-        })
+        f.validate(ctx)
+    }
+}
+
+/// The two supervisors behind one entry: each is a [`Setup`] run by the
+/// generic adapter; this only picks the one the file chose.
+impl LoadedModel for Validated {
+    fn dim(&self) -> usize {
+        match self {
+            Validated::Grid(g) => LoadedModel::dim(g),
+            Validated::Box(b) => LoadedModel::dim(b),
+        }
+    }
+    fn state_names(&self) -> Vec<String> {
+        match self {
+            Validated::Grid(g) => LoadedModel::state_names(g),
+            Validated::Box(b) => LoadedModel::state_names(b),
+        }
+    }
+    fn output_names(&self) -> Vec<String> {
+        Vec::new()
+    }
+    fn unused_fields(&self) -> Vec<FieldError> {
+        Vec::new()
+    }
+    fn run(&self, request: &RunRequest<'_>, stream: &mut dyn Sink<Value>) -> Result<ModelRun, SetupError> {
+        match self {
+            Validated::Grid(g) => g.run(request, stream),
+            Validated::Box(b) => b.run(request, stream),
+        }
     }
 }
 
@@ -65,9 +101,15 @@ fn names(middle: impl IntoIterator<Item = String>, circle: bool) -> Vec<String> 
     out
 }
 
-impl LoadedModel for ParkingSetup {
-    fn dim(&self) -> usize {
-        self.y0.len()
+impl Setup for ParkingSetup {
+    type Model = GridSupervisor;
+
+    fn model(&self) -> &GridSupervisor {
+        &self.model
+    }
+
+    fn problem(&self, t0: f64, t_end: f64) -> Problem<SupervisorMode> {
+        Problem::new(self.mode0.clone(), t0, &self.y0, t_end)
     }
 
     fn state_names(&self) -> Vec<String> {
@@ -78,141 +120,49 @@ impl LoadedModel for ParkingSetup {
         names(errors.chain(signals), self.model.circle().is_some())
     }
 
-    fn run(&self, t0: f64, t_end: f64, options: &SimOptions) -> Result<ModelRun, SetupError> {
-        self.run_grid(t0, t_end, options, true, &mut Discard::default())
-    }
-
-    fn run_without_figures(&self, t0: f64, t_end: f64, options: &SimOptions) -> Result<ModelRun, SetupError> {
-        self.run_grid(t0, t_end, options, false, &mut Discard::default())
-    }
-
-    fn run_streaming(
-        &self,
-        t0: f64,
-        t_end: f64,
-        options: &SimOptions,
-        stream: &mut dyn Sink<Value>,
-    ) -> Result<ModelRun, SetupError> {
-        self.run_grid(t0, t_end, options, true, stream)
+    fn report(&self, trace: &Trace<SupervisorMode>, request: &RunRequest<'_>) -> ModelReport {
+        let mut report = supervisor_report(
+            &self.mode0,
+            trace,
+            CandidateSet::Candidates(self.model.candidates.clone()),
+            self.model.params.p_true,
+            &self.warnings,
+        );
+        if request.charts {
+            report.charts = charts(&self.model, &self.mode0, trace, request.t0);
+        }
+        report
     }
 }
 
-impl LoadedModel for BoxSetup {
-    fn dim(&self) -> usize {
-        self.y0.len()
+impl Setup for BoxSetup {
+    type Model = BoxSupervisor;
+
+    fn model(&self) -> &BoxSupervisor {
+        &self.model
+    }
+
+    fn problem(&self, t0: f64, t_end: f64) -> Problem<BoxMode> {
+        Problem::new(self.mode0.clone(), t0, &self.y0, t_end)
     }
 
     fn state_names(&self) -> Vec<String> {
         names(SHARED.iter().map(|s| s.to_string()), self.model.circle().is_some())
     }
 
-    fn run(&self, t0: f64, t_end: f64, options: &SimOptions) -> Result<ModelRun, SetupError> {
-        self.erased(t0, t_end, options, true, &mut Discard::default())
-    }
-
-    fn run_streaming(
-        &self,
-        t0: f64,
-        t_end: f64,
-        options: &SimOptions,
-        stream: &mut dyn Sink<Value>,
-    ) -> Result<ModelRun, SetupError> {
-        self.erased(t0, t_end, options, true, stream)
-    }
-
-    fn run_without_figures(&self, t0: f64, t_end: f64, options: &SimOptions) -> Result<ModelRun, SetupError> {
-        self.erased(t0, t_end, options, false, &mut Discard::default())
-    }
-}
-
-impl BoxSetup {
-    /// Runs the box supervisor; its figures only when `figures`. Returns the
-    /// model's report and the typed trace.
-    fn run_box(
-        &self,
-        t0: f64,
-        t_end: f64,
-        options: &SimOptions,
-        figures: bool,
-        stream: &mut dyn Sink<Value>,
-    ) -> Result<(ModelReport, Trace<BoxMode>), SetupError> {
-        let trace =
-            registry::simulate_streaming(&self.model, self.mode0.clone(), t0, &self.y0, t_end, options, stream)?;
+    fn report(&self, trace: &Trace<BoxMode>, request: &RunRequest<'_>) -> ModelReport {
         let mut report = supervisor_report(
             &self.mode0,
-            &trace,
+            trace,
             CandidateSet::Box(self.model.bounds),
             self.model.params.p_true,
             &self.warnings,
         );
-        if figures {
-            report.charts = box_charts(&self.model, &self.mode0, &trace, t0);
+        if request.charts {
+            report.charts = box_charts(&self.model, &self.mode0, trace, request.t0);
         }
-        Ok((report, trace))
+        report
     }
-
-    /// [`BoxSetup::run_box`] with the modes as JSON, for the report.
-    fn erased(
-        &self,
-        t0: f64,
-        t_end: f64,
-        options: &SimOptions,
-        figures: bool,
-        stream: &mut dyn Sink<Value>,
-    ) -> Result<ModelRun, SetupError> {
-        let (report, trace) = self.run_box(t0, t_end, options, figures, stream)?;
-        Ok(ModelRun {
-            trace: registry::erase_modes(trace),
-            report,
-        })
-    }
-}
-
-impl ParkingSetup {
-    /// Runs the grid supervisor; its figures only when `figures`.
-    fn run_grid(
-        &self,
-        t0: f64,
-        t_end: f64,
-        options: &SimOptions,
-        figures: bool,
-        stream: &mut dyn Sink<Value>,
-    ) -> Result<ModelRun, SetupError> {
-        let trace =
-            registry::simulate_streaming(&self.model, self.mode0.clone(), t0, &self.y0, t_end, options, stream)?;
-        let mut report = supervisor_report(
-            &self.mode0,
-            &trace,
-            CandidateSet::Candidates(self.model.candidates.clone()),
-            self.model.params.p_true,
-            &self.warnings,
-        );
-        if figures {
-            report.charts = charts(&self.model, &self.mode0, &trace, t0);
-        }
-        Ok(ModelRun {
-            trace: registry::erase_modes(trace),
-            report,
-        })
-    }
-}
-
-/// Runs a box setup with its figures, with every sample also handed to
-/// `stream`; returns the run for the report and the typed trace.
-pub fn run_box(
-    setup: &BoxSetup,
-    t0: f64,
-    t_end: f64,
-    options: &SimOptions,
-    stream: &mut dyn Sink<Value>,
-) -> Result<(ModelRun, Trace<BoxMode>), SetupError> {
-    let (report, trace) = setup.run_box(t0, t_end, options, true, stream)?;
-    // `fig4` keeps the typed trace as well.
-    let run = ModelRun {
-        trace: registry::erase_modes(trace.clone()),
-        report,
-    };
-    Ok((run, trace))
 }
 
 /// The candidate set as the summary gives it.

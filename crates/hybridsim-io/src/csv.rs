@@ -68,7 +68,7 @@ pub fn quoted(s: &str) -> String {
 /// Streams a run's samples as CSV (the same bytes as
 /// [`write_trajectory`] gives for the kept trajectory), so that a run of any
 /// length needs memory for one row. A [`hybridsim::sink::Sink`]: hand
-/// it to [`hybridsim::simulate_with`].
+/// it to [`hybridsim::Simulation::with_sink`].
 pub struct CsvSink<W: Write> {
     w: W,
     floats: ryu::Buffer,

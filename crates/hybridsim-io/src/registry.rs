@@ -15,12 +15,11 @@
 use crate::figures::Chart;
 use hybridsim::model::HybridModel;
 use hybridsim::options::SimOptions;
-use hybridsim::simulator::{simulate_keeping, SetupError};
+use hybridsim::simulator::{Problem, SetupError, Simulation};
 use hybridsim::sink::Sink;
-use hybridsim::trace::Trace;
+use hybridsim::trace::{SampleKind, Trace, Trajectory};
 use serde::Serialize;
 use serde_json::{Map, Value};
-use std::any::Any;
 use std::fmt;
 
 /// A model field with a bad value: where it is and what was expected.
@@ -164,45 +163,59 @@ pub trait ScenarioModel: Sync {
     fn load(&self, fields: Value, ctx: &LoadContext) -> Result<Box<dyn LoadedModel>, FieldErrors>;
 }
 
-/// A model with its parameters and initial condition, ready to run.
-///
-/// The concrete type is the model's setup struct; a caller that knows it can
-/// get it back with [`crate::scenario::Scenario::setup`].
-pub trait LoadedModel: Any + fmt::Debug + Send + Sync {
+/// A [`ScenarioModel`] whose loaded model has a type of its own: every one
+/// is a `ScenarioModel` (boxing what it loads), and
+/// [`crate::scenario::parse_typed`] loads a scenario with it as that type,
+/// so that a caller that needs the setup's fields (the Fig. 4 runner,
+/// tests) has them without a downcast.
+pub trait TypedModel: Sync {
+    /// What it loads.
+    type Loaded: LoadedModel + 'static;
+
+    /// The name written in `"model"`.
+    fn name(&self) -> &'static str;
+
+    /// As [`ScenarioModel::load`], typed.
+    fn load_typed(&self, fields: Value, ctx: &LoadContext) -> Result<Self::Loaded, FieldErrors>;
+}
+
+impl<E: TypedModel> ScenarioModel for E {
+    fn name(&self) -> &'static str {
+        TypedModel::name(self)
+    }
+    fn load(&self, fields: Value, ctx: &LoadContext) -> Result<Box<dyn LoadedModel>, FieldErrors> {
+        Ok(Box::new(self.load_typed(fields, ctx)?))
+    }
+}
+
+/// What a scenario asks of a run: its time span, its options, and whether
+/// the model's charts are wanted (sweeps draw none per run).
+#[derive(Debug, Clone, Copy)]
+pub struct RunRequest<'a> {
+    /// The start time.
+    pub t0: f64,
+    /// The end time.
+    pub t_end: f64,
+    /// The solver, event and output options.
+    pub options: &'a SimOptions,
+    /// Whether the report should hold the model's charts.
+    pub charts: bool,
+}
+
+/// A model with its parameters and initial condition, ready to run: what a
+/// scenario holds. Every [`Setup`] is one; a model implements it by hand
+/// only if it is not a single [`HybridModel`] run.
+pub trait LoadedModel: fmt::Debug + Send + Sync {
     /// The dimension of the continuous state.
     fn dim(&self) -> usize;
 
     /// The names of the state components, for the CSV header.
     fn state_names(&self) -> Vec<String>;
 
-    /// Simulates from `t0` to `t_end`.
-    fn run(&self, t0: f64, t_end: f64, options: &SimOptions) -> Result<ModelRun, SetupError>;
-
-    /// As [`LoadedModel::run`], handing every sample to `stream` as well,
-    /// with the modes as JSON (the command line streams `trajectory.csv`
-    /// this way while the run goes). Built-in models stream during the run
-    /// ([`simulate_streaming`]); by default the run's trajectory is replayed
-    /// into `stream` after it, which gives the same samples later.
-    fn run_streaming(
-        &self,
-        t0: f64,
-        t_end: f64,
-        options: &SimOptions,
-        stream: &mut dyn Sink<Value>,
-    ) -> Result<ModelRun, SetupError> {
-        let mut run = self.run(t0, t_end, options)?;
-        if let Err(e) = replay(&run.trace, stream) {
-            run.trace.outcome = hybridsim::trace::Outcome::output_error(run.trace.t_final, e);
-        }
-        Ok(run)
-    }
-
     /// The names of the model's outputs: signals computed from the state
     /// (an automaton's `outputs`) that follow the state components in the
-    /// trajectory's samples, the CSV and the figures. Default: none.
-    fn output_names(&self) -> Vec<String> {
-        Vec::new()
-    }
+    /// trajectory's samples, the CSV and the figures.
+    fn output_names(&self) -> Vec<String>;
 
     /// The trajectory's columns: the state components, then the outputs.
     fn column_names(&self) -> Vec<String> {
@@ -214,16 +227,161 @@ pub trait LoadedModel: Any + fmt::Debug + Send + Sync {
     /// The model's fields whose values change nothing (a parameter that no
     /// expression reads, say), each at its field path. The scenario reports
     /// them as warnings (`--strict`: errors), and an override that sets one
-    /// is an error: it would change nothing. Default: none.
+    /// is an error: it would change nothing.
+    fn unused_fields(&self) -> Vec<FieldError>;
+
+    /// Simulates as `request` asks, handing every sample (outputs
+    /// appended) to `stream` as the run goes, with the modes as JSON (the
+    /// command line streams `trajectory.csv` this way).
+    fn run(&self, request: &RunRequest<'_>, stream: &mut dyn Sink<Value>) -> Result<ModelRun, SetupError>;
+}
+
+/// The mode type of a setup's model.
+pub type ModeOf<S> = <<S as Setup>::Model as HybridModel>::Mode;
+
+/// A model's setup, typed: the model, its initial value problem, the names
+/// of its columns, its outputs and its part of the report. Each built-in
+/// model implements this; the one generic [`LoadedModel`] impl below runs
+/// it, so no model repeats the run, the streaming or the serialization of
+/// its modes.
+pub trait Setup: fmt::Debug + Send + Sync {
+    /// The hybrid model; its modes are serialized into the event log.
+    type Model: HybridModel<Mode: Serialize>;
+
+    /// The model.
+    fn model(&self) -> &Self::Model;
+
+    /// The initial value problem from `t0` to `t_end`.
+    fn problem(&self, t0: f64, t_end: f64) -> Problem<ModeOf<Self>>;
+
+    /// The names of the state components.
+    fn state_names(&self) -> Vec<String>;
+
+    /// The names of the outputs (see [`Setup::outputs`]). Default: none.
+    fn output_names(&self) -> Vec<String> {
+        Vec::new()
+    }
+
+    /// Writes the outputs in `mode` at `(t, y)` into `out` (one per
+    /// [`Setup::output_names`]). Default: none.
+    fn outputs(&self, _mode: &ModeOf<Self>, _t: f64, _y: &[f64], _out: &mut [f64]) {}
+
+    /// See [`LoadedModel::unused_fields`]. Default: none.
     fn unused_fields(&self) -> Vec<FieldError> {
         Vec::new()
     }
 
-    /// As [`LoadedModel::run`], without the figures (for sweeps, which
-    /// draw none per run). By default the same as `run`.
-    fn run_without_figures(&self, t0: f64, t_end: f64, options: &SimOptions) -> Result<ModelRun, SetupError> {
-        self.run(t0, t_end, options)
+    /// The model's additions to the report, from the typed trace (whose
+    /// trajectory holds the outputs). Default: none.
+    fn report(&self, _trace: &Trace<ModeOf<Self>>, _request: &RunRequest<'_>) -> ModelReport {
+        ModelReport::default()
     }
+}
+
+impl<S: Setup> LoadedModel for S {
+    fn dim(&self) -> usize {
+        self.model().dim()
+    }
+    fn state_names(&self) -> Vec<String> {
+        Setup::state_names(self)
+    }
+    fn output_names(&self) -> Vec<String> {
+        Setup::output_names(self)
+    }
+    fn unused_fields(&self) -> Vec<FieldError> {
+        Setup::unused_fields(self)
+    }
+    fn run(&self, request: &RunRequest<'_>, stream: &mut dyn Sink<Value>) -> Result<ModelRun, SetupError> {
+        let (trace, report) = run_typed(self, request, stream)?;
+        Ok(ModelRun {
+            trace: erase_modes(trace),
+            report,
+        })
+    }
+}
+
+/// Runs `setup` as `request` asks, every sample (outputs appended) also
+/// handed to `stream` with its modes as JSON; returns the typed trace
+/// (outputs appended to its trajectory's samples) and the model's report.
+/// What [`LoadedModel::run`] does before serializing the modes, for callers
+/// that want the typed trace (the Fig. 4 runner).
+pub fn run_typed<S: Setup + ?Sized>(
+    setup: &S,
+    request: &RunRequest<'_>,
+    stream: &mut dyn Sink<Value>,
+) -> Result<(Trace<ModeOf<S>>, ModelReport), SetupError> {
+    let model = setup.model();
+    let problem = setup.problem(request.t0, request.t_end);
+    let outputs = Setup::output_names(setup).len();
+    let mut json = ModesAsJson(stream);
+    let trace = if outputs == 0 {
+        Simulation::new(model, problem, request.options)?
+            .with_sink(&mut json)
+            .finish()
+    } else {
+        let mut with = WithOutputs {
+            setup,
+            mode: problem.mode0.clone(),
+            row: vec![0.0; model.dim() + outputs],
+            inner: &mut json,
+        };
+        let mut trace = Simulation::new(model, problem, request.options)?
+            .with_sink(&mut with)
+            .finish();
+        trace.trajectory = with_outputs(setup, &trace, outputs);
+        trace
+    };
+    let report = setup.report(&trace, request);
+    Ok((trace, report))
+}
+
+/// A stream that receives each sample with the outputs of the mode in
+/// force appended.
+struct WithOutputs<'a, S: Setup + ?Sized> {
+    setup: &'a S,
+    mode: ModeOf<S>,
+    row: Vec<f64>,
+    inner: &'a mut dyn Sink<ModeOf<S>>,
+}
+
+impl<S: Setup + ?Sized> Sink<ModeOf<S>> for WithOutputs<'_, S> {
+    fn sample(&mut self, t: f64, j: u64, kind: SampleKind, y: &[f64]) -> std::io::Result<()> {
+        let n = y.len();
+        self.row[..n].copy_from_slice(y);
+        self.setup.outputs(&self.mode, t, y, &mut self.row[n..]);
+        self.inner.sample(t, j, kind, &self.row)
+    }
+    fn mode(&mut self, j: u64, mode: &ModeOf<S>) -> std::io::Result<()> {
+        self.mode = mode.clone();
+        self.inner.mode(j, mode)
+    }
+    fn finish(&mut self) -> std::io::Result<()> {
+        self.inner.finish()
+    }
+    fn held(&self) -> u64 {
+        self.inner.held()
+    }
+}
+
+/// The kept trajectory with the outputs appended to each sample (empty if
+/// nothing was kept).
+fn with_outputs<S: Setup + ?Sized>(setup: &S, trace: &Trace<ModeOf<S>>, outputs: usize) -> Trajectory {
+    let tr = &trace.trajectory;
+    if tr.dim == 0 {
+        return Trajectory::new(0);
+    }
+    let n = tr.dim;
+    let mode0 = trace.events.first().map_or(&trace.mode_final, |e| &e.from);
+    let mut out = Trajectory::new(n + outputs);
+    let mut row = vec![0.0; n + outputs];
+    for k in 0..tr.len() {
+        let y = tr.y_at(k);
+        row[..n].copy_from_slice(y);
+        let mode = hybridsim::trace::mode_at(&trace.events, mode0, tr.j[k]);
+        setup.outputs(mode, tr.t[k], y, &mut row[n..]);
+        out.push(tr.t[k], tr.j[k], tr.kind[k], &row);
+    }
+    out
 }
 
 /// A mode serialized to JSON once and shared: the events that leave and
@@ -296,66 +454,12 @@ impl fmt::Debug for Registry {
     }
 }
 
-/// Simulates `model` and serializes the modes of its trace, for the report.
-/// Models whose report needs the typed trace call [`hybridsim::simulate`] (or
-/// [`simulate_streaming`]) themselves and [`erase_modes`] after.
-pub fn run_erased<M: HybridModel<Mode: Serialize>>(
-    model: &M,
-    mode0: M::Mode,
-    t0: f64,
-    y0: &[f64],
-    t_end: f64,
-    options: &SimOptions,
-) -> Result<Trace<JsonMode>, SetupError> {
-    run_erased_streaming(
-        model,
-        mode0,
-        t0,
-        y0,
-        t_end,
-        options,
-        &mut hybridsim::sink::Discard::default(),
-    )
-}
-
-/// As [`run_erased`], with every sample also handed to `stream` as the run
-/// goes: what [`LoadedModel::run_streaming`] of a model calls.
-pub fn run_erased_streaming<M: HybridModel<Mode: Serialize>>(
-    model: &M,
-    mode0: M::Mode,
-    t0: f64,
-    y0: &[f64],
-    t_end: f64,
-    options: &SimOptions,
-    stream: &mut dyn Sink<Value>,
-) -> Result<Trace<JsonMode>, SetupError> {
-    Ok(erase_modes(simulate_streaming(
-        model, mode0, t0, y0, t_end, options, stream,
-    )?))
-}
-
-/// As [`hybridsim::simulate`] (every sample kept in the trace, unless
-/// `output.in_memory` is false), with every
-/// sample also handed to `stream` as the run goes, its modes serialized to
-/// JSON when they change.
-pub fn simulate_streaming<M: HybridModel<Mode: Serialize>>(
-    model: &M,
-    mode0: M::Mode,
-    t0: f64,
-    y0: &[f64],
-    t_end: f64,
-    options: &SimOptions,
-    stream: &mut dyn Sink<Value>,
-) -> Result<Trace<M::Mode>, SetupError> {
-    simulate_keeping(model, mode0, t0, y0, t_end, options, &mut ModesAsJson(stream))
-}
-
 /// A `Sink<Value>` seen as a `Sink<M>`: each mode is serialized once, when
 /// it comes into force.
 struct ModesAsJson<'a>(&'a mut dyn Sink<Value>);
 
 impl<M: Serialize> Sink<M> for ModesAsJson<'_> {
-    fn sample(&mut self, t: f64, j: u64, kind: hybridsim::trace::SampleKind, y: &[f64]) -> std::io::Result<()> {
+    fn sample(&mut self, t: f64, j: u64, kind: SampleKind, y: &[f64]) -> std::io::Result<()> {
         self.0.sample(t, j, kind, y)
     }
     fn mode(&mut self, j: u64, mode: &M) -> std::io::Result<()> {

@@ -5,6 +5,7 @@
 pub use crate::content::{Content, WriteFn};
 pub use crate::csv::mode_label;
 use crate::figures::{thin_by, thin_steps, Chart, Series, MAX_POINTS, PALETTE};
+use crate::registry::LoadedModel;
 use crate::registry::{JsonMode, ModelReport, ModelRun};
 use crate::scenario::Scenario;
 use hybridsim::simulator::SetupError;
@@ -207,21 +208,21 @@ impl Report {
 }
 
 /// Runs a validated scenario.
-pub fn run_scenario(scenario: &Scenario) -> Result<Report, SetupError> {
+pub fn run_scenario<L: LoadedModel + ?Sized>(scenario: &Scenario<L>) -> Result<Report, SetupError> {
     Ok(build(scenario, scenario.run()?))
 }
 
 /// Builds the report of a finished run.
-pub fn build(scenario: &Scenario, run: ModelRun) -> Report {
+pub fn build<L: LoadedModel + ?Sized>(scenario: &Scenario<L>, run: ModelRun) -> Report {
     build_with(scenario, run, true)
 }
 
 /// As [`build`], with no figures (for sweeps, which draw none per run).
-pub fn build_without_figures(scenario: &Scenario, run: ModelRun) -> Report {
+pub fn build_without_figures<L: LoadedModel + ?Sized>(scenario: &Scenario<L>, run: ModelRun) -> Report {
     build_with(scenario, run, false)
 }
 
-fn build_with(scenario: &Scenario, run: ModelRun, figures: bool) -> Report {
+fn build_with<L: LoadedModel + ?Sized>(scenario: &Scenario<L>, run: ModelRun, figures: bool) -> Report {
     let ModelRun { mut trace, report } = run;
     let ModelReport {
         initial,
@@ -459,7 +460,7 @@ fn hybrid_time_chart(t0: f64, trace: &Trace<JsonMode>) -> Chart {
     }
 }
 
-fn human(scenario: &Scenario, trace: &Trace<JsonMode>, names: &[String]) -> String {
+fn human<L: LoadedModel + ?Sized>(scenario: &Scenario<L>, trace: &Trace<JsonMode>, names: &[String]) -> String {
     let mut s = String::new();
     let _ = writeln!(s, "{} ({})", scenario.model_name, scenario.file.display());
     let _ = match &trace.outcome {
@@ -594,8 +595,8 @@ pub enum RunDirError {
 /// the other files after it. The returned report's trajectory is empty (its
 /// samples are in the file).
 #[cfg(feature = "publish")]
-pub fn run_into_dir(
-    scenario: &Scenario,
+pub fn run_into_dir<L: LoadedModel + ?Sized>(
+    scenario: &Scenario<L>,
     dir: &std::path::Path,
     cancel: crate::publish::Cancel,
 ) -> Result<Report, RunDirError> {
@@ -610,9 +611,7 @@ pub fn run_into_dir(
     let w = io::BufWriter::with_capacity(1 << 20, crate::publish::DurableFile::new(file));
     let cancel = staging.cancel();
     let mut csv = crate::csv::CsvThread::new(w, &names, &columns)?.stop_when(move || cancel.is_cancelled());
-    let run = scenario
-        .model
-        .run_streaming(scenario.t0, scenario.t_end, &scenario.options, &mut csv)?;
+    let run = scenario.model.run(&scenario.request(true), &mut csv)?;
     staging.check()?;
     let mut report = build(scenario, run);
     // The samples are in the file and the figures are built: the kept copy

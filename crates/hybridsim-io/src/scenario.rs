@@ -8,13 +8,15 @@
 //! parses them itself. Unknown fields are errors.
 
 use crate::overrides::{self, Override};
-use crate::registry::{self, FieldError, FieldErrors, LoadContext, LoadedModel, ModelRun, Registry};
+use crate::registry::{
+    self, FieldError, FieldErrors, LoadContext, LoadedModel, ModelRun, Registry, RunRequest, TypedModel,
+};
 use crate::strict;
 use hybridsim::options::{EventOptions, OptionsError, OutputOptions, SimOptions, StepControl};
 use hybridsim::simulator::SetupError;
+use hybridsim::sink::Discard;
 use serde::de::DeserializeOwned;
 use serde_json::{Map, Value};
-use std::any::Any;
 use std::fmt;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
@@ -123,9 +125,12 @@ impl fmt::Display for ScenarioError {
 
 impl std::error::Error for ScenarioError {}
 
-/// A validated scenario.
-#[derive(Debug, Clone)]
-pub struct Scenario {
+/// A validated scenario. Its model is `dyn LoadedModel` when loaded through
+/// a [`Registry`], or the entry's own type when loaded with
+/// [`parse_typed`] (so that a caller that needs the setup's fields has
+/// them without a downcast).
+#[derive(Debug)]
+pub struct Scenario<L: ?Sized = dyn LoadedModel> {
     /// Where it came from.
     pub file: PathBuf,
     /// Free text.
@@ -139,7 +144,7 @@ pub struct Scenario {
     /// The model's name, as written in `"model"`.
     pub model_name: &'static str,
     /// The model, loaded by its registry entry.
-    pub model: Arc<dyn LoadedModel>,
+    pub model: Arc<L>,
     /// `output.components`: the state components the trajectory CSV keeps,
     /// by index (default: all).
     pub components: Option<Vec<usize>>,
@@ -148,17 +153,44 @@ pub struct Scenario {
     pub warnings: Vec<FieldError>,
 }
 
-impl Scenario {
-    /// The loaded model as its concrete type (the type its registry entry
-    /// loads), if it is `T`.
-    pub fn setup<T: Any>(&self) -> Option<&T> {
-        let any: &dyn Any = &*self.model;
-        any.downcast_ref::<T>()
+impl<L: ?Sized> Clone for Scenario<L> {
+    fn clone(&self) -> Self {
+        Scenario {
+            file: self.file.clone(),
+            description: self.description.clone(),
+            t0: self.t0,
+            t_end: self.t_end,
+            options: self.options.clone(),
+            model_name: self.model_name,
+            model: self.model.clone(),
+            components: self.components.clone(),
+            warnings: self.warnings.clone(),
+        }
     }
+}
 
+impl<L: LoadedModel + 'static> Scenario<L> {
+    /// The same scenario with its model seen as `dyn LoadedModel`, as the
+    /// report takes it.
+    pub fn erase(self) -> Scenario {
+        Scenario {
+            file: self.file,
+            description: self.description,
+            t0: self.t0,
+            t_end: self.t_end,
+            options: self.options,
+            model_name: self.model_name,
+            model: self.model,
+            components: self.components,
+            warnings: self.warnings,
+        }
+    }
+}
+
+impl<L: LoadedModel + ?Sized> Scenario<L> {
     /// The scenario if it has no warnings, else its warnings as errors
     /// (`--strict`).
-    pub fn strict(self) -> Result<Scenario, ScenarioError> {
+    pub fn strict(self) -> Result<Self, ScenarioError> {
         if self.warnings.is_empty() {
             return Ok(self);
         }
@@ -175,14 +207,24 @@ impl Scenario {
         Err(ScenarioError::all(&self.file, all))
     }
 
-    /// Simulates the scenario.
-    pub fn run(&self) -> Result<ModelRun, SetupError> {
-        self.model.run(self.t0, self.t_end, &self.options)
+    /// What the scenario asks of a run; the model's charts if `charts`.
+    pub fn request(&self, charts: bool) -> RunRequest<'_> {
+        RunRequest {
+            t0: self.t0,
+            t_end: self.t_end,
+            options: &self.options,
+            charts,
+        }
     }
 
-    /// Simulates the scenario without building the model's figures.
+    /// Simulates the scenario, with the model's charts.
+    pub fn run(&self) -> Result<ModelRun, SetupError> {
+        self.model.run(&self.request(true), &mut Discard::default())
+    }
+
+    /// Simulates the scenario without building the model's charts.
     pub fn run_without_figures(&self) -> Result<ModelRun, SetupError> {
-        self.model.run_without_figures(self.t0, self.t_end, &self.options)
+        self.model.run(&self.request(false), &mut Discard::default())
     }
 }
 
@@ -194,15 +236,8 @@ pub fn load(registry: &Registry, path: &Path) -> Result<Scenario, ScenarioError>
 /// Reads a scenario file (`-`: standard input) and validates it with
 /// `--set` overrides applied.
 pub fn load_with(registry: &Registry, path: &Path, overrides: &[Override]) -> Result<Scenario, ScenarioError> {
-    if path == Path::new("-") {
-        let mut bytes = Vec::new();
-        std::io::Read::read_to_end(&mut std::io::stdin().lock(), &mut bytes)
-            .map_err(|e| ScenarioError::new(path, None, ScenarioErrorKind::Unreadable(e.to_string())))?;
-        return parse_with(registry, Path::new("<stdin>"), &bytes, overrides);
-    }
-    let bytes = std::fs::read(path)
-        .map_err(|e| ScenarioError::new(path, None, ScenarioErrorKind::Unreadable(e.to_string())))?;
-    parse_with(registry, path, &bytes, overrides)
+    let (file, bytes) = read(path)?;
+    parse_with(registry, &file, &bytes, overrides)
 }
 
 /// Validates a scenario given as bytes; `file` names it in errors. Never
@@ -220,6 +255,60 @@ pub fn parse_with(
     bytes: &[u8],
     overrides: &[Override],
 ) -> Result<Scenario, ScenarioError> {
+    parse_core(file, bytes, overrides, registry.names(), |name, fields, ctx| {
+        registry
+            .find(name)
+            .map(|entry| (entry.name(), entry.load(fields, ctx).map(Arc::from)))
+    })
+}
+
+/// As [`parse_with`], with the one model `entry` (whose name the file's
+/// `"model"` must give): the scenario's model is the entry's own type.
+pub fn parse_typed<E: TypedModel>(
+    entry: &E,
+    file: &Path,
+    bytes: &[u8],
+    overrides: &[Override],
+) -> Result<Scenario<E::Loaded>, ScenarioError> {
+    parse_core(file, bytes, overrides, vec![entry.name()], |name, fields, ctx| {
+        (name == entry.name()).then(|| (entry.name(), entry.load_typed(fields, ctx).map(Arc::new)))
+    })
+}
+
+/// As [`parse_typed`], from a file (`-`: standard input).
+pub fn load_typed<E: TypedModel>(
+    entry: &E,
+    path: &Path,
+    overrides: &[Override],
+) -> Result<Scenario<E::Loaded>, ScenarioError> {
+    let (file, bytes) = read(path)?;
+    parse_typed(entry, &file, &bytes, overrides)
+}
+
+/// The file's bytes and the name errors give it.
+fn read(path: &Path) -> Result<(PathBuf, Vec<u8>), ScenarioError> {
+    let unreadable = |e: std::io::Error| ScenarioError::new(path, None, ScenarioErrorKind::Unreadable(e.to_string()));
+    if path == Path::new("-") {
+        let mut bytes = Vec::new();
+        std::io::Read::read_to_end(&mut std::io::stdin().lock(), &mut bytes).map_err(unreadable)?;
+        return Ok((PathBuf::from("<stdin>"), bytes));
+    }
+    Ok((path.to_path_buf(), std::fs::read(path).map_err(unreadable)?))
+}
+
+/// A model loaded by name: its entry's name and the model, or its field
+/// errors; `None` if no entry has the name.
+type Loaded<L> = Option<(&'static str, Result<Arc<L>, FieldErrors>)>;
+
+/// The loader for any model source: the common fields, then `load` for the
+/// model's own (`known` names the models `load` knows, for errors).
+fn parse_core<L: LoadedModel + ?Sized>(
+    file: &Path,
+    bytes: &[u8],
+    overrides: &[Override],
+    known: Vec<&'static str>,
+    load: impl FnOnce(&str, Value, &LoadContext) -> Loaded<L>,
+) -> Result<Scenario<L>, ScenarioError> {
     let err = |field: Option<String>, kind: ScenarioErrorKind| ScenarioError::new(file, field, kind);
     let mut value = strict::parse(bytes).map_err(|(field, message)| err(field, ScenarioErrorKind::Syntax(message)))?;
     for o in overrides {
@@ -228,7 +317,7 @@ pub fn parse_with(
     let Value::Object(mut map) = value else {
         return Err(err(None, ScenarioErrorKind::NotAnObject));
     };
-    let known = || registry.names().join(", ");
+
     // Every error is collected, so that one run of the loader names them all.
     let mut errors: Vec<(Option<String>, ScenarioErrorKind)> = Vec::new();
     let field_error =
@@ -302,48 +391,41 @@ pub fn parse_with(
         Some(t_end) => t_end,
     };
     let options = SimOptions { step, events, output };
-    let entry = match &name {
+    let ctx = LoadContext {
+        t0,
+        t_end,
+        dir: file.parent(),
+    };
+    let model: Option<(&'static str, Arc<L>)> = match &name {
         None => {
             errors.push((
                 Some("model".into()),
                 ScenarioErrorKind::Missing {
-                    expected: format!("one of {}", known()),
+                    expected: format!("one of {}", known.join(", ")),
                 },
             ));
             None
         }
-        Some(name) => {
-            let entry = registry.find(name);
-            if entry.is_none() {
+        Some(name) => match load(name, Value::Object(map), &ctx) {
+            None => {
                 errors.push((
                     Some("model".into()),
                     ScenarioErrorKind::UnknownModel {
                         found: name.clone(),
-                        known: registry.names(),
+                        known,
                     },
                 ));
+                None
             }
-            entry
-        }
-    };
-    let model = entry.and_then(|entry| {
-        match entry.load(
-            Value::Object(map),
-            &LoadContext {
-                t0,
-                t_end,
-                dir: file.parent(),
-            },
-        ) {
-            Ok(model) => Some((entry, model)),
-            Err(FieldErrors(all)) => {
+            Some((entry_name, Ok(model))) => Some((entry_name, model)),
+            Some((_, Err(FieldErrors(all)))) => {
                 for e in all {
                     field_error(e, &mut errors);
                 }
                 None
             }
-        }
-    });
+        },
+    };
     let mut selected = None;
     let mut options = options;
     let mut warnings = Vec::new();
@@ -403,14 +485,14 @@ pub fn parse_with(
         }
     }
     match model {
-        Some((entry, model)) if errors.is_empty() => Ok(Scenario {
+        Some((model_name, model)) if errors.is_empty() => Ok(Scenario {
             file: file.to_path_buf(),
             description,
             t0,
             t_end,
             options,
-            model_name: entry.name(),
-            model: Arc::from(model),
+            model_name,
+            model,
             components: selected,
             warnings,
         }),

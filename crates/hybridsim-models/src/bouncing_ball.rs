@@ -2,10 +2,8 @@
 //! classic Zeno system.
 
 use hybridsim::model::{Cause, Guard, HybridModel};
-use hybridsim::options::SimOptions;
-use hybridsim::simulator::SetupError;
-use hybridsim::sink::{Discard, Sink};
-use hybridsim_io::registry::{self, FieldErrors, LoadContext, LoadedModel, ModelRun};
+use hybridsim::simulator::Problem;
+use hybridsim_io::registry::{self, FieldErrors, LoadContext};
 use serde::Serialize;
 use serde_json::Value;
 
@@ -103,12 +101,14 @@ pub struct BallSetup {
     pub x0: Vec<f64>,
 }
 
-impl registry::ScenarioModel for BouncingBallEntry {
+impl registry::TypedModel for BouncingBallEntry {
+    type Loaded = BallSetup;
+
     fn name(&self) -> &'static str {
         "bouncing-ball"
     }
 
-    fn load(&self, fields: Value, _ctx: &LoadContext) -> Result<Box<dyn LoadedModel>, FieldErrors> {
+    fn load_typed(&self, fields: Value, _ctx: &LoadContext) -> Result<BallSetup, FieldErrors> {
         let f: Fields = registry::parse_fields(fields)?;
         registry::check_state(&f.x0, 2, "[height, velocity]")?;
         let g = f.gravity;
@@ -119,33 +119,22 @@ impl registry::ScenarioModel for BouncingBallEntry {
             gravity: g,
             restitution: e,
         };
-        Ok(Box::new(BallSetup { model, x0: f.x0 }))
+        Ok(BallSetup { model, x0: f.x0 })
     }
 }
 
-impl LoadedModel for BallSetup {
-    fn dim(&self) -> usize {
-        2
+impl registry::Setup for BallSetup {
+    type Model = BouncingBall;
+
+    fn model(&self) -> &BouncingBall {
+        &self.model
+    }
+
+    fn problem(&self, t0: f64, t_end: f64) -> Problem<BallMode> {
+        Problem::new(BallMode::Flight, t0, &self.x0, t_end)
     }
 
     fn state_names(&self) -> Vec<String> {
         vec!["height".into(), "velocity".into()]
-    }
-
-    fn run(&self, t0: f64, t_end: f64, options: &SimOptions) -> Result<ModelRun, SetupError> {
-        self.run_streaming(t0, t_end, options, &mut Discard::default())
-    }
-
-    fn run_streaming(
-        &self,
-        t0: f64,
-        t_end: f64,
-        options: &SimOptions,
-        stream: &mut dyn Sink<Value>,
-    ) -> Result<ModelRun, SetupError> {
-        Ok(ModelRun {
-            trace: registry::run_erased_streaming(&self.model, BallMode::Flight, t0, &self.x0, t_end, options, stream)?,
-            report: Default::default(),
-        })
     }
 }

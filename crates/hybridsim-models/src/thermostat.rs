@@ -2,10 +2,8 @@
 //! closed-form switching times.
 
 use hybridsim::model::{Cause, Guard, HybridModel};
-use hybridsim::options::SimOptions;
-use hybridsim::simulator::SetupError;
-use hybridsim::sink::{Discard, Sink};
-use hybridsim_io::registry::{self, FieldError, FieldErrors, LoadContext, LoadedModel, ModelRun};
+use hybridsim::simulator::Problem;
+use hybridsim_io::registry::{self, FieldError, FieldErrors, LoadContext};
 use serde::{Deserialize, Serialize};
 use serde_json::Value;
 
@@ -128,12 +126,14 @@ pub struct ThermostatSetup {
     pub mode0: Heater,
 }
 
-impl registry::ScenarioModel for ThermostatEntry {
+impl registry::TypedModel for ThermostatEntry {
+    type Loaded = ThermostatSetup;
+
     fn name(&self) -> &'static str {
         "thermostat"
     }
 
-    fn load(&self, fields: Value, _ctx: &LoadContext) -> Result<Box<dyn LoadedModel>, FieldErrors> {
+    fn load_typed(&self, fields: Value, _ctx: &LoadContext) -> Result<ThermostatSetup, FieldErrors> {
         let f: Fields = registry::parse_fields(fields)?;
         registry::check_state(&f.x0, 1, "[temperature]")?;
         registry::check(
@@ -163,37 +163,26 @@ impl registry::ScenarioModel for ThermostatEntry {
             low: f.low,
             high: f.high,
         };
-        Ok(Box::new(ThermostatSetup {
+        Ok(ThermostatSetup {
             model,
             x0: f.x0,
             mode0: f.initial_mode,
-        }))
+        })
     }
 }
 
-impl LoadedModel for ThermostatSetup {
-    fn dim(&self) -> usize {
-        1
+impl registry::Setup for ThermostatSetup {
+    type Model = Thermostat;
+
+    fn model(&self) -> &Thermostat {
+        &self.model
+    }
+
+    fn problem(&self, t0: f64, t_end: f64) -> Problem<Heater> {
+        Problem::new(self.mode0, t0, &self.x0, t_end)
     }
 
     fn state_names(&self) -> Vec<String> {
         vec!["temperature".into()]
-    }
-
-    fn run(&self, t0: f64, t_end: f64, options: &SimOptions) -> Result<ModelRun, SetupError> {
-        self.run_streaming(t0, t_end, options, &mut Discard::default())
-    }
-
-    fn run_streaming(
-        &self,
-        t0: f64,
-        t_end: f64,
-        options: &SimOptions,
-        stream: &mut dyn Sink<Value>,
-    ) -> Result<ModelRun, SetupError> {
-        Ok(ModelRun {
-            trace: registry::run_erased_streaming(&self.model, self.mode0, t0, &self.x0, t_end, options, stream)?,
-            report: Default::default(),
-        })
     }
 }

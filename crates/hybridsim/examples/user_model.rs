@@ -12,7 +12,7 @@
 //! (crossings with a direction, so touching the threshold does nothing). A
 //! time event closes the throttle 40 s after the start.
 
-use hybridsim::{simulate, Outcome, SimOptions};
+use hybridsim::{simulate, Outcome, Problem, SimOptions};
 use hybridsim::{Cause, Direction, Guard, HybridModel};
 
 /// The discrete state. Any `Clone + PartialEq + Debug` type works.
@@ -86,7 +86,7 @@ fn main() {
         gear: 1,
         throttle: true,
     };
-    let trace = match simulate(&car, start, 0.0, &[0.0], 120.0, &SimOptions::default()) {
+    let trace = match simulate(&car, Problem::new(start, 0.0, &[0.0], 120.0), &SimOptions::default()) {
         Ok(t) => t,
         Err(e) => {
             eprintln!("cannot simulate: {e}");

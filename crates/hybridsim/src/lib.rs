@@ -33,7 +33,7 @@
 //!
 //! ```
 //! use hybridsim::model::{Cause, Guard, HybridModel};
-//! use hybridsim::{simulate, Outcome, SimOptions};
+//! use hybridsim::{simulate, Outcome, Problem, SimOptions};
 //!
 //! struct Ball;
 //!
@@ -56,7 +56,7 @@
 //!     }
 //! }
 //!
-//! let trace = simulate(&Ball, 0, 0.0, &[1.0, 0.0], 2.0, &SimOptions::default()).unwrap();
+//! let trace = simulate(&Ball, Problem::new(0, 0.0, &[1.0, 0.0], 2.0), &SimOptions::default()).unwrap();
 //! let t1 = (2.0_f64 / 9.81).sqrt(); // first impact, in closed form
 //! assert!((trace.events[0].t - t1).abs() < 1e-9);
 //! // The impacts accumulate at t1·(1 + e)/(1 − e) = 3·t1 < 2: Zeno behaviour.
@@ -96,5 +96,5 @@ pub struct WritingAModelDoctests;
 
 pub use model::{Cause, Direction, Guard, GuardKind, HybridModel};
 pub use options::{EventOptions, OutputOptions, SimOptions, StepControl, Tolerance};
-pub use simulator::{simulate, simulate_keeping, simulate_with, SetupError};
+pub use simulator::{simulate, Problem, SetupError, Simulation, Step};
 pub use trace::{EventKind, EventRecord, Outcome, SimError, Stats, Trace, Trajectory};

@@ -325,7 +325,7 @@ pub struct OutputOptions {
     /// `all`; `none` for large states, whose events then cost a few bytes).
     pub event_states: EventStates,
     /// Keep the samples in the returned trace's trajectory (default true).
-    /// `false`: they go only to the sink of [`crate::simulate_with`] (with
+    /// `false`: they go only to the sink of [`crate::Simulation::with_sink`] (with
     /// `--out`, to `trajectory.csv` as the run goes), so that a run of any
     /// length needs memory only for its events; figures drawn from samples
     /// are then left out.

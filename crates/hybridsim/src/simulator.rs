@@ -12,7 +12,7 @@ use crate::method::System;
 use crate::model::{Cause, Guard, GuardKind, HybridModel};
 use crate::options::{EventStates, OptionsError, SimOptions};
 use crate::root::{time_tolerance, TIME_RESOLUTION};
-use crate::sink::{Discard, Sink, Tee};
+use crate::sink::Sink;
 use crate::stepper::StepError;
 use crate::stepper::Stepper;
 use crate::trace::{
@@ -55,131 +55,292 @@ pub enum SetupError {
     },
 }
 
-/// Simulates `model` from mode `mode0` and state `y0` at `t0` until `t_end`,
-/// keeping every sample in the returned trace's trajectory (none with
-/// `output.in_memory: false`).
+/// An initial value problem of a hybrid model: the initial mode and state
+/// at `t0`, and the end time `t_end`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Problem<Mode> {
+    /// The mode at `t0`.
+    pub mode0: Mode,
+    /// The start time.
+    pub t0: f64,
+    /// The state at `t0`, of the model's dimension.
+    pub y0: Vec<f64>,
+    /// The end time, greater than `t0`.
+    pub t_end: f64,
+}
+
+impl<Mode> Problem<Mode> {
+    /// From mode `mode0` and state `y0` at `t0` until `t_end`.
+    pub fn new(mode0: Mode, t0: f64, y0: &[f64], t_end: f64) -> Self {
+        Problem {
+            mode0,
+            t0,
+            y0: y0.to_vec(),
+            t_end,
+        }
+    }
+}
+
+/// Simulates `model` on `problem` to its end: [`Simulation::new`], then
+/// [`Simulation::finish`]. Every sample is kept in the returned trace's
+/// trajectory (none with `output.in_memory: false`).
 ///
 /// Bad arguments are a [`SetupError`]; everything that happens during the
 /// run, failures included, is in the returned trace's [`Outcome`].
 pub fn simulate<M: HybridModel>(
     model: &M,
-    mode0: M::Mode,
-    t0: f64,
-    y0: &[f64],
-    t_end: f64,
+    problem: Problem<M::Mode>,
     options: &SimOptions,
 ) -> Result<Trace<M::Mode>, SetupError> {
-    simulate_keeping(model, mode0, t0, y0, t_end, options, &mut Discard::default())
+    Ok(Simulation::new(model, problem, options)?.finish())
 }
 
-/// As [`simulate`] (the samples kept in the trace unless
-/// `output.in_memory` is false), with every sample also handed to `also`
-/// as the run goes (for example a stream to a file).
-pub fn simulate_keeping<M: HybridModel>(
-    model: &M,
-    mode0: M::Mode,
-    t0: f64,
-    y0: &[f64],
-    t_end: f64,
-    options: &SimOptions,
-    also: &mut dyn Sink<M::Mode>,
-) -> Result<Trace<M::Mode>, SetupError> {
-    if !options.output.in_memory {
-        return simulate_with(model, mode0, t0, y0, t_end, options, also);
-    }
-    let mut trajectory = Trajectory::new(model.dim());
-    let mut trace = simulate_with(model, mode0, t0, y0, t_end, options, &mut Tee(&mut trajectory, also))?;
-    trace.trajectory = trajectory;
-    Ok(trace)
+/// What one [`Simulation::step`] did.
+#[derive(Debug)]
+pub enum Step<'s, Mode> {
+    /// The flow advanced from `t_old` to `t_new` with no jump.
+    Flow {
+        /// Where the step started.
+        t_old: f64,
+        /// Where it ended: the new current time.
+        t_new: f64,
+    },
+    /// The flow reached the instant `t` (from `t_old`; equal at the start)
+    /// and the model jumped there: `events` are this instant's jumps, in
+    /// order.
+    Jump {
+        /// Where the flow segment started.
+        t_old: f64,
+        /// The jump instant: the new current time.
+        t: f64,
+        /// The jumps made at `t`.
+        events: &'s [EventRecord<Mode>],
+    },
+    /// The run is over: `t_end` reached, a terminal jump, Zeno behaviour,
+    /// chattering or an error. Every later call returns it again.
+    Stop(&'s Outcome<Mode>),
 }
 
-/// As [`simulate`], with the samples handed to `sink` as the run goes (to
-/// stream them, decimate them, keep some components or none: see
-/// [`crate::sink`]). The returned trace's trajectory is empty; its
-/// events, statistics and outcome are as in [`simulate`].
-pub fn simulate_with<M: HybridModel>(
-    model: &M,
-    mode0: M::Mode,
-    t0: f64,
-    y0: &[f64],
-    t_end: f64,
-    options: &SimOptions,
-    sink: &mut dyn Sink<M::Mode>,
-) -> Result<Trace<M::Mode>, SetupError> {
-    let dim = model.dim();
-    options.validate(dim)?;
-    if y0.len() != dim {
-        return Err(SetupError::Dimension {
-            expected: dim,
-            found: y0.len(),
-        });
+/// A hybrid simulation that the caller steps, in the manner of diffsol's
+/// solvers: [`Simulation::new`] checks the problem and the options,
+/// [`Simulation::step`] advances by one accepted flow step or one jump
+/// instant, and [`Simulation::finish`] runs to the end and returns the
+/// [`Trace`]. Samples go to the trace's trajectory (with
+/// `output.in_memory`) and to the sink given to [`Simulation::with_sink`].
+///
+/// ```
+/// use hybridsim::model::{Cause, Direction, Guard, HybridModel};
+/// use hybridsim::simulator::{Problem, Simulation, Step};
+/// use hybridsim::{Outcome, SimOptions};
+///
+/// struct Ball;
+/// impl HybridModel for Ball {
+///     type Mode = ();
+///     fn dim(&self) -> usize { 2 }
+///     fn flow(&self, _: &(), _t: f64, y: &[f64], dy: &mut [f64]) {
+///         dy[0] = y[1];
+///         dy[1] = -9.81;
+///     }
+///     fn guards(&self, _: &(), guards: &mut Vec<Guard>) {
+///         guards.push(Guard::crossing("impact", Direction::Falling));
+///     }
+///     fn eval_guards(&self, _: &(), _t: f64, y: &[f64], g: &mut [f64]) {
+///         g[0] = y[0];
+///     }
+///     fn jump(&self, _: &(), _: Cause<'_>, _t: f64, y: &mut [f64]) {
+///         y[1] = -0.8 * y[1];
+///     }
+/// }
+///
+/// let options = SimOptions::default();
+/// let mut sim = Simulation::new(&Ball, Problem::new((), 0.0, &[10.0, 0.0], 4.0), &options).unwrap();
+/// // Step to the first impact, at √(2·10/9.81).
+/// let t1 = loop {
+///     match sim.step() {
+///         Step::Jump { t, .. } => break t,
+///         Step::Flow { .. } => {}
+///         Step::Stop(outcome) => panic!("stopped before an impact: {outcome:?}"),
+///     }
+/// };
+/// assert!((t1 - (20.0f64 / 9.81).sqrt()).abs() < 1e-9);
+/// assert!(sim.y()[1] > 0.0); // rising after the bounce
+/// let trace = sim.finish();
+/// assert!(matches!(trace.outcome, Outcome::Completed { .. }));
+/// ```
+pub struct Simulation<'a, M: HybridModel> {
+    run: Run<'a, M>,
+}
+
+impl<'a, M: HybridModel> Simulation<'a, M> {
+    /// A simulation of `model` on `problem`, checked: the options, the
+    /// state's dimension and finiteness, the time span. Nothing runs until
+    /// the first [`Simulation::step`].
+    pub fn new(model: &'a M, problem: Problem<M::Mode>, options: &'a SimOptions) -> Result<Self, SetupError> {
+        let dim = model.dim();
+        options.validate(dim)?;
+        if problem.y0.len() != dim {
+            return Err(SetupError::Dimension {
+                expected: dim,
+                found: problem.y0.len(),
+            });
+        }
+        if !(problem.t0.is_finite() && problem.t_end.is_finite() && problem.t_end > problem.t0) {
+            return Err(SetupError::Span {
+                t0: problem.t0,
+                t_end: problem.t_end,
+            });
+        }
+        let (t0, t_end) = (problem.t0, problem.t_end);
+        options.output.validate_span(t0, t_end)?;
+        if let Some(component) = problem.y0.iter().position(|v| !v.is_finite()) {
+            return Err(SetupError::NonFiniteInitialState {
+                component,
+                value: problem.y0[component],
+            });
+        }
+        let mut step = options.step.clone();
+        if let Some(h) = model.max_step().filter(|h| h.is_finite() && *h > 0.0) {
+            step.h_max = Some(step.h_max.map_or(h, |user| user.min(h)));
+        }
+        let mut stepper = Stepper::new(dim, &step, t_end - t0)?;
+        stepper.set_point(t0, &problem.y0);
+        let run = Run {
+            model,
+            options,
+            stepper,
+            locator: Locator::new(options.events.interp_points, options.events.max_root_iterations),
+            guards: Vec::new(),
+            set: GuardSet::default(),
+            holding: Vec::new(),
+            mode: problem.mode0,
+            t0,
+            t_end,
+            j: 0,
+            y_dense: vec![0.0; dim],
+            y_near: vec![0.0; dim],
+            y_box: vec![Interval::ENTIRE; dim],
+            dy_box: vec![Interval::ENTIRE; dim],
+            g_ahead: Vec::new(),
+            fired_now: Vec::new(),
+            kept: Kept::default(),
+            losers: Vec::new(),
+            enclosable: false,
+            g_box: Vec::new(),
+            segment_start: t0,
+            max_samples: options
+                .output
+                .max_samples
+                .unwrap_or_else(|| crate::options::default_max_samples(dim)),
+            max_jumps: options
+                .events
+                .max_jumps
+                .unwrap_or_else(|| crate::options::default_max_jumps(dim)),
+            guard_atol: options
+                .events
+                .guard_atol
+                .unwrap_or_else(|| step.atol.expand(dim).into_iter().fold(0.0, f64::max)),
+            time_event: None,
+            sink: Samples {
+                kept: options.output.in_memory.then(|| Trajectory::new(dim)),
+                also: None,
+            },
+            events: Vec::new(),
+            entry_guard_evals: 0,
+            grid_k: 1,
+            eval_k: 0,
+            dense_segments: Vec::new(),
+            instant: None,
+            zeno: ZenoTracker::default(),
+            pauses: 0,
+            tally: Vec::new(),
+            segment_tally: Vec::new(),
+            segment_steps: 0,
+            started: false,
+            stopped: false,
+            outcome: Outcome::Completed { t: t0 },
+            clock: Instant::now(),
+        };
+        Ok(Simulation { run })
     }
-    if !(t0.is_finite() && t_end.is_finite() && t_end > t0) {
-        return Err(SetupError::Span { t0, t_end });
+
+    /// Every sample is also handed to `sink` as the run goes (to stream
+    /// them to a file, decimate them, keep some components: see
+    /// [`crate::sink`]), before the run starts.
+    pub fn with_sink(mut self, sink: &'a mut dyn Sink<M::Mode>) -> Self {
+        self.run.sink.also = Some(sink);
+        self
     }
-    options.output.validate_span(t0, t_end)?;
-    if let Some(component) = y0.iter().position(|v| !v.is_finite()) {
-        return Err(SetupError::NonFiniteInitialState {
-            component,
-            value: y0[component],
-        });
+
+    /// One accepted flow step, or the flow to a jump instant and every jump
+    /// there, or the stop.
+    pub fn step(&mut self) -> Step<'_, M::Mode> {
+        self.run.step()
     }
-    let mut step = options.step.clone();
-    if let Some(h) = model.max_step().filter(|h| h.is_finite() && *h > 0.0) {
-        step.h_max = Some(step.h_max.map_or(h, |user| user.min(h)));
+
+    /// Runs to the end (unless stopped already) and returns the trace.
+    pub fn finish(mut self) -> Trace<M::Mode> {
+        while !matches!(self.run.step(), Step::Stop(_)) {}
+        self.run.into_trace()
     }
-    let mut stepper = Stepper::new(dim, &step, t_end - t0)?;
-    stepper.set_point(t0, y0);
-    let run = Run {
-        model,
-        options,
-        stepper,
-        locator: Locator::new(options.events.interp_points, options.events.max_root_iterations),
-        guards: Vec::new(),
-        set: GuardSet::default(),
-        holding: Vec::new(),
-        mode: mode0,
-        t0,
-        t_end,
-        j: 0,
-        y_dense: vec![0.0; dim],
-        y_near: vec![0.0; dim],
-        y_box: vec![Interval::ENTIRE; dim],
-        dy_box: vec![Interval::ENTIRE; dim],
-        g_ahead: Vec::new(),
-        fired_now: Vec::new(),
-        kept: Kept::default(),
-        losers: Vec::new(),
-        enclosable: false,
-        g_box: Vec::new(),
-        segment_start: t0,
-        max_samples: options
-            .output
-            .max_samples
-            .unwrap_or_else(|| crate::options::default_max_samples(dim)),
-        max_jumps: options
-            .events
-            .max_jumps
-            .unwrap_or_else(|| crate::options::default_max_jumps(dim)),
-        guard_atol: options
-            .events
-            .guard_atol
-            .unwrap_or_else(|| step.atol.expand(dim).into_iter().fold(0.0, f64::max)),
-        time_event: None,
-        sink,
-        events: Vec::new(),
-        entry_guard_evals: 0,
-        grid_k: 1,
-        eval_k: 0,
-        dense_segments: Vec::new(),
-        instant: None,
-        zeno: ZenoTracker::default(),
-        pauses: 0,
-        tally: Vec::new(),
-        segment_tally: Vec::new(),
-        segment_steps: 0,
-    };
-    Ok(run.run())
+
+    /// The current time.
+    pub fn t(&self) -> f64 {
+        self.run.t()
+    }
+
+    /// The current state.
+    pub fn y(&self) -> &[f64] {
+        self.run.stepper.y()
+    }
+
+    /// The current mode.
+    pub fn mode(&self) -> &M::Mode {
+        &self.run.mode
+    }
+
+    /// The jumps made so far.
+    pub fn j(&self) -> u64 {
+        self.run.j
+    }
+
+    /// The event log so far.
+    pub fn events(&self) -> &[EventRecord<M::Mode>] {
+        &self.run.events
+    }
+}
+
+/// Where a run's samples go: the trace's trajectory (`output.in_memory`)
+/// and the caller's sink.
+struct Samples<'a, Mo> {
+    kept: Option<Trajectory>,
+    also: Option<&'a mut dyn Sink<Mo>>,
+}
+
+impl<Mo> Sink<Mo> for Samples<'_, Mo> {
+    fn sample(&mut self, t: f64, j: u64, kind: SampleKind, y: &[f64]) -> std::io::Result<()> {
+        if let Some(kept) = &mut self.kept {
+            kept.push(t, j, kind, y);
+        }
+        match &mut self.also {
+            Some(also) => also.sample(t, j, kind, y),
+            None => Ok(()),
+        }
+    }
+    fn mode(&mut self, j: u64, mode: &Mo) -> std::io::Result<()> {
+        match &mut self.also {
+            Some(also) => also.mode(j, mode),
+            None => Ok(()),
+        }
+    }
+    fn finish(&mut self) -> std::io::Result<()> {
+        match &mut self.also {
+            Some(also) => also.finish(),
+            None => Ok(()),
+        }
+    }
+    fn held(&self) -> u64 {
+        self.kept.as_ref().map_or(0, |k| k.len() as u64) + self.also.as_ref().map_or(0, |a| a.held())
+    }
 }
 
 /// The current jump instant and the jumps made at it. `last` is the time of
@@ -298,7 +459,14 @@ impl ZenoTracker {
 }
 
 struct Run<'a, M: HybridModel> {
-    sink: &'a mut dyn Sink<M::Mode>,
+    sink: Samples<'a, M::Mode>,
+    /// Whether the start (its samples, the jumps at `t0`) is done.
+    started: bool,
+    /// Whether the run has stopped, and its outcome then.
+    stopped: bool,
+    outcome: Outcome<M::Mode>,
+    /// Since construction, for `stats.wall_s`.
+    clock: Instant,
     model: &'a M,
     options: &'a SimOptions,
     stepper: Stepper,
@@ -361,6 +529,13 @@ struct Run<'a, M: HybridModel> {
     /// accepted steps.
     segment_tally: Vec<SegmentTally>,
     segment_steps: u64,
+}
+
+/// What one [`Run::advance`] did.
+enum Advanced {
+    Flow { t_old: f64, t_new: f64 },
+    Jumped { t_old: f64 },
+    End,
 }
 
 /// One guard's diagnostics over the current flow segment.
@@ -427,8 +602,42 @@ impl<'a, M: HybridModel> Run<'a, M> {
         Outcome::error(self.t(), error)
     }
 
-    fn run(mut self) -> Trace<M::Mode> {
-        let clock = Instant::now();
+    /// One call of [`Simulation::step`].
+    fn step(&mut self) -> Step<'_, M::Mode> {
+        if !self.stopped {
+            let mark = self.events.len();
+            let t_old = self.t();
+            let advanced = if self.started {
+                self.advance()
+            } else {
+                self.started = true;
+                self.start().and_then(|()| {
+                    if self.events.len() > mark {
+                        Ok(Advanced::Jumped { t_old })
+                    } else {
+                        self.advance()
+                    }
+                })
+            };
+            match advanced {
+                Ok(Advanced::Flow { t_old, t_new }) => return Step::Flow { t_old, t_new },
+                Ok(Advanced::Jumped { t_old }) => {
+                    return Step::Jump {
+                        t_old,
+                        t: self.t(),
+                        events: &self.events[mark..],
+                    }
+                }
+                Ok(Advanced::End) => self.stop(Outcome::Completed { t: self.t() }),
+                Err(outcome) => self.stop(outcome),
+            }
+        }
+        Step::Stop(&self.outcome)
+    }
+
+    /// The start: the initial mode and sample, `t_eval` times at `t0`, the
+    /// mode's entry and the jumps at `t0`.
+    fn start(&mut self) -> Result<(), Outcome<M::Mode>> {
         let started = self
             .sink
             .mode(0, &self.mode)
@@ -441,18 +650,25 @@ impl<'a, M: HybridModel> Run<'a, M> {
                 }
                 Ok(())
             });
-        let outcome = match started
-            .map_err(|e| self.output_failed(self.t(), &e))
-            .and_then(|()| self.drive())
-        {
-            Ok(()) => Outcome::Completed { t: self.t() },
-            Err(o) => o,
-        };
-        // A stream that cannot be flushed fails the run that wrote it.
+        started.map_err(|e| self.output_failed(self.t(), &e))?;
+        self.enter_mode()?;
+        self.settle()?;
+        self.resume()
+    }
+
+    /// Ends the run with `outcome`: the sink is flushed (a stream that
+    /// cannot be flushed fails the run that wrote it).
+    fn stop(&mut self, outcome: Outcome<M::Mode>) {
         let outcome = match (self.sink.finish(), outcome) {
             (Err(e), Outcome::Completed { .. }) => self.output_failed(self.t(), &e),
             (_, o) => o,
         };
+        self.outcome = outcome;
+        self.stopped = true;
+    }
+
+    /// The trace of a stopped run.
+    fn into_trace(mut self) -> Trace<M::Mode> {
         self.tally_fold();
         let step_stats = self.stepper.stats();
         let loc_stats = self.locator.stats();
@@ -474,120 +690,129 @@ impl<'a, M: HybridModel> Run<'a, M> {
             crossings_recovered: loc_stats.candidates_disproved,
             pauses: self.pauses,
             jumps: self.events.len() as u64,
-            wall_s: clock.elapsed().as_secs_f64(),
+            wall_s: self.clock.elapsed().as_secs_f64(),
         };
+        let t = self.t();
         Trace {
-            t_final: self.t(),
+            t_final: t,
             y_final: self.stepper.y().to_vec(),
-            trajectory: Trajectory::new(0),
+            trajectory: self.sink.kept.take().unwrap_or_else(|| Trajectory::new(0)),
             dense: std::mem::take(&mut self.dense_segments),
             events: self.events,
             stats,
-            outcome,
+            outcome: self.outcome,
             j_final: self.j,
             mode_final: self.mode,
             guards: self.tally,
         }
     }
 
-    fn drive(&mut self) -> Result<(), Outcome<M::Mode>> {
-        self.enter_mode()?;
-        self.settle()?;
-        self.resume()?;
-        while self.t() < self.t_end {
-            let t_stop = match self.time_event {
-                Some(tau) if tau < self.t_end => tau,
-                _ => self.t_end,
+    /// One accepted step of the flow, and the jumps if it ends at an event.
+    fn advance(&mut self) -> Result<Advanced, Outcome<M::Mode>> {
+        if self.t() >= self.t_end {
+            return Ok(Advanced::End);
+        }
+        let t_stop = match self.time_event {
+            Some(tau) if tau < self.t_end => tau,
+            _ => self.t_end,
+        };
+        let model = self.model;
+        let mode = &self.mode;
+        let mut rhs = ModeFlow { model, mode };
+        if self.sink.held() >= self.max_samples {
+            let samples = self.sink.held();
+            return Err(self.fail(SimError::SampleLimit { t: self.t(), samples }));
+        }
+        let step = match self.stepper.step(&mut rhs, t_stop) {
+            Ok(step) => step,
+            Err(e) => return Err(self.fail(self.step_failure(e))),
+        };
+        // The dense output is built only when guards read it.
+        let search = if self.set.is_empty() {
+            Ok(Search::None)
+        } else {
+            let eval = StepGuards {
+                model,
+                mode,
+                stepper: &mut self.stepper,
+                y: &mut self.y_dense,
+                near: &mut self.y_near,
+                y_box: &mut self.y_box,
+                dy_box: &mut self.dy_box,
+                enclosable: self.enclosable,
             };
-            let model = self.model;
-            let mode = &self.mode;
-            let mut rhs = ModeFlow { model, mode };
-            if self.sink.held() >= self.max_samples {
-                let samples = self.sink.held();
-                return Err(self.fail(SimError::SampleLimit { t: self.t(), samples }));
+            self.locator.search(&mut self.set, step.t_old, step.t_new, eval)
+        };
+        match search {
+            Err(bad) => {
+                self.truncate_at(bad.t);
+                let guard = self.guards[bad.guard].name.to_string();
+                let mode = format!("{:?}", self.mode);
+                Err(self.fail(if bad.value.to_bits() == UNWRITTEN.to_bits() {
+                    SimError::GuardNotWritten { t: bad.t, guard, mode }
+                } else {
+                    SimError::NonFiniteGuard {
+                        t: bad.t,
+                        guard,
+                        value: bad.value,
+                        mode,
+                    }
+                }))
             }
-            let step = match self.stepper.step(&mut rhs, t_stop) {
-                Ok(step) => step,
-                Err(e) => return Err(self.fail(self.step_failure(e))),
-            };
-            // The dense output is built only when guards read it.
-            let search = if self.set.is_empty() {
-                Ok(Search::None)
-            } else {
-                let eval = StepGuards {
-                    model,
-                    mode,
-                    stepper: &mut self.stepper,
-                    y: &mut self.y_dense,
-                    near: &mut self.y_near,
-                    y_box: &mut self.y_box,
-                    dy_box: &mut self.dy_box,
-                    enclosable: self.enclosable,
-                };
-                self.locator.search(&mut self.set, step.t_old, step.t_new, eval)
-            };
-            match search {
-                Err(bad) => {
-                    self.truncate_at(bad.t);
-                    let guard = self.guards[bad.guard].name.to_string();
-                    let mode = format!("{:?}", self.mode);
-                    return Err(self.fail(if bad.value.to_bits() == UNWRITTEN.to_bits() {
-                        SimError::GuardNotWritten { t: bad.t, guard, mode }
-                    } else {
-                        SimError::NonFiniteGuard {
-                            t: bad.t,
-                            guard,
-                            value: bad.value,
-                            mode,
-                        }
-                    }));
+            Ok(Search::Event { t: t_event, guards }) => {
+                self.emit_samples(step.t_old, t_event)?;
+                self.truncate_at(t_event);
+                self.reread_guards()?;
+                self.keep_sides();
+                self.fire(Cause::Guards(&guards))?;
+                self.settle()?;
+                self.begin_segment();
+                self.resume()?;
+                Ok(Advanced::Jumped { t_old: step.t_old })
+            }
+            Ok(Search::Pause { t: t_pause }) => {
+                // A guard entered its band past zero at t_pause: step on
+                // from there, so that its event, if it leaves the band,
+                // is located at that zero.
+                self.pauses += 1;
+                self.emit_samples(step.t_old, t_pause)?;
+                self.truncate_at(t_pause);
+                self.reread_guards()?;
+                Ok(Advanced::Flow {
+                    t_old: step.t_old,
+                    t_new: t_pause,
+                })
+            }
+            Ok(_) => {
+                self.tally_step();
+                self.emit_samples(step.t_old, step.t_new)?;
+                if self.options.output.steps {
+                    let (t, j) = (step.t_new, self.j);
+                    if let Err(e) = self.sink.sample(t, j, SampleKind::Step, self.stepper.y()) {
+                        return Err(self.output_failed(t, &e));
+                    }
                 }
-                Ok(Search::Event { t: t_event, guards }) => {
-                    self.emit_samples(step.t_old, t_event)?;
-                    self.truncate_at(t_event);
-                    self.reread_guards()?;
+                if self.time_event == Some(step.t_new) {
                     self.keep_sides();
-                    self.fire(Cause::Guards(&guards))?;
+                    // Crossings at this very instant take part in its
+                    // choice of transition, as when located with it.
+                    let crossing = self.crossing_now()?;
+                    if crossing.is_empty() {
+                        self.fire(Cause::TimeEvent)?;
+                    } else {
+                        self.fire(Cause::Guards(&crossing))?;
+                    }
                     self.settle()?;
                     self.begin_segment();
                     self.resume()?;
+                    return Ok(Advanced::Jumped { t_old: step.t_old });
                 }
-                Ok(Search::Pause { t: t_pause }) => {
-                    // A guard entered its band past zero at t_pause: step on
-                    // from there, so that its event, if it leaves the band,
-                    // is located at that zero.
-                    self.pauses += 1;
-                    self.emit_samples(step.t_old, t_pause)?;
-                    self.truncate_at(t_pause);
-                    self.reread_guards()?;
-                }
-                Ok(_) => {
-                    self.tally_step();
-                    self.emit_samples(step.t_old, step.t_new)?;
-                    if self.options.output.steps {
-                        let (t, j) = (step.t_new, self.j);
-                        if let Err(e) = self.sink.sample(t, j, SampleKind::Step, self.stepper.y()) {
-                            return Err(self.output_failed(t, &e));
-                        }
-                    }
-                    if self.time_event == Some(step.t_new) {
-                        self.keep_sides();
-                        // Crossings at this very instant take part in its
-                        // choice of transition, as when located with it.
-                        let crossing = self.crossing_now()?;
-                        if crossing.is_empty() {
-                            self.fire(Cause::TimeEvent)?;
-                        } else {
-                            self.fire(Cause::Guards(&crossing))?;
-                        }
-                        self.settle()?;
-                        self.begin_segment();
-                        self.resume()?;
-                    }
-                }
+                Ok(Advanced::Flow {
+                    t_old: step.t_old,
+                    t_new: step.t_new,
+                })
             }
         }
-        Ok(())
     }
 
     /// A new flow segment starts after the jumps at this instant: the first

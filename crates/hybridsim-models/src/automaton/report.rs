@@ -3,10 +3,10 @@
 //! its guard (crossings the other way, the closest approach to zero), so
 //! that a sign error reads as one and not as a result.
 
-use super::{Automaton, Timing};
+use super::{Automaton, AutomatonMode, Timing};
 use hybridsim::model::{Direction, GuardKind};
 use hybridsim::trace::Trace;
-use hybridsim_io::registry::{JsonMode, ModelReport};
+use hybridsim_io::registry::ModelReport;
 use serde::Serialize;
 use serde_json::Value;
 
@@ -52,7 +52,7 @@ fn trigger(kind: Option<GuardKind>, timing: Option<Timing>) -> &'static str {
 
 /// The edges' reports of a finished run, one per edge of the document (an
 /// edge from `*` counts its firings from every mode).
-pub fn edge_reports(a: &Automaton, trace: &Trace<JsonMode>) -> Vec<EdgeReport> {
+pub fn edge_reports(a: &Automaton, trace: &Trace<AutomatonMode>) -> Vec<EdgeReport> {
     let mut out: Vec<EdgeReport> = a
         .written
         .iter()
@@ -85,7 +85,7 @@ pub fn edge_reports(a: &Automaton, trace: &Trace<JsonMode>) -> Vec<EdgeReport> {
         by_label.entry((&e.name, &a.modes[e.from].name)).or_insert(e.spec);
     }
     for ev in &trace.events {
-        let (Some(label), Some(from)) = (ev.label.as_deref(), ev.from.as_str()) else {
+        let (Some(label), from) = (ev.label.as_deref(), &*ev.from.name) else {
             continue;
         };
         if let Some(r) = by_label.get(&(label, from)).and_then(|&k| out.get_mut(k)) {
@@ -99,7 +99,7 @@ pub fn edge_reports(a: &Automaton, trace: &Trace<JsonMode>) -> Vec<EdgeReport> {
 
 /// The report: `edges` in the summary, and a line per edge for a person,
 /// with a note on each guard that never fired.
-pub fn report(a: &Automaton, trace: &Trace<JsonMode>) -> ModelReport {
+pub fn report(a: &Automaton, trace: &Trace<AutomatonMode>) -> ModelReport {
     let edges = edge_reports(a, trace);
     let mut human = Vec::new();
     const SHOWN: usize = 20;
@@ -140,11 +140,7 @@ pub fn report(a: &Automaton, trace: &Trace<JsonMode>) -> ModelReport {
         .map(|(n, v)| (n.clone(), serde_json::json!(v)))
         .collect();
     if !a.outputs.is_empty() && trace.y_final.len() == a.variables.len() {
-        let m = a
-            .modes
-            .iter()
-            .position(|m| Some(&*m.name) == trace.mode_final.as_str())
-            .unwrap_or(a.initial);
+        let m = trace.mode_final.index;
         let mut out = vec![0.0; a.outputs.len()];
         a.eval_outputs(m, trace.t_final, &trace.y_final, &mut out);
         for (n, v) in a.outputs.iter().zip(out) {

@@ -3,10 +3,9 @@
 //! switch time and `|x(t_end)|` in the report.
 
 use super::{LinearFields, LinearMode, LinearSupervisor};
-use hybridsim::options::SimOptions;
-use hybridsim::simulator::SetupError;
-use hybridsim::sink::{Discard, Sink};
-use hybridsim_io::registry::{self, FieldErrors, LoadContext, LoadedModel, ModelReport, ModelRun, ScenarioModel};
+use hybridsim::simulator::Problem;
+use hybridsim::trace::Trace;
+use hybridsim_io::registry::{self, FieldErrors, LoadContext, ModelReport, RunRequest, TypedModel};
 use serde::Serialize;
 use serde_json::Value;
 
@@ -24,15 +23,17 @@ pub struct LinearSetup {
     pub mode0: LinearMode,
 }
 
-impl ScenarioModel for LinearEntry {
+impl TypedModel for LinearEntry {
+    type Loaded = LinearSetup;
+
     fn name(&self) -> &'static str {
         "linear-supervisor"
     }
 
-    fn load(&self, fields: Value, _ctx: &LoadContext) -> Result<Box<dyn LoadedModel>, FieldErrors> {
+    fn load_typed(&self, fields: Value, _ctx: &LoadContext) -> Result<LinearSetup, FieldErrors> {
         let f: LinearFields = registry::parse_fields(fields)?;
         let (model, y0, mode0) = f.validate()?;
-        Ok(Box::new(LinearSetup { model, y0, mode0 }))
+        Ok(LinearSetup { model, y0, mode0 })
     }
 }
 
@@ -49,9 +50,15 @@ struct Final {
     norm_x: f64,
 }
 
-impl LoadedModel for LinearSetup {
-    fn dim(&self) -> usize {
-        self.y0.len()
+impl registry::Setup for LinearSetup {
+    type Model = LinearSupervisor;
+
+    fn model(&self) -> &LinearSupervisor {
+        &self.model
+    }
+
+    fn problem(&self, t0: f64, t_end: f64) -> Problem<LinearMode> {
+        Problem::new(self.mode0.clone(), t0, &self.y0, t_end)
     }
 
     fn state_names(&self) -> Vec<String> {
@@ -64,21 +71,9 @@ impl LoadedModel for LinearSetup {
         names
     }
 
-    fn run(&self, t0: f64, t_end: f64, options: &SimOptions) -> Result<ModelRun, SetupError> {
-        self.run_streaming(t0, t_end, options, &mut Discard::default())
-    }
-
-    fn run_streaming(
-        &self,
-        t0: f64,
-        t_end: f64,
-        options: &SimOptions,
-        stream: &mut dyn Sink<Value>,
-    ) -> Result<ModelRun, SetupError> {
-        let trace =
-            registry::simulate_streaming(&self.model, self.mode0.clone(), t0, &self.y0, t_end, options, stream)?;
+    fn report(&self, trace: &Trace<LinearMode>, _request: &RunRequest<'_>) -> ModelReport {
         let x = &trace.y_final[..self.model.n()];
-        let report = ModelReport {
+        ModelReport {
             fields: registry::to_fields(&Switches {
                 switches: trace.events.len(),
                 last_switch_t: trace.events.last().map(|e| e.t),
@@ -87,10 +82,6 @@ impl LoadedModel for LinearSetup {
                 norm_x: x.iter().map(|v| v * v).sum::<f64>().sqrt(),
             }),
             ..Default::default()
-        };
-        Ok(ModelRun {
-            trace: registry::erase_modes(trace),
-            report,
-        })
+        }
     }
 }
