@@ -9,6 +9,7 @@
 
 use criterion::{black_box, criterion_group, criterion_main, Criterion};
 use hybridsim::model::{Cause, Direction, Guard, HybridModel};
+use hybridsim::model::{ModelError, Transition};
 use hybridsim_models::bouncing_ball::BallMode;
 use hybridsim_models::BouncingBall;
 #[path = "../tests/common/problems.rs"]
@@ -58,8 +59,8 @@ impl HybridModel for Guarded {
             *gi = y[4 * i] - 100.0;
         }
     }
-    fn jump(&self, m: &Flow, _: Cause<'_>, _: f64, _: &mut [f64]) -> Flow {
-        *m
+    fn jump(&self, m: &Flow, _: Cause<'_>, _: f64, _: &mut [f64]) -> Result<Transition<Flow>, ModelError> {
+        Ok(Transition::to(*m))
     }
 }
 

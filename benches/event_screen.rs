@@ -14,10 +14,10 @@
 
 use criterion::{black_box, criterion_group, criterion_main, Criterion};
 use hybridsim::model::{Cause, Guard, HybridModel};
+use hybridsim::model::{ModelError, Transition};
 use hybridsim::{simulate, Problem, SimOptions};
 use hybridsim_models::automaton::{Automaton, AutomatonMode};
 use serde_json::{json, Value};
-use std::borrow::Cow;
 use std::path::Path;
 
 /// `M` with every method but `eval_guards_interval`: no enclosures.
@@ -43,14 +43,11 @@ impl<M: HybridModel> HybridModel for Sampled<'_, M> {
     fn time_event(&self, mode: &M::Mode, t: f64) -> Option<f64> {
         self.0.time_event(mode, t)
     }
-    fn jump(&self, mode: &M::Mode, cause: Cause<'_>, t: f64, y: &mut [f64]) -> M::Mode {
+    fn jump(&self, mode: &M::Mode, cause: Cause<'_>, t: f64, y: &mut [f64]) -> Result<Transition<M::Mode>, ModelError> {
         self.0.jump(mode, cause, t, y)
     }
     fn consumes(&self, mode: &M::Mode, cause: Cause<'_>, t: f64, guard: usize) -> bool {
         self.0.consumes(mode, cause, t, guard)
-    }
-    fn label(&self, from: &M::Mode, to: &M::Mode, cause: Cause<'_>, t: f64) -> Option<Cow<'static, str>> {
-        self.0.label(from, to, cause, t)
     }
 }
 

@@ -7,6 +7,7 @@ mod common;
 
 use common::{options, Closures};
 use hybridsim::model::{Cause, Direction, Guard, HybridModel};
+use hybridsim::model::{ModelError, Transition};
 use hybridsim::options::Method;
 use hybridsim::{simulate, Outcome, Problem, SimError, SimOptions, Trace};
 use hybridsim_io::scenario::parse;
@@ -502,8 +503,9 @@ impl HybridModel for Forgetful {
     fn guards(&self, _: &u8, guards: &mut Vec<Guard>) {
         guards.push(Guard::jump_set("forgotten"));
     }
-    fn jump(&self, m: &u8, _: Cause<'_>, _: f64, _: &mut [f64]) -> u8 {
-        *m
+    fn eval_guards(&self, _: &u8, _: f64, _: &[f64], _: &mut [f64]) {}
+    fn jump(&self, m: &u8, _: Cause<'_>, _: f64, _: &mut [f64]) -> Result<Transition<u8>, ModelError> {
+        Ok(Transition::to(*m))
     }
 }
 
@@ -539,9 +541,9 @@ impl HybridModel for Pusher {
         assert_eq!(g.len(), 1, "one slot per guard");
         g[0] = y[0] - (m + 1) as f64 * 0.1;
     }
-    fn jump(&self, m: &u32, cause: Cause<'_>, _: f64, _: &mut [f64]) -> u32 {
+    fn jump(&self, m: &u32, cause: Cause<'_>, _: f64, _: &mut [f64]) -> Result<Transition<u32>, ModelError> {
         assert_eq!(cause, Cause::Guards(&[0]));
-        m + 1
+        Ok(Transition::to(m + 1))
     }
 }
 

@@ -405,14 +405,11 @@ fn a_switch_that_leaves_the_hysteresis_test_holding_is_a_precision_error_not_cha
     };
     let err = p
         .model
-        .after_jump(&e.from, &to, Cause::Guards(&[0]), e.t, &e.y_plus)
+        .check_switch(&to, Cause::Guards(&[0]), e.t, &e.y_plus)
         .unwrap_err();
-    assert!(err.contains("lost precision"), "{err}");
+    assert!(err.message.contains("lost precision"), "{err}");
     // The real switch passes the check.
-    assert!(p
-        .model
-        .after_jump(&e.from, &e.to, Cause::Guards(&[0]), e.t, &e.y_plus)
-        .is_ok());
+    assert!(p.model.check_switch(&e.to, Cause::Guards(&[0]), e.t, &e.y_plus).is_ok());
     assert_eq!(e.to.form, Form::Linear);
 }
 

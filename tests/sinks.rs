@@ -5,6 +5,7 @@
 mod common;
 
 use common::options;
+use hybridsim::model::{ModelError, Transition};
 use hybridsim::options::{EventStates, Method};
 use hybridsim::sink::{Components, Discard, Every, Sink, Tee};
 use hybridsim::trace::SampleKind;
@@ -232,8 +233,9 @@ fn child_streams_ten_million_samples() {
         fn flow(&self, _: &u8, _: f64, y: &[f64], dy: &mut [f64]) {
             dy[0] = -y[0];
         }
-        fn jump(&self, m: &u8, _: hybridsim::Cause<'_>, _: f64, _: &mut [f64]) -> u8 {
-            *m
+        fn eval_guards(&self, _: &u8, _: f64, _: &[f64], _: &mut [f64]) {}
+        fn jump(&self, m: &u8, _: hybridsim::Cause<'_>, _: f64, _: &mut [f64]) -> Result<Transition<u8>, ModelError> {
+            Ok(Transition::to(*m))
         }
     }
     let mut opts = options(1e-8, 1e-10);
@@ -315,8 +317,15 @@ impl hybridsim::HybridModel for Still {
     fn flow(&self, _: &Unwritable, _: f64, _: &[f64], dy: &mut [f64]) {
         dy[0] = 1.0;
     }
-    fn jump(&self, m: &Unwritable, _: hybridsim::model::Cause<'_>, _: f64, _: &mut [f64]) -> Unwritable {
-        m.clone()
+    fn eval_guards(&self, _: &Unwritable, _: f64, _: &[f64], _: &mut [f64]) {}
+    fn jump(
+        &self,
+        m: &Unwritable,
+        _: hybridsim::model::Cause<'_>,
+        _: f64,
+        _: &mut [f64],
+    ) -> Result<Transition<Unwritable>, ModelError> {
+        Ok(Transition::to(m.clone()))
     }
 }
 

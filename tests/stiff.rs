@@ -5,6 +5,7 @@
 //! located on every method, and typed failures.
 
 use hybridsim::model::{Cause, Direction, Guard, HybridModel};
+use hybridsim::model::{ModelError, Transition};
 use hybridsim::norm::weighted_rms;
 use hybridsim::options::Method;
 use hybridsim::stepper::Stepper;
@@ -234,10 +235,10 @@ impl HybridModel for Linear {
     fn eval_guards(&self, _: &u8, _t: f64, y: &[f64], g: &mut [f64]) {
         g[0] = y[0] - self.level;
     }
-    fn jump(&self, m: &u8, _: Cause<'_>, _t: f64, y: &mut [f64]) -> u8 {
+    fn jump(&self, m: &u8, _: Cause<'_>, _t: f64, y: &mut [f64]) -> Result<Transition<u8>, ModelError> {
         // Back up: x restarts at 1, so the crossing repeats every ln(…).
         y[0] = 1.0;
-        m + 1
+        Ok(Transition::to(m + 1))
     }
 }
 
@@ -357,8 +358,9 @@ impl HybridModel for NoImplicitSolution {
     fn flow(&self, _: &u8, _t: f64, y: &[f64], dy: &mut [f64]) {
         dy[0] = if y[0] > 0.0 { -1.0 } else { 1.0 };
     }
-    fn jump(&self, m: &u8, _: Cause<'_>, _t: f64, _y: &mut [f64]) -> u8 {
-        *m
+    fn eval_guards(&self, _: &u8, _: f64, _: &[f64], _: &mut [f64]) {}
+    fn jump(&self, m: &u8, _: Cause<'_>, _t: f64, _y: &mut [f64]) -> Result<Transition<u8>, ModelError> {
+        Ok(Transition::to(*m))
     }
 }
 

@@ -4,6 +4,7 @@
 mod common;
 
 use common::{options, ROOM};
+use hybridsim::model::{ModelError, Transition};
 use hybridsim::trace::SampleKind;
 use hybridsim::{simulate, Outcome, Problem, Trace};
 use hybridsim_models::bouncing_ball::BallMode;
@@ -114,8 +115,9 @@ fn statistics_are_counted_by_the_engine() {
             self.0.set(self.0.get() + 1);
             dy[0] = -y[0];
         }
-        fn jump(&self, m: &u8, _: hybridsim::Cause<'_>, _: f64, _: &mut [f64]) -> u8 {
-            *m
+        fn eval_guards(&self, _: &u8, _: f64, _: &[f64], _: &mut [f64]) {}
+        fn jump(&self, m: &u8, _: hybridsim::Cause<'_>, _: f64, _: &mut [f64]) -> Result<Transition<u8>, ModelError> {
+            Ok(Transition::to(*m))
         }
     }
     let model = Counting(Cell::new(0));

@@ -5,6 +5,7 @@
 //! quadratic. Integrated linearly (sound while `λt` stays well below 700).
 
 use hybridsim::model::{Cause, Guard, HybridModel};
+use hybridsim::model::{ModelError, Transition};
 use hybridsim_hlm1999::config::BoxSetup;
 use hybridsim_hlm1999::control::{f_p, g_p};
 use hybridsim_hlm1999::plant;
@@ -76,14 +77,11 @@ impl HybridModel for WithFamily {
     fn time_event(&self, mode: &BoxMode, t: f64) -> Option<f64> {
         self.inner.time_event(mode, t)
     }
-    fn jump(&self, mode: &BoxMode, cause: Cause<'_>, t: f64, y: &mut [f64]) -> BoxMode {
+    fn jump(&self, mode: &BoxMode, cause: Cause<'_>, t: f64, y: &mut [f64]) -> Result<Transition<BoxMode>, ModelError> {
         let n = self.base();
         self.inner.jump(mode, cause, t, &mut y[..n])
     }
     fn max_step(&self) -> Option<f64> {
         self.inner.max_step()
-    }
-    fn label(&self, from: &BoxMode, to: &BoxMode, cause: Cause<'_>, t: f64) -> Option<std::borrow::Cow<'static, str>> {
-        self.inner.label(from, to, cause, t)
     }
 }

@@ -3,6 +3,7 @@
 #![allow(dead_code)]
 
 use hybridsim::model::{Cause, Guard, HybridModel};
+use hybridsim::model::{ModelError, Transition};
 
 /// One test per integration method for the case `fn $case(method: Method)`:
 /// the event guarantees hold whichever method takes the steps. (Used with
@@ -102,8 +103,8 @@ impl HybridModel for Closures {
     fn time_event(&self, mode: &u32, t: f64) -> Option<f64> {
         (self.time)(*mode, t)
     }
-    fn jump(&self, mode: &u32, cause: Cause<'_>, t: f64, y: &mut [f64]) -> u32 {
-        (self.jump)(*mode, cause, t, y)
+    fn jump(&self, mode: &u32, cause: Cause<'_>, t: f64, y: &mut [f64]) -> Result<Transition<u32>, ModelError> {
+        Ok(Transition::to((self.jump)(*mode, cause, t, y)))
     }
 }
 

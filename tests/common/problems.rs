@@ -3,6 +3,7 @@
 //! plain ODE into a [`HybridModel`].
 
 use hybridsim::model::{Cause, HybridModel};
+use hybridsim::model::{ModelError, Transition};
 use serde::Serialize;
 
 /// A plain ODE `y' = f(t, y)` of dimension `dim`.
@@ -121,7 +122,8 @@ impl<O: Ode> HybridModel for Single<O> {
     fn flow(&self, _mode: &Flow, t: f64, y: &[f64], dy: &mut [f64]) {
         self.0.rhs(t, y, dy)
     }
-    fn jump(&self, mode: &Flow, _cause: Cause<'_>, _t: f64, _y: &mut [f64]) -> Flow {
-        *mode
+    fn eval_guards(&self, _: &Flow, _: f64, _: &[f64], _: &mut [f64]) {}
+    fn jump(&self, mode: &Flow, _cause: Cause<'_>, _t: f64, _y: &mut [f64]) -> Result<Transition<Flow>, ModelError> {
+        Ok(Transition::to(*mode))
     }
 }

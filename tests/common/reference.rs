@@ -7,9 +7,9 @@
 
 use super::law::{self, boxmin, brockett, candidate, Brockett, Coefficients, Estimate};
 use hybridsim::model::{Cause, Guard, HybridModel};
+use hybridsim::model::{ModelError, Transition};
 use hybridsim_hlm1999::control::Regulation;
 use serde::Serialize;
-use std::borrow::Cow;
 
 /// The reference grid's mode.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -254,8 +254,14 @@ impl HybridModel for ScaledGrid {
         logic::next_time_event(mode.deadline, mode.epoch, self.rescale_period())
     }
 
-    fn jump(&self, mode: &SupervisorMode, cause: Cause<'_>, t: f64, y: &mut [f64]) -> SupervisorMode {
-        match cause {
+    fn jump(
+        &self,
+        mode: &SupervisorMode,
+        cause: Cause<'_>,
+        t: f64,
+        y: &mut [f64],
+    ) -> Result<Transition<SupervisorMode>, ModelError> {
+        let to = match cause {
             Cause::Guards(_) => self.select(t, y, mode.epoch),
             Cause::TimeEvent if logic::is_dwell_end(mode.deadline, t) => SupervisorMode {
                 s: 1,
@@ -270,17 +276,12 @@ impl HybridModel for ScaledGrid {
                     ..mode.clone()
                 }
             }
-        }
-    }
-
-    fn label(
-        &self,
-        from: &SupervisorMode,
-        to: &SupervisorMode,
-        cause: Cause<'_>,
-        _t: f64,
-    ) -> Option<Cow<'static, str>> {
-        logic::label(from.s, to.s, cause)
+        };
+        Ok(Transition {
+            label: logic::label(mode.s, to.s, cause),
+            to,
+            terminal: None,
+        })
     }
 }
 
@@ -478,8 +479,8 @@ impl HybridModel for CoefficientBox {
         logic::next_time_event(mode.deadline, mode.epoch, self.rescale_period())
     }
 
-    fn jump(&self, mode: &BoxMode, cause: Cause<'_>, t: f64, y: &mut [f64]) -> BoxMode {
-        match cause {
+    fn jump(&self, mode: &BoxMode, cause: Cause<'_>, t: f64, y: &mut [f64]) -> Result<Transition<BoxMode>, ModelError> {
+        let to = match cause {
             Cause::Guards(_) => self.select(t, y, mode.epoch),
             Cause::TimeEvent if logic::is_dwell_end(mode.deadline, t) => BoxMode {
                 s: 1,
@@ -493,10 +494,11 @@ impl HybridModel for CoefficientBox {
                     ..mode.clone()
                 }
             }
-        }
-    }
-
-    fn label(&self, from: &BoxMode, to: &BoxMode, cause: Cause<'_>, _t: f64) -> Option<Cow<'static, str>> {
-        logic::label(from.s, to.s, cause)
+        };
+        Ok(Transition {
+            label: logic::label(mode.s, to.s, cause),
+            to,
+            terminal: None,
+        })
     }
 }

@@ -59,10 +59,9 @@ pub mod scenario;
 pub mod shared;
 
 use control::{brockett, candidate_rho, Brockett, Estimate, Regulation};
-use hybridsim::model::{Cause, Guard, HybridModel};
+use hybridsim::model::{Cause, Guard, HybridModel, ModelError, Transition};
 use plant::Circle;
 use serde::Serialize;
-use std::borrow::Cow;
 
 /// The 1999 paper's model as scenario files name it (`"parking"`).
 pub static MODELS: &[&dyn hybridsim_io::registry::ScenarioModel] = &[&scenario::ParkingEntry];
@@ -135,7 +134,7 @@ pub mod logic {
         }
     }
 
-    /// The error of [`hybridsim::model::HybridModel::after_jump`] when the
+    /// The error of a jump ([`crate::GridSupervisor::check_switch`]) when the
     /// hysteresis test still holds right after a switch with `π0 > 0`:
     /// impossible for the true closed loop (after a switch `π_σ = min π > 0`),
     /// so the signals have lost precision.
@@ -401,6 +400,25 @@ impl GridSupervisor {
     }
 }
 
+impl GridSupervisor {
+    /// The check of a jump into `to` at `t` with `y = y(t⁺)`: with `π0 > 0`
+    /// a switch can never leave the hysteresis test holding, so if it does
+    /// the signals have lost precision and the run cannot be trusted.
+    pub fn check_switch(&self, to: &SupervisorMode, cause: Cause<'_>, t: f64, y: &[f64]) -> Result<(), ModelError> {
+        let holds = to.s == 1 && self.hysteresis(to.form, to.index, y) >= 0.0;
+        if self.params.pi0 > 0.0 && matches!(cause, Cause::Guards(_)) && holds {
+            let min = self.argmin(y);
+            return Err(ModelError::new(logic::lost_precision(
+                t,
+                self.ln_pi_bar(to.form, y, to.index),
+                self.ln_pi_bar(to.form, y, min),
+                self.params.h.ln_1p(),
+            )));
+        }
+        Ok(())
+    }
+}
+
 impl HybridModel for GridSupervisor {
     type Mode = SupervisorMode;
 
@@ -486,8 +504,14 @@ impl HybridModel for GridSupervisor {
         }
     }
 
-    fn jump(&self, mode: &SupervisorMode, cause: Cause<'_>, t: f64, y: &mut [f64]) -> SupervisorMode {
-        match cause {
+    fn jump(
+        &self,
+        mode: &SupervisorMode,
+        cause: Cause<'_>,
+        t: f64,
+        y: &mut [f64],
+    ) -> Result<Transition<SupervisorMode>, ModelError> {
+        let to = match cause {
             Cause::Guards(_) => self.select(mode.form, t, y),
             Cause::TimeEvent => {
                 let mut to = mode.clone();
@@ -502,43 +526,17 @@ impl HybridModel for GridSupervisor {
                 }
                 to
             }
-        }
+        };
+        self.check_switch(&to, cause, t, y)?;
+        Ok(Transition {
+            label: logic::label(mode.s, to.s, cause),
+            to,
+            terminal: None,
+        })
     }
 
     fn max_step(&self) -> Option<f64> {
         Some(logic::MAX_STEP)
-    }
-
-    fn after_jump(
-        &self,
-        _from: &SupervisorMode,
-        to: &SupervisorMode,
-        cause: Cause<'_>,
-        t: f64,
-        y: &[f64],
-    ) -> Result<(), String> {
-        // With π0 > 0 a switch can never leave the hysteresis test holding.
-        let holds = to.s == 1 && self.hysteresis(to.form, to.index, y) >= 0.0;
-        if self.params.pi0 > 0.0 && matches!(cause, Cause::Guards(_)) && holds {
-            let min = self.argmin(y);
-            return Err(logic::lost_precision(
-                t,
-                self.ln_pi_bar(to.form, y, to.index),
-                self.ln_pi_bar(to.form, y, min),
-                self.params.h.ln_1p(),
-            ));
-        }
-        Ok(())
-    }
-
-    fn label(
-        &self,
-        from: &SupervisorMode,
-        to: &SupervisorMode,
-        cause: Cause<'_>,
-        _t: f64,
-    ) -> Option<Cow<'static, str>> {
-        logic::label(from.s, to.s, cause)
     }
 }
 

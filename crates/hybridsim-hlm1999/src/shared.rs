@@ -37,7 +37,7 @@ use super::boxmin;
 use super::control::{brockett, candidate_rho, Brockett, Estimate};
 use super::plant::{self, Circle};
 use super::{logic, Parameters, SupervisorState};
-use hybridsim::model::{Cause, Guard, HybridModel};
+use hybridsim::model::{Cause, Guard, HybridModel, ModelError, Transition};
 use serde::Serialize;
 use std::borrow::Cow;
 
@@ -533,16 +533,17 @@ impl HybridModel for BoxSupervisor {
         mode.deadline
     }
 
-    fn jump(&self, mode: &BoxMode, cause: Cause<'_>, t: f64, y: &mut [f64]) -> BoxMode {
-        match cause {
+    fn jump(&self, mode: &BoxMode, cause: Cause<'_>, t: f64, y: &mut [f64]) -> Result<Transition<BoxMode>, ModelError> {
+        let (hysteresis, conditioning) = self.guard_indices(mode);
+        let switched = matches!(cause, Cause::Guards(f) if hysteresis.is_some_and(|i| f.contains(&i)));
+        let to = match cause {
             Cause::Guards(fired) => {
-                let (hysteresis, conditioning) = self.guard_indices(mode);
                 let mut to = mode.clone();
                 if conditioning.is_some_and(|i| fired.contains(&i)) {
                     self.to_minimum_form(t, y);
                     to.representation = Representation::Minimum;
                 }
-                if hysteresis.is_some_and(|i| fired.contains(&i)) {
+                if switched {
                     to = self.select(to.representation, t, y);
                 }
                 to
@@ -553,39 +554,31 @@ impl HybridModel for BoxSupervisor {
                 deadline: None,
                 ..mode.clone()
             },
-        }
-    }
-
-    fn max_step(&self) -> Option<f64> {
-        Some(logic::MAX_STEP)
-    }
-
-    fn after_jump(&self, from: &BoxMode, to: &BoxMode, cause: Cause<'_>, t: f64, y: &[f64]) -> Result<(), String> {
-        let (hysteresis, _) = self.guard_indices(from);
-        let switched = matches!(cause, Cause::Guards(f) if hysteresis.is_some_and(|i| f.contains(&i)));
-        if self.params.pi0 > 0.0 && switched && to.s == 1 && self.hysteresis(to, t, y) >= 0.0 {
-            return Err(logic::lost_precision(
+        };
+        // With π0 > 0 a switch can never leave the hysteresis test holding.
+        if self.params.pi0 > 0.0 && switched && to.s == 1 && self.hysteresis(&to, t, y) >= 0.0 {
+            return Err(ModelError::new(logic::lost_precision(
                 t,
                 self.ln_pi_bar(to.representation, t, y, &to.offset),
                 self.argmin(to.representation, t, y).2,
                 self.params.h.ln_1p(),
-            ));
+            )));
         }
-        Ok(())
+        let label = match cause {
+            Cause::Guards(_) if !switched => {
+                debug_assert_ne!(mode.representation, to.representation);
+                Some(Cow::Borrowed("change_of_variables"))
+            }
+            _ => logic::label(mode.s, to.s, cause),
+        };
+        Ok(Transition {
+            to,
+            label,
+            terminal: None,
+        })
     }
 
-    fn label(&self, from: &BoxMode, to: &BoxMode, cause: Cause<'_>, _t: f64) -> Option<Cow<'static, str>> {
-        match cause {
-            Cause::Guards(fired) => {
-                let (hysteresis, _) = self.guard_indices(from);
-                if hysteresis.is_some_and(|i| fired.contains(&i)) {
-                    logic::label(from.s, to.s, cause)
-                } else {
-                    debug_assert_ne!(from.representation, to.representation);
-                    Some(Cow::Borrowed("change_of_variables"))
-                }
-            }
-            Cause::TimeEvent => logic::label(from.s, to.s, cause),
-        }
+    fn max_step(&self) -> Option<f64> {
+        Some(logic::MAX_STEP)
     }
 }

@@ -1,7 +1,7 @@
 //! A ball falling under gravity and bouncing with restitution `e`: the
 //! classic Zeno system.
 
-use hybridsim::model::{Cause, Guard, HybridModel};
+use hybridsim::model::{Cause, Guard, HybridModel, ModelError, Transition};
 use hybridsim::simulator::Problem;
 use hybridsim_io::registry::{self, FieldErrors, LoadContext};
 use serde::Serialize;
@@ -46,9 +46,15 @@ impl HybridModel for BouncingBall {
         g[0] = (-y[0]).min(-y[1]);
     }
 
-    fn jump(&self, mode: &BallMode, _cause: Cause<'_>, _t: f64, y: &mut [f64]) -> BallMode {
+    fn jump(
+        &self,
+        mode: &BallMode,
+        _cause: Cause<'_>,
+        _t: f64,
+        y: &mut [f64],
+    ) -> Result<Transition<BallMode>, ModelError> {
         y[1] *= -self.restitution;
-        *mode
+        Ok(Transition::to(*mode))
     }
 }
 

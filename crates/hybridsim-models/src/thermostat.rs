@@ -1,7 +1,7 @@
 //! A thermostat with hysteresis: two modes with exponential flows and
 //! closed-form switching times.
 
-use hybridsim::model::{Cause, Guard, HybridModel};
+use hybridsim::model::{Cause, Guard, HybridModel, ModelError, Transition};
 use hybridsim::simulator::Problem;
 use hybridsim_io::registry::{self, FieldError, FieldErrors, LoadContext};
 use serde::{Deserialize, Serialize};
@@ -61,11 +61,17 @@ impl HybridModel for Thermostat {
         };
     }
 
-    fn jump(&self, mode: &Heater, _cause: Cause<'_>, _t: f64, _y: &mut [f64]) -> Heater {
-        match mode {
+    fn jump(
+        &self,
+        mode: &Heater,
+        _cause: Cause<'_>,
+        _t: f64,
+        _y: &mut [f64],
+    ) -> Result<Transition<Heater>, ModelError> {
+        Ok(Transition::to(match mode {
             Heater::On => Heater::Off,
             Heater::Off => Heater::On,
-        }
+        }))
     }
 }
 

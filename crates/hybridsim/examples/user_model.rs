@@ -12,6 +12,7 @@
 //! (crossings with a direction, so touching the threshold does nothing). A
 //! time event closes the throttle 40 s after the start.
 
+use hybridsim::model::{ModelError, Transition};
 use hybridsim::{simulate, Outcome, Problem, SimOptions};
 use hybridsim::{Cause, Direction, Guard, HybridModel};
 
@@ -61,8 +62,8 @@ impl HybridModel for Car {
         mode.throttle.then_some(self.cut_at)
     }
 
-    fn jump(&self, mode: &Drive, cause: Cause<'_>, _t: f64, _y: &mut [f64]) -> Drive {
-        match cause {
+    fn jump(&self, mode: &Drive, cause: Cause<'_>, _t: f64, _y: &mut [f64]) -> Result<Transition<Drive>, ModelError> {
+        Ok(Transition::to(match cause {
             Cause::TimeEvent => Drive {
                 throttle: false,
                 ..*mode
@@ -71,7 +72,7 @@ impl HybridModel for Car {
                 gear: 3 - mode.gear,
                 ..*mode
             },
-        }
+        }))
     }
 }
 

@@ -32,7 +32,7 @@
 //! A ball that bounces off the floor `height = 0` with restitution 0.5:
 //!
 //! ```
-//! use hybridsim::model::{Cause, Guard, HybridModel};
+//! use hybridsim::model::{Cause, Guard, HybridModel, ModelError, Transition};
 //! use hybridsim::{simulate, Outcome, Problem, SimOptions};
 //!
 //! struct Ball;
@@ -50,9 +50,9 @@
 //!     fn eval_guards(&self, _m: &u8, _t: f64, y: &[f64], g: &mut [f64]) {
 //!         g[0] = (-y[0]).min(-y[1]); // height ≤ 0 and falling
 //!     }
-//!     fn jump(&self, m: &u8, _c: Cause<'_>, _t: f64, y: &mut [f64]) -> u8 {
+//!     fn jump(&self, m: &u8, _c: Cause<'_>, _t: f64, y: &mut [f64]) -> Result<Transition<u8>, ModelError> {
 //!         y[1] = -0.5 * y[1];
-//!         *m
+//!         Ok(Transition::to(*m))
 //!     }
 //! }
 //!
@@ -94,7 +94,7 @@ pub struct ReadmeDoctests;
 #[doc = include_str!("../../../book/src/writing-a-model.md")]
 pub struct WritingAModelDoctests;
 
-pub use model::{Cause, Direction, Guard, GuardKind, HybridModel};
+pub use model::{Cause, Direction, Guard, GuardKind, HybridModel, ModelError, Transition};
 pub use options::{EventOptions, OutputOptions, SimOptions, StepControl, Tolerance};
 pub use simulator::{simulate, Problem, SetupError, Simulation, Step};
 pub use trace::{EventKind, EventRecord, Outcome, SimError, Stats, Trace, Trajectory};

@@ -116,6 +116,64 @@ pub enum Cause<'a> {
     TimeEvent,
 }
 
+/// What a jump does: the mode it enters, its label in the event log, and
+/// whether it ends the run. [`HybridModel::jump`] returns one.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Transition<Mode> {
+    /// The mode entered.
+    pub to: Mode,
+    /// A model-level label (such as `"switch"`), shown in the event log
+    /// beside the engine's kind.
+    pub label: Option<Cow<'static, str>>,
+    /// `Some(name)`: the run stops right after this jump with
+    /// [`crate::trace::Outcome::Stopped`] naming `name` (SciPy's
+    /// `terminal=True`, DifferentialEquations.jl's `terminate!`).
+    pub terminal: Option<Cow<'static, str>>,
+}
+
+impl<Mode> Transition<Mode> {
+    /// A jump into `mode`, unlabelled, that does not end the run.
+    pub fn to(mode: Mode) -> Self {
+        Transition {
+            to: mode,
+            label: None,
+            terminal: None,
+        }
+    }
+
+    /// The same jump labelled `label` in the event log.
+    pub fn labelled(mut self, label: impl Into<Cow<'static, str>>) -> Self {
+        self.label = Some(label.into());
+        self
+    }
+
+    /// The same jump, ending the run right after it; `name` says which.
+    pub fn terminal(mut self, name: impl Into<Cow<'static, str>>) -> Self {
+        self.terminal = Some(name.into());
+        self
+    }
+}
+
+/// A jump the model cannot make: its state can no longer be trusted (lost
+/// precision, an invariant broken). The run stops with
+/// [`crate::trace::SimError::Model`] saying why, instead of going on to a
+/// misleading outcome.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("{message}")]
+pub struct ModelError {
+    /// What went wrong, for a person.
+    pub message: String,
+}
+
+impl ModelError {
+    /// An error saying `message`.
+    pub fn new(message: impl Into<String>) -> Self {
+        ModelError {
+            message: message.into(),
+        }
+    }
+}
+
 /// A hybrid model. Implement it to run your own system on the engine; see
 /// the crate documentation for a complete example.
 pub trait HybridModel {
@@ -157,14 +215,12 @@ pub trait HybridModel {
     }
 
     /// Writes the value of each guard of `mode` at `(t, y)` into `g`, in the
-    /// order of [`HybridModel::guards`]; every slot must be written. A model
-    /// with guards must implement it: the default writes nothing, and the
-    /// engine stops the run with
-    /// [`crate::trace::SimError::GuardNotWritten`] at the first mode
-    /// whose guard values it leaves unwritten.
-    fn eval_guards(&self, mode: &Self::Mode, t: f64, y: &[f64], g: &mut [f64]) {
-        let _ = (mode, t, y, g);
-    }
+    /// order of [`HybridModel::guards`]; every slot must be written.
+    /// Required, so that a model cannot declare guards and forget to
+    /// evaluate them (a model without guards writes an empty body: `g` is
+    /// empty). A slot left unwritten still stops the run with
+    /// [`crate::trace::SimError::GuardNotWritten`] naming the guard.
+    fn eval_guards(&self, mode: &Self::Mode, t: f64, y: &[f64], g: &mut [f64]);
 
     /// Writes into `g` an enclosure of each guard of `mode` for `t`
     /// anywhere in the interval `t` and the state anywhere in the box `y`
@@ -208,9 +264,17 @@ pub trait HybridModel {
         None
     }
 
-    /// The jump: given the mode, its cause, `t` and `y = y(t⁻)`, returns the
-    /// new mode and may overwrite `y` with `y(t⁺)`.
-    fn jump(&self, mode: &Self::Mode, cause: Cause<'_>, t: f64, y: &mut [f64]) -> Self::Mode;
+    /// The jump: given the mode, its cause, `t` and `y = y(t⁻)`, overwrites
+    /// `y` with `y(t⁺)` if it changes and returns the [`Transition`] (the
+    /// new mode, its label, whether it ends the run), or a [`ModelError`]
+    /// if the model cannot go on.
+    fn jump(
+        &self,
+        mode: &Self::Mode,
+        cause: Cause<'_>,
+        t: f64,
+        y: &mut [f64],
+    ) -> Result<Transition<Self::Mode>, ModelError>;
 
     /// Whether the jump that `cause` makes from `mode` at `t` acts on
     /// `guard`, one of the cause's guards. A model that takes one of several
@@ -235,45 +299,10 @@ pub trait HybridModel {
         None
     }
 
-    /// Checks the model's own invariants right after the jump `from → to` at
-    /// `t`, with `y = y(t⁺)`. An `Err` stops the run with
-    /// [`crate::trace::SimError::Model`] carrying the message: a model uses it
-    /// to report that its state can no longer be trusted (for example lost
-    /// precision) instead of letting the run go on to a misleading outcome.
-    /// Default: no check.
-    fn after_jump(
-        &self,
-        from: &Self::Mode,
-        to: &Self::Mode,
-        cause: Cause<'_>,
-        t: f64,
-        y: &[f64],
-    ) -> Result<(), String> {
-        let _ = (from, to, cause, t, y);
-        Ok(())
-    }
-
-    /// Whether the jump `from → to` at `t` ends the run: `Some(name)` stops
-    /// it right after the jump with [`crate::trace::Outcome::Stopped`]
-    /// naming `name` (SciPy's `terminal=True`, DifferentialEquations.jl's
-    /// `terminate!`). Default: never.
-    fn terminal(&self, from: &Self::Mode, to: &Self::Mode, cause: Cause<'_>, t: f64) -> Option<Cow<'static, str>> {
-        let _ = (from, to, cause, t);
-        None
-    }
-
     /// The name of state component `i`, for error messages. Default: none
     /// (messages say "component i").
     fn component_name(&self, i: usize) -> Option<Cow<'_, str>> {
         let _ = i;
-        None
-    }
-
-    /// An optional model-level label for the jump `from → to` at `t` (such
-    /// as `"switch"`), shown in the event log beside the engine's kind.
-    /// Default: none.
-    fn label(&self, from: &Self::Mode, to: &Self::Mode, cause: Cause<'_>, t: f64) -> Option<Cow<'static, str>> {
-        let _ = (from, to, cause, t);
         None
     }
 }

@@ -9,7 +9,7 @@
 use crate::interval::Interval;
 use crate::locator::{side_of, triggers, GuardEval, GuardSet, Locator, Search, Side};
 use crate::method::System;
-use crate::model::{Cause, Guard, GuardKind, HybridModel};
+use crate::model::{Cause, Guard, GuardKind, HybridModel, Transition};
 use crate::options::{EventStates, OptionsError, SimOptions};
 use crate::root::{time_tolerance, TIME_RESOLUTION};
 use crate::sink::Sink;
@@ -129,7 +129,7 @@ pub enum Step<'s, Mode> {
 /// `output.in_memory`) and to the sink given to [`Simulation::with_sink`].
 ///
 /// ```
-/// use hybridsim::model::{Cause, Direction, Guard, HybridModel};
+/// use hybridsim::model::{Cause, Direction, Guard, HybridModel, ModelError, Transition};
 /// use hybridsim::simulator::{Problem, Simulation, Step};
 /// use hybridsim::{Outcome, SimOptions};
 ///
@@ -147,8 +147,9 @@ pub enum Step<'s, Mode> {
 ///     fn eval_guards(&self, _: &(), _t: f64, y: &[f64], g: &mut [f64]) {
 ///         g[0] = y[0];
 ///     }
-///     fn jump(&self, _: &(), _: Cause<'_>, _t: f64, y: &mut [f64]) {
+///     fn jump(&self, _: &(), _: Cause<'_>, _t: f64, y: &mut [f64]) -> Result<Transition<()>, ModelError> {
 ///         y[1] = -0.8 * y[1];
+///         Ok(Transition::to(()))
 ///     }
 /// }
 ///
@@ -1221,13 +1222,13 @@ impl<'a, M: HybridModel> Run<'a, M> {
             }));
         }
         let y_minus = self.stepper.y().to_vec();
-        let to = self.model.jump(&self.mode, cause, t, self.stepper.y_mut());
+        let Transition { to, label, terminal } = match self.model.jump(&self.mode, cause, t, self.stepper.y_mut()) {
+            Ok(transition) => transition,
+            Err(e) => return Err(self.fail(SimError::Model { t, message: e.message })),
+        };
         let y_plus = self.stepper.y().to_vec();
         if let Some(component) = y_plus.iter().position(|v| !v.is_finite()) {
             return Err(self.fail(SimError::NonFiniteReset { t, component }));
-        }
-        if let Err(message) = self.model.after_jump(&self.mode, &to, cause, t, &y_plus) {
-            return Err(self.fail(SimError::Model { t, message }));
         }
         let written = self
             .sink
@@ -1237,7 +1238,6 @@ impl<'a, M: HybridModel> Run<'a, M> {
         if let Err(e) = written {
             return Err(self.output_failed(t, &e));
         }
-        let label = self.model.label(&self.mode, &to, cause, t);
         let (y_minus, y_plus) = match &self.options.output.event_states {
             EventStates::All => (y_minus, y_plus),
             EventStates::None => (Vec::new(), Vec::new()),
@@ -1261,7 +1261,6 @@ impl<'a, M: HybridModel> Run<'a, M> {
             y_plus,
         });
         self.j += 1;
-        let terminal = self.model.terminal(&self.mode, &to, cause, t);
         self.mode = to;
         if let Some(by) = terminal {
             return Err(Outcome::Stopped {

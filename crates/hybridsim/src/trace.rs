@@ -266,8 +266,9 @@ pub enum SimError {
         /// Requested instant.
         t_event: f64,
     },
-    /// The model found its own invariants violated right after a jump
-    /// ([`crate::model::HybridModel::after_jump`]).
+    /// The model could not make a jump: its `jump` returned a
+    /// [`crate::model::ModelError`] (its invariants violated, lost
+    /// precision).
     #[error("the model stopped the run at t = {t}: {message}")]
     Model {
         /// Time of the jump.

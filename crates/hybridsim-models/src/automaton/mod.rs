@@ -16,7 +16,7 @@ pub mod tables;
 
 use expr::Expr;
 use hybridsim::interval::Interval;
-use hybridsim::model::{Cause, Guard, GuardKind, HybridModel};
+use hybridsim::model::{Cause, Guard, GuardKind, HybridModel, ModelError, Transition};
 use hybridsim::root::TIME_RESOLUTION;
 use serde::{Serialize, Serializer};
 use std::borrow::Cow;
@@ -455,12 +455,29 @@ impl HybridModel for Automaton {
         edges.chain(self.next_break(t)).reduce(f64::min)
     }
 
-    fn jump(&self, mode: &AutomatonMode, cause: Cause<'_>, t: f64, y: &mut [f64]) -> AutomatonMode {
-        match self.chosen(mode, cause, t) {
-            Some(e) => self.take(mode, e, t, y),
+    fn jump(
+        &self,
+        mode: &AutomatonMode,
+        cause: Cause<'_>,
+        t: f64,
+        y: &mut [f64],
+    ) -> Result<Transition<AutomatonMode>, ModelError> {
+        // The edge is chosen once per jump: its target, its name as the
+        // label, and whether it ends the run.
+        Ok(match self.chosen(mode, cause, t) {
+            Some(edge) => {
+                let to = Transition::to(self.take(mode, edge, t, y)).labelled(self.edges[edge].name.clone());
+                if self.edges[edge].terminal {
+                    to.terminal(self.edges[edge].name.clone())
+                } else {
+                    to
+                }
+            }
+            // No edge: the time event of an input's breakpoint, in place.
+            None if !self.breaks.is_empty() => Transition::to(mode.clone()).labelled("input"),
             // Unreachable by the engine's contract; staying put is harmless.
-            None => mode.clone(),
-        }
+            None => Transition::to(mode.clone()),
+        })
     }
 
     fn consumes(&self, mode: &AutomatonMode, cause: Cause<'_>, t: f64, guard: usize) -> bool {
@@ -468,27 +485,7 @@ impl HybridModel for Automaton {
         edge.is_some() && self.chosen(mode, cause, t) == edge
     }
 
-    fn terminal(
-        &self,
-        from: &AutomatonMode,
-        _to: &AutomatonMode,
-        cause: Cause<'_>,
-        t: f64,
-    ) -> Option<Cow<'static, str>> {
-        let edge = self.chosen(from, cause, t)?;
-        let e = &self.edges[edge];
-        e.terminal.then(|| Cow::Owned(e.name.clone()))
-    }
-
     fn component_name(&self, i: usize) -> Option<Cow<'_, str>> {
         self.variables.get(i).map(|n| Cow::Borrowed(n.as_str()))
-    }
-
-    fn label(&self, from: &AutomatonMode, _to: &AutomatonMode, cause: Cause<'_>, t: f64) -> Option<Cow<'static, str>> {
-        match self.chosen(from, cause, t) {
-            Some(edge) => Some(Cow::Owned(self.edges[edge].name.clone())),
-            // No edge: the time event of an input's breakpoint.
-            None => (!self.breaks.is_empty()).then_some(Cow::Borrowed("input")),
-        }
     }
 }

@@ -7,10 +7,9 @@
 
 pub mod scenario;
 
-use hybridsim::model::{Cause, Guard, HybridModel};
+use hybridsim::model::{Cause, Guard, HybridModel, ModelError, Transition};
 use nalgebra::DMatrix;
 use serde::{Deserialize, Serialize};
-use std::borrow::Cow;
 use std::sync::Arc;
 
 /// One candidate with its matrices, observer gain `K` and control gain `F`.
@@ -156,12 +155,14 @@ impl HybridModel for LinearSupervisor {
         g[0] = self.hysteresis(mode.index, y);
     }
 
-    fn jump(&self, _mode: &LinearMode, _cause: Cause<'_>, _t: f64, y: &mut [f64]) -> LinearMode {
-        self.mode(self.argmin(y))
-    }
-
-    fn label(&self, _from: &LinearMode, _to: &LinearMode, _cause: Cause<'_>, _t: f64) -> Option<Cow<'static, str>> {
-        Some(Cow::Borrowed("switch"))
+    fn jump(
+        &self,
+        _mode: &LinearMode,
+        _cause: Cause<'_>,
+        _t: f64,
+        y: &mut [f64],
+    ) -> Result<Transition<LinearMode>, ModelError> {
+        Ok(Transition::to(self.mode(self.argmin(y))).labelled("switch"))
     }
 }
 
