@@ -30,10 +30,8 @@ fn switch_list<M: hybridsim_hlm1999::SupervisorState>(trace: &Trace<M>) -> Vec<(
 fn summary<M: std::fmt::Debug>(o: &Outcome<M>) -> (&'static str, String) {
     let message = match o {
         Outcome::Completed { t } => format!("t = {t}"),
-        Outcome::Zeno { message, .. } | Outcome::Chattering { message, .. } | Outcome::Error { message, .. } => {
-            message.clone()
-        }
-        other => format!("{other:?}"),
+        Outcome::Stopped { .. } => format!("{o:?}"),
+        other => other.to_string(),
     };
     (o.status(), message)
 }

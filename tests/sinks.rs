@@ -357,7 +357,7 @@ fn a_mode_that_cannot_be_serialized_is_an_error_not_a_null() {
     };
     let trace = StillSetup.run(&request, &mut Discard::default()).unwrap().trace;
     let message = match &trace.outcome {
-        hybridsim::trace::Outcome::Error { message, .. } => message.clone(),
+        hybridsim::trace::Outcome::Error { .. } => trace.outcome.to_string(),
         other => panic!("expected an error, found {other:?}"),
     };
     assert!(message.contains("this mode has no JSON form"), "{message}");

@@ -464,11 +464,8 @@ fn human<L: LoadedModel + ?Sized>(scenario: &Scenario<L>, trace: &Trace<JsonMode
     let mut s = String::new();
     let _ = writeln!(s, "{} ({})", scenario.model_name, scenario.file.display());
     let _ = match &trace.outcome {
-        Outcome::Completed { t } => writeln!(s, "  outcome: completed at t = {t}"),
-        Outcome::Zeno { message, .. }
-        | Outcome::Chattering { message, .. }
-        | Outcome::Stopped { message, .. }
-        | Outcome::Error { message, .. } => writeln!(s, "  outcome: {}: {message}", trace.outcome.status()),
+        Outcome::Completed { .. } => writeln!(s, "  outcome: {}", trace.outcome),
+        other => writeln!(s, "  outcome: {}: {other}", other.status()),
     };
     let n = trace.events.len();
     let _ = writeln!(s, "  events: {n}");

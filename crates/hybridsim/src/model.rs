@@ -159,6 +159,7 @@ impl<Mode> Transition<Mode> {
 /// [`crate::trace::SimError::Model`] saying why, instead of going on to a
 /// misleading outcome.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
 #[error("{message}")]
 pub struct ModelError {
     /// What went wrong, for a person.

@@ -1188,22 +1188,12 @@ impl<'a, M: HybridModel> Run<'a, M> {
             Some(instant) if (t - instant.last).abs() <= TIME_RESOLUTION * t.abs() => {
                 instant.last = t;
                 if instant.jumps >= self.options.events.max_jumps_per_instant {
-                    let jumps = instant.jumps;
-                    let message = format!(
-                        "chattering: {jumps} jumps at t = {t} in mode {:?}, and {} still enabled",
-                        self.mode,
-                        if names.is_empty() {
-                            "the time event".to_string()
-                        } else {
-                            names.join(", ")
-                        },
-                    );
                     return Err(Outcome::Chattering {
                         t,
                         mode: self.mode.clone(),
+                        mode_text: format!("{:?}", self.mode),
                         guards: names,
-                        jumps,
-                        message,
+                        jumps: instant.jumps,
                     });
                 }
                 instant.jumps += 1;
@@ -1224,7 +1214,7 @@ impl<'a, M: HybridModel> Run<'a, M> {
         let y_minus = self.stepper.y().to_vec();
         let Transition { to, label, terminal } = match self.model.jump(&self.mode, cause, t, self.stepper.y_mut()) {
             Ok(transition) => transition,
-            Err(e) => return Err(self.fail(SimError::Model { t, message: e.message })),
+            Err(error) => return Err(self.fail(SimError::Model { t, error })),
         };
         let y_plus = self.stepper.y().to_vec();
         if let Some(component) = y_plus.iter().position(|v| !v.is_finite()) {
@@ -1263,11 +1253,7 @@ impl<'a, M: HybridModel> Run<'a, M> {
         self.j += 1;
         self.mode = to;
         if let Some(by) = terminal {
-            return Err(Outcome::Stopped {
-                t,
-                message: format!("stopped by the terminal jump `{by}` at t = {t}"),
-                by: by.into_owned(),
-            });
+            return Err(Outcome::Stopped { t, by: by.into_owned() });
         }
         self.enter_mode()
     }
@@ -1304,13 +1290,9 @@ impl<'a, M: HybridModel> Run<'a, M> {
                 t,
                 t_accumulation,
                 jumps,
-                message: format!(
-                    "Zeno behaviour: {} jump intervals shrank by {:.1e}, lately by a steady ratio {:.4}; jumps accumulate near t = {}",
-                    z.run_len,
-                    interval / z.run_first,
-                    ratio,
-                    t_accumulation
-                ),
+                intervals: z.run_len as u64,
+                shrink: interval / z.run_first,
+                ratio,
             });
         }
         None

@@ -269,12 +269,13 @@ pub enum SimError {
     /// The model could not make a jump: its `jump` returned a
     /// [`crate::model::ModelError`] (its invariants violated, lost
     /// precision).
-    #[error("the model stopped the run at t = {t}: {message}")]
+    #[error("the model stopped the run at t = {t}: {error}")]
     Model {
         /// Time of the jump.
         t: f64,
-        /// The model's explanation.
-        message: String,
+        /// The model's explanation (serialized as `message`).
+        #[cfg_attr(feature = "serde", serde(flatten))]
+        error: crate::model::ModelError,
     },
     /// The sample limit of the run was reached.
     #[error("sample limit of {samples} samples reached at t = {t} (output.max_samples; default: what fits in 2 GB)")]
@@ -308,10 +309,11 @@ pub enum SimError {
     Step(#[from] StepError),
 }
 
-/// How a run ended.
+/// How a run ended: a value, whether it stopped normally (`t_end`, a
+/// terminal jump), on a property of the model (Zeno behaviour,
+/// chattering) or on an error. Its message for a person is its `Display`
+/// (and the `message` field of its JSON form), formed in one place.
 #[derive(Debug, Clone, PartialEq)]
-#[cfg_attr(feature = "serde", derive(serde::Serialize))]
-#[cfg_attr(feature = "serde", serde(tag = "status", rename_all = "snake_case"))]
 // Exhaustive: reports and exit codes match every outcome, and a new one must make them decide.
 pub enum Outcome<M> {
     /// Reached `t_end`.
@@ -327,8 +329,12 @@ pub enum Outcome<M> {
         t_accumulation: f64,
         /// Jumps made.
         jumps: u64,
-        /// Human-readable summary.
-        message: String,
+        /// The run of shrinking intervals that showed it, its length …
+        intervals: u64,
+        /// … how much the intervals shrank over it (last / first) …
+        shrink: f64,
+        /// … and their steady ratio lately.
+        ratio: f64,
     },
     /// Too many jumps at one instant.
     Chattering {
@@ -336,12 +342,12 @@ pub enum Outcome<M> {
         t: f64,
         /// Mode at that instant.
         mode: M,
-        /// Guards that kept firing.
+        /// The mode as the model prints it (`Debug`), for the message.
+        mode_text: String,
+        /// Guards that kept firing (empty: the time event).
         guards: Vec<String>,
         /// Jumps made at that instant.
         jumps: u64,
-        /// Human-readable summary.
-        message: String,
     },
     /// A terminal jump ended the run (exit code 0, like `completed`).
     Stopped {
@@ -349,8 +355,6 @@ pub enum Outcome<M> {
         t: f64,
         /// What ended it (for an automaton, the edge's name).
         by: String,
-        /// Human-readable summary.
-        message: String,
     },
     /// The run failed.
     Error {
@@ -358,20 +362,13 @@ pub enum Outcome<M> {
         t: f64,
         /// What went wrong.
         error: SimError,
-        /// Human-readable summary.
-        message: String,
     },
 }
 
 impl<M> Outcome<M> {
-    /// The outcome of `error` at `t`, its message the error's `Display`
-    /// (the one place that forms it).
+    /// The outcome of `error` at `t`.
     pub fn error(t: f64, error: SimError) -> Self {
-        Outcome::Error {
-            t,
-            message: error.to_string(),
-            error,
-        }
+        Outcome::Error { t, error }
     }
 
     /// The outcome of an output (a sink, a stream, a serialization) that
@@ -396,6 +393,85 @@ impl<M> Outcome<M> {
             Outcome::Stopped { .. } => "stopped",
             Outcome::Error { .. } => "error",
         }
+    }
+}
+
+impl<M> std::fmt::Display for Outcome<M> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Outcome::Completed { t } => write!(f, "completed at t = {t}"),
+            Outcome::Zeno {
+                t_accumulation,
+                intervals,
+                shrink,
+                ratio,
+                ..
+            } => write!(
+                f,
+                "Zeno behaviour: {intervals} jump intervals shrank by {shrink:.1e}, lately by a steady ratio {ratio:.4}; jumps accumulate near t = {t_accumulation}"
+            ),
+            Outcome::Chattering {
+                t,
+                mode_text,
+                guards,
+                jumps,
+                ..
+            } => write!(
+                f,
+                "chattering: {jumps} jumps at t = {t} in mode {mode_text}, and {} still enabled",
+                if guards.is_empty() {
+                    "the time event".to_string()
+                } else {
+                    guards.join(", ")
+                },
+            ),
+            Outcome::Stopped { t, by } => write!(f, "stopped by the terminal jump `{by}` at t = {t}"),
+            Outcome::Error { error, .. } => write!(f, "{error}"),
+        }
+    }
+}
+
+/// The JSON form: `status`, the variant's fields, and (but for
+/// `completed`) `message`, the `Display`.
+#[cfg(feature = "serde")]
+impl<M: serde::Serialize> serde::Serialize for Outcome<M> {
+    fn serialize<S: serde::Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
+        use serde::ser::SerializeMap;
+        let mut map = serializer.serialize_map(None)?;
+        map.serialize_entry("status", self.status())?;
+        match self {
+            Outcome::Completed { t } => map.serialize_entry("t", t)?,
+            Outcome::Zeno {
+                t,
+                t_accumulation,
+                jumps,
+                ..
+            } => {
+                map.serialize_entry("t", t)?;
+                map.serialize_entry("t_accumulation", t_accumulation)?;
+                map.serialize_entry("jumps", jumps)?;
+            }
+            Outcome::Chattering {
+                t, mode, guards, jumps, ..
+            } => {
+                map.serialize_entry("t", t)?;
+                map.serialize_entry("mode", mode)?;
+                map.serialize_entry("guards", guards)?;
+                map.serialize_entry("jumps", jumps)?;
+            }
+            Outcome::Stopped { t, by } => {
+                map.serialize_entry("t", t)?;
+                map.serialize_entry("by", by)?;
+            }
+            Outcome::Error { t, error } => {
+                map.serialize_entry("t", t)?;
+                map.serialize_entry("error", error)?;
+            }
+        }
+        if !matches!(self, Outcome::Completed { .. }) {
+            map.serialize_entry("message", &self.to_string())?;
+        }
+        map.end()
     }
 }
 
@@ -499,28 +575,32 @@ impl<M> Trace<M> {
                 t,
                 t_accumulation,
                 jumps,
-                message,
+                intervals,
+                shrink,
+                ratio,
             } => Outcome::Zeno {
                 t,
                 t_accumulation,
                 jumps,
-                message,
+                intervals,
+                shrink,
+                ratio,
             },
             Outcome::Chattering {
                 t,
                 mode,
+                mode_text,
                 guards,
                 jumps,
-                message,
             } => Outcome::Chattering {
                 t,
                 mode: f(mode),
+                mode_text,
                 guards,
                 jumps,
-                message,
             },
-            Outcome::Stopped { t, by, message } => Outcome::Stopped { t, by, message },
-            Outcome::Error { t, error, message } => Outcome::Error { t, error, message },
+            Outcome::Stopped { t, by } => Outcome::Stopped { t, by },
+            Outcome::Error { t, error } => Outcome::Error { t, error },
         };
         Trace {
             trajectory: self.trajectory,
