@@ -18,9 +18,10 @@ use crate::options::{Method, OptionsError, StepControl};
 
 pub use crate::step::{StepError, StepStats};
 
-/// One accepted step `t_old → t_new`.
+/// The span `t_old → t_new` of one accepted step (a [`crate::Step`] of a
+/// simulation is a flow step, a jump instant or the stop).
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Step {
+pub struct StepSpan {
     /// Start of the step.
     pub t_old: f64,
     /// End of the step (equal to the requested stop time when clipped to it).
@@ -57,7 +58,7 @@ pub struct Stepper {
     dense_valid: bool,
     /// Whether `f` is the derivative at the current point.
     fsal_valid: bool,
-    last_step: Option<Step>,
+    last_step: Option<StepSpan>,
     steps_attempted: u64,
     stats: StepStats,
 }
@@ -245,7 +246,7 @@ impl Stepper {
     /// (`t_stop > t`), never past it; when the step is clipped to `t_stop` the
     /// new time equals `t_stop` bit for bit. Rejected attempts are retried
     /// inside. `restart` or `resume` must have been called first.
-    pub fn step<S: System + ?Sized>(&mut self, sys: &mut S, t_stop: f64) -> Result<Step, StepError> {
+    pub fn step<S: System + ?Sized>(&mut self, sys: &mut S, t_stop: f64) -> Result<StepSpan, StepError> {
         if !self.fsal_valid {
             self.resume(sys)?;
         }
@@ -316,7 +317,7 @@ impl Stepper {
                     let next = if clipped { h_next.max(h_prop) } else { h_next };
                     self.h = Some(next.min(self.h_max()));
                     self.dense_valid = false;
-                    let step = Step { t_old: t, t_new };
+                    let step = StepSpan { t_old: t, t_new };
                     self.last_step = Some(step);
                     break Ok(step);
                 }
