@@ -89,3 +89,43 @@ fn a_stepped_run_ends_where_the_one_call_run_ends() {
     while !matches!(sim.step(), Step::Stop(_)) {}
     assert!(matches!(sim.step(), Step::Stop(Outcome::Completed { .. })));
 }
+
+#[test]
+fn a_terminal_jump_is_reported_as_a_jump_before_the_stop() {
+    let doc = serde_json::json!({
+        "model": "automaton",
+        "variables": [{"name": "x", "init": 0.0}],
+        "modes": [{"name": "a", "flow": {"x": "1"}}],
+        "edges": [{"name": "end", "from": "a", "to": "a", "guard": "x - 1.5", "kind": "rising", "terminal": true}],
+        "initial_mode": "a",
+        "t_end": 5.0
+    });
+    let s = hybridsim_io::scenario::parse_typed(
+        &hybridsim_models::automaton::scenario::AutomatonEntry,
+        std::path::Path::new("terminal.json"),
+        doc.to_string().as_bytes(),
+        &[],
+    )
+    .unwrap();
+    let a = &*s.model;
+    let mut sim = Simulation::new(a, Problem::new(a.mode0(0.0), 0.0, &a.init, s.t_end), &s.options).unwrap();
+    let mut jumps = Vec::new();
+    let outcome = loop {
+        match sim.step() {
+            Step::Jump { t, events, .. } => {
+                assert_eq!(events.len(), 1);
+                assert_eq!(events[0].label.as_deref(), Some("end"));
+                jumps.push(t);
+            }
+            Step::Flow { .. } => {}
+            Step::Stop(outcome) => break outcome.clone(),
+        }
+    };
+    // x = t crosses 1.5 at t = 1.5: one jump, then the stop it causes.
+    assert_eq!(jumps.len(), 1);
+    assert!((jumps[0] - 1.5).abs() < 1e-12, "{}", jumps[0]);
+    let Outcome::Stopped { t, by } = outcome else {
+        panic!("expected a terminal stop, got {outcome:?}")
+    };
+    assert_eq!((t, by.as_str()), (jumps[0], "end"));
+}

@@ -374,12 +374,17 @@ fn with_outputs<S: Setup + ?Sized>(setup: &S, trace: &Trace<ModeOf<S>>, outputs:
     let mode0 = trace.events.first().map_or(&trace.mode_final, |e| &e.from);
     let mut out = Trajectory::new(n + outputs);
     let mut row = vec![0.0; n + outputs];
+    // The mode is looked up when the jump count changes, not per sample.
+    let mut current = (0, mode0);
     for k in 0..tr.len() {
+        let j = tr.j[k];
+        if j != current.0 {
+            current = (j, hybridsim::trace::mode_at(&trace.events, mode0, j));
+        }
         let y = tr.y_at(k);
         row[..n].copy_from_slice(y);
-        let mode = hybridsim::trace::mode_at(&trace.events, mode0, tr.j[k]);
-        setup.outputs(mode, tr.t[k], y, &mut row[n..]);
-        out.push(tr.t[k], tr.j[k], tr.kind[k], &row);
+        setup.outputs(current.1, tr.t[k], y, &mut row[n..]);
+        out.push(tr.t[k], j, tr.kind[k], &row);
     }
     out
 }

@@ -117,7 +117,8 @@ pub enum Step<'s, Mode> {
         events: &'s [EventRecord<Mode>],
     },
     /// The run is over: `t_end` reached, a terminal jump, Zeno behaviour,
-    /// chattering or an error. Every later call returns it again.
+    /// chattering or an error. Every jump is reported by a `Jump` first (a
+    /// terminal jump included); every later call returns the stop again.
     Stop(&'s Outcome<Mode>),
 }
 
@@ -630,7 +631,18 @@ impl<'a, M: HybridModel> Run<'a, M> {
                     }
                 }
                 Ok(Advanced::End) => self.stop(Outcome::Completed { t: self.t() }),
-                Err(outcome) => self.stop(outcome),
+                Err(outcome) => {
+                    self.stop(outcome);
+                    // Jumps made before the stop (a terminal one) are
+                    // reported first; the next call reports the stop.
+                    if self.events.len() > mark {
+                        return Step::Jump {
+                            t_old,
+                            t: self.t(),
+                            events: &self.events[mark..],
+                        };
+                    }
+                }
             }
         }
         Step::Stop(&self.outcome)
