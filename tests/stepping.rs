@@ -11,10 +11,7 @@ use hybridsim_models::{BouncingBall, Heater};
 
 /// Steps `sim` to its stop; returns the instants of the jumps it reported,
 /// how many flow steps it made, and the outcome.
-fn step_through<M: hybridsim::HybridModel>(mut sim: Simulation<'_, M>) -> (Vec<f64>, usize, Outcome<M::Mode>)
-where
-    M::Mode: Clone,
-{
+fn step_through<M: hybridsim::HybridModel>(mut sim: Simulation<'_, M>) -> (Vec<f64>, usize, Outcome<M::Mode>) {
     let mut jumps = Vec::new();
     let mut flows = 0;
     let mut t = sim.t();

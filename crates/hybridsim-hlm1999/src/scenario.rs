@@ -56,10 +56,16 @@ impl LoadedModel for Validated {
         }
     }
     fn output_names(&self) -> Vec<String> {
-        Vec::new()
+        match self {
+            Validated::Grid(g) => LoadedModel::output_names(g),
+            Validated::Box(b) => LoadedModel::output_names(b),
+        }
     }
     fn unused_fields(&self) -> Vec<FieldError> {
-        Vec::new()
+        match self {
+            Validated::Grid(g) => LoadedModel::unused_fields(g),
+            Validated::Box(b) => LoadedModel::unused_fields(b),
+        }
     }
     fn run(&self, request: &RunRequest<'_>, stream: &mut dyn Sink<Value>) -> Result<ModelRun, SetupError> {
         match self {

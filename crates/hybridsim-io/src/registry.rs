@@ -9,8 +9,9 @@
 //! states and add its own summary fields and charts. The engine underneath
 //! stays generic over [`hybridsim::HybridModel`].
 //!
-//! Adding a model is one new file (its [`ScenarioModel`] impl next to the
-//! model) and one line in a model crate's `MODELS` list.
+//! Adding a model is one new file (the model, its [`TypedModel`] entry and
+//! its [`Setup`]) and, in a model crate's `lib.rs`, its `mod` line and its
+//! line in `MODELS`.
 
 use crate::figures::Chart;
 use hybridsim::model::HybridModel;

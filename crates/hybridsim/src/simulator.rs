@@ -535,8 +535,12 @@ struct Run<'a, M: HybridModel> {
 
 /// What one [`Run::advance`] did.
 enum Advanced {
-    Flow { t_old: f64, t_new: f64 },
-    Jumped { t_old: f64 },
+    Flow {
+        t_old: f64,
+        t_new: f64,
+    },
+    /// Jumps were made (the flow's start is the call's).
+    Jumped,
     End,
 }
 
@@ -615,7 +619,7 @@ impl<'a, M: HybridModel> Run<'a, M> {
                 self.started = true;
                 self.start().and_then(|()| {
                     if self.events.len() > mark {
-                        Ok(Advanced::Jumped { t_old })
+                        Ok(Advanced::Jumped)
                     } else {
                         self.advance()
                     }
@@ -623,26 +627,18 @@ impl<'a, M: HybridModel> Run<'a, M> {
             };
             match advanced {
                 Ok(Advanced::Flow { t_old, t_new }) => return Step::Flow { t_old, t_new },
-                Ok(Advanced::Jumped { t_old }) => {
-                    return Step::Jump {
-                        t_old,
-                        t: self.t(),
-                        events: &self.events[mark..],
-                    }
-                }
+                Ok(Advanced::Jumped) => {}
                 Ok(Advanced::End) => self.stop(Outcome::Completed { t: self.t() }),
-                Err(outcome) => {
-                    self.stop(outcome);
-                    // Jumps made before the stop (a terminal one) are
-                    // reported first; the next call reports the stop.
-                    if self.events.len() > mark {
-                        return Step::Jump {
-                            t_old,
-                            t: self.t(),
-                            events: &self.events[mark..],
-                        };
-                    }
-                }
+                Err(outcome) => self.stop(outcome),
+            }
+            // This call's jumps, a terminal one included, are reported
+            // before the stop they may cause (the next call reports it).
+            if self.events.len() > mark {
+                return Step::Jump {
+                    t_old,
+                    t: self.t(),
+                    events: &self.events[mark..],
+                };
             }
         }
         Step::Stop(&self.outcome)
@@ -781,7 +777,7 @@ impl<'a, M: HybridModel> Run<'a, M> {
                 self.settle()?;
                 self.begin_segment();
                 self.resume()?;
-                Ok(Advanced::Jumped { t_old: step.t_old })
+                Ok(Advanced::Jumped)
             }
             Ok(Search::Pause { t: t_pause }) => {
                 // A guard entered its band past zero at t_pause: step on
@@ -818,7 +814,7 @@ impl<'a, M: HybridModel> Run<'a, M> {
                     self.settle()?;
                     self.begin_segment();
                     self.resume()?;
-                    return Ok(Advanced::Jumped { t_old: step.t_old });
+                    return Ok(Advanced::Jumped);
                 }
                 Ok(Advanced::Flow {
                     t_old: step.t_old,
