@@ -7,27 +7,32 @@
 //! that names them for scenario files.
 //!
 //! Adding a model is one file here (the model and its entry) and one line
-//! in [`MODELS`].
+//! in the `builtins!` list of this file (`module => entry`), which declares
+//! the module and adds the entry to [`MODELS`].
 
 #![deny(missing_docs)]
 
-#[cfg(feature = "automaton")]
-pub mod automaton;
-pub mod bouncing_ball;
-pub mod linear;
-pub mod thermostat;
+use hybridsim_io::registry::ScenarioModel;
+
+/// Declares the built-in models, one line each — `module => entry` — which
+/// declares the module and lists its entry in [`MODELS`], so the two
+/// cannot drift apart.
+macro_rules! builtins {
+    ($($(#[$attr:meta])* $module:ident => $entry:path),* $(,)?) => {
+        $($(#[$attr])* pub mod $module;)*
+
+        /// The generic built-in models, as scenario files name them.
+        pub static MODELS: &[&dyn ScenarioModel] = &[$($(#[$attr])* &$entry),*];
+    };
+}
+
+builtins! {
+    #[cfg(feature = "automaton")]
+    automaton => automaton::scenario::AutomatonEntry,
+    bouncing_ball => bouncing_ball::BouncingBallEntry,
+    linear => linear::scenario::LinearEntry,
+    thermostat => thermostat::ThermostatEntry,
+}
 
 pub use bouncing_ball::BouncingBall;
 pub use thermostat::{Heater, Thermostat};
-
-use hybridsim_io::registry::ScenarioModel;
-
-/// The generic built-in models, as scenario files name them. One line per
-/// model.
-pub static MODELS: &[&dyn ScenarioModel] = &[
-    #[cfg(feature = "automaton")]
-    &automaton::scenario::AutomatonEntry,
-    &bouncing_ball::BouncingBallEntry,
-    &linear::scenario::LinearEntry,
-    &thermostat::ThermostatEntry,
-];
