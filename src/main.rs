@@ -1,8 +1,9 @@
 //! The `hybridsim` command.
 
 use clap::{Parser, Subcommand};
-use hybridsim_io::report::{run_into_dir, run_scenario, RunDirError};
+use hybridsim_io::report::{run_into_dir, run_scenario};
 use hybridsim_io::scenario;
+use hybridsim_io::Error;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -350,7 +351,7 @@ fn run(
         return print_out(&text).err().unwrap_or(ExitCode::SUCCESS);
     }
     let report = match out {
-        None => run_scenario(&scenario).map_err(RunDirError::from),
+        None => run_scenario(&scenario).map_err(Error::from),
         Some(dir) => {
             let signals = signals::Guard::install();
             let report = run_into_dir(&scenario, dir, signals.cancel());
@@ -370,20 +371,19 @@ fn run(
     };
     let report = match report {
         Ok(r) => r,
-        Err(RunDirError::Setup(e)) => {
-            say_err!("error: {}: {e}", path.display());
-            if json {
-                let file = path.display().to_string();
-                print_invalid(vec![
-                    serde_json::json!({"file": file, "field": null, "message": e.to_string()}),
-                ]);
+        Err(e) => {
+            if let Error::Setup(setup) = &e {
+                say_err!("error: {}: {setup}", path.display());
+                if json {
+                    let file = path.display().to_string();
+                    print_invalid(vec![
+                        serde_json::json!({"file": file, "field": null, "message": setup.to_string()}),
+                    ]);
+                }
+            } else {
+                say_err!("error: {e}");
             }
-            return ExitCode::from(2);
-        }
-        Err(RunDirError::Output(e)) => {
-            let dir = out.map_or_else(String::new, |d| d.display().to_string());
-            say_err!("error: cannot write the results into {dir}: {e}");
-            return ExitCode::from(1);
+            return exit_code(&e);
         }
     };
     let printed = if json {
@@ -468,55 +468,36 @@ fn sweep_cmd(
             ExitCode::SUCCESS
         }
         Err(e) => {
-            say_err!("error: {e}");
-            ExitCode::from(1)
+            say_errors(&e.to_string());
+            exit_code(&e)
         }
     }
 }
 
+/// The exit code of an error of the I/O layer: 2 for input that cannot be
+/// used (the run never started), 1 for an output that cannot be read or
+/// written, 130 for an interrupted write.
+fn exit_code(e: &Error) -> ExitCode {
+    ExitCode::from(match e {
+        Error::Scenario(_) | Error::Sweep(_) | Error::Setup(_) => 2,
+        Error::Read { .. } | Error::Write { .. } => 1,
+        Error::Interrupted => INTERRUPTED,
+    })
+}
+
 fn merge_cmd(dirs: &[PathBuf], out: &std::path::Path) -> ExitCode {
-    use hybridsim_io::sweep;
-    let mut all = Vec::new();
-    for d in dirs {
-        match sweep::read_runs(d, false) {
-            Ok(r) => all.extend(r),
-            Err(e) => {
-                say_err!("error: cannot read {}: {e}", d.join("runs.jsonl").display());
-                return ExitCode::from(1);
-            }
-        }
-    }
-    all.sort_by_key(|(r, _)| r["run"].as_u64().unwrap_or(u64::MAX));
-    all.dedup_by_key(|(r, _)| r["run"].as_u64());
-    let mut tally = sweep::Tally::default();
-    let mut text = String::new();
-    for (r, line) in &all {
-        tally.add(r, 0.0);
-        text.push_str(line);
-    }
-    let summary = serde_json::to_string_pretty(&tally.summary(all.len(), 0.0, 0)).unwrap_or_default() + "\n";
-    use hybridsim_io::report::Content;
-    let mut files: hybridsim_io::publish::Files<'_> = vec![
-        ("runs.jsonl".into(), Content::Bytes(text.into_bytes())),
-        ("summary.json".into(), Content::Bytes(summary.into_bytes())),
-    ];
-    match sweep::figures(&tally) {
-        Ok(figures) => files.extend(figures.into_iter().map(|(name, bytes)| (name, Content::Bytes(bytes)))),
-        Err(e) => {
-            say_err!("error: {e}");
-            return ExitCode::from(1);
-        }
-    }
     let signals = signals::Guard::install();
-    let published = hybridsim_io::publish::publish_with(out, &files, signals.cancel());
+    let merged = hybridsim_io::sweep::merge(dirs, out, signals.cancel());
     if signals.signalled() {
         say_err!("interrupted");
         return ExitCode::from(INTERRUPTED);
     }
     drop(signals);
-    if let Err(e) = published {
-        say_err!("error: cannot write {}: {e}", out.display());
-        return ExitCode::from(1);
+    match merged {
+        Ok(_) => ExitCode::SUCCESS,
+        Err(e) => {
+            say_errors(&e.to_string());
+            exit_code(&e)
+        }
     }
-    ExitCode::SUCCESS
 }

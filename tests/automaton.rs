@@ -2,7 +2,7 @@
 //! validation errors with their messages, a loader that never panics, and
 //! the documented outcomes of the shipped automata.
 
-use hybridsim::{simulate, Outcome, Problem};
+use hybridsim::{simulate, Outcome, Problem, Stop};
 use hybridsim_io::report::run_scenario;
 use hybridsim_io::scenario::{parse, Scenario};
 use hybridsim_models::automaton::scenario::AutomatonEntry;
@@ -283,9 +283,9 @@ proptest! {
 fn shipped_two_tank_is_zeno_at_the_closed_form_time() {
     let s = shipped("automaton-two-tank.json");
     let r = run_scenario(&s).unwrap();
-    let Outcome::Zeno {
+    let Outcome::Stop(Stop::Zeno {
         t_accumulation: t_acc, ..
-    } = r.summary.outcome
+    }) = r.summary.outcome
     else {
         panic!("expected Zeno, got {:?}", r.summary.outcome)
     };
@@ -302,7 +302,7 @@ fn shipped_lotka_volterra_nominal_orbit_passes_the_circle_tangentially() {
     let mut options = s.options.clone();
     options.output.dt = Some(1e-4);
     let trace = simulate(a, Problem::new(a.mode0(0.0), 0.0, &a.init, s.t_end), &options).unwrap();
-    assert!(matches!(trace.outcome, Outcome::Completed { .. }));
+    assert!(matches!(trace.outcome, Outcome::Stop(Stop::Completed { .. })));
     assert!(
         trace.events.is_empty(),
         "no crossing: {:?}",
@@ -387,7 +387,7 @@ fn shipped_spacecraft_closes_in_then_aborts_at_120() {
     let s = shipped_automaton("automaton-spacecraft.json");
     let a = &*s.model;
     let trace = simulate(a, Problem::new(a.mode0(0.0), 0.0, &a.init, s.t_end), &s.options).unwrap();
-    assert!(matches!(trace.outcome, Outcome::Completed { .. }));
+    assert!(matches!(trace.outcome, Outcome::Stop(Stop::Completed { .. })));
     let names: Vec<&str> = trace.events.iter().map(|e| e.label.as_deref().unwrap()).collect();
     assert_eq!(names, ["close_in", "abort"]);
     assert!((trace.events[0].y_minus[0] + 100.0).abs() < 1e-9);

@@ -17,7 +17,7 @@ mod common;
 
 use common::SplitMix;
 use hybridsim::options::Method;
-use hybridsim::{simulate, Outcome, Problem};
+use hybridsim::{simulate, Outcome, Problem, Stop};
 use hybridsim_models::automaton::Automaton;
 use serde_json::{json, Value};
 use std::path::Path;
@@ -374,7 +374,7 @@ fn hunt(cases: u64, t0: f64, seed0: u64) -> [usize; 4] {
             // The global error of the flow (≤ 1e-8 here) over the guard's
             // slope (≥ 1e-2), and the resolution at t0.
             let tol = 1e-6 + 4.0 * hybridsim::root::TIME_RESOLUTION * (t0 + T);
-            let ok = matches!(trace.outcome, Outcome::Completed { .. })
+            let ok = matches!(trace.outcome, Outcome::Stop(Stop::Completed { .. }))
                 && got.len() == c.want.len()
                 && sorted(&got)
                     .iter()

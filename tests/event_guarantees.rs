@@ -9,7 +9,7 @@ use common::{options, Closures};
 use hybridsim::model::{Direction, Guard};
 use hybridsim::options::Method;
 use hybridsim::root::TIME_RESOLUTION;
-use hybridsim::{simulate, Outcome, Problem, SimError, SimOptions, Trace};
+use hybridsim::{simulate, Outcome, Problem, SimError, SimOptions, Stop, Trace};
 use hybridsim_io::scenario::parse;
 use hybridsim_models::automaton::{Automaton, AutomatonMode};
 use serde_json::{json, Value};
@@ -243,7 +243,11 @@ fn harmonic_intervals_are_not_zeno() {
         &o,
     )
     .unwrap();
-    assert!(!matches!(trace.outcome, Outcome::Zeno { .. }), "{:?}", trace.outcome);
+    assert!(
+        !matches!(trace.outcome, Outcome::Stop(Stop::Zeno { .. })),
+        "{:?}",
+        trace.outcome
+    );
 }
 
 #[test]
@@ -256,7 +260,7 @@ fn geometric_intervals_are_zeno_at_their_accumulation_time() {
         let mut o = options(1e-9, 1e-12);
         o.events.max_jumps = Some(1_000_000);
         let trace = simulate(&model, Problem::new(0, 0.0, &[0.0], 1e3), &o).unwrap();
-        let Outcome::Zeno { t_accumulation, .. } = trace.outcome else {
+        let Outcome::Stop(Stop::Zeno { t_accumulation, .. }) = trace.outcome else {
             panic!("ratio {r}: {:?}", trace.outcome)
         };
         // The jump times are sums of the intervals, each rounded to the
@@ -288,7 +292,7 @@ fn the_ball_with_restitution_0_95_is_zeno_at_its_accumulation_time() {
         m
     });
     let trace = simulate(&model, Problem::new(0, 0.0, &[h0, 0.0], 100.0), &options(1e-10, 1e-12)).unwrap();
-    let Outcome::Zeno { t_accumulation, .. } = trace.outcome else {
+    let Outcome::Stop(Stop::Zeno { t_accumulation, .. }) = trace.outcome else {
         panic!("{:?}", trace.outcome)
     };
     // t1·(1 + e)/(1 − e), t1 = √(2h0/g). The impact times carry the
@@ -430,7 +434,7 @@ fn far_out_on_the_time_axis_events_are_neither_invented_nor_repeated() {
         for method in Method::ALL {
             let trace = run(method, doc.clone());
             assert!(
-                matches!(trace.outcome, Outcome::Completed { .. }),
+                matches!(trace.outcome, Outcome::Stop(Stop::Completed { .. })),
                 "{:?}",
                 trace.outcome
             );
@@ -464,7 +468,7 @@ fn far_out_on_the_time_axis_events_are_neither_invented_nor_repeated() {
         }
         let trace = run(Method::Dopri5, doc);
         assert!(
-            matches!(trace.outcome, Outcome::Completed { .. }),
+            matches!(trace.outcome, Outcome::Stop(Stop::Completed { .. })),
             "{t0}: {:?}",
             trace.outcome
         );

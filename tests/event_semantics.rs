@@ -9,7 +9,7 @@ use common::{options, Closures};
 use hybridsim::model::{Cause, Direction, Guard, HybridModel};
 use hybridsim::model::{ModelError, Transition};
 use hybridsim::options::Method;
-use hybridsim::{simulate, Outcome, Problem, SimError, SimOptions, Trace};
+use hybridsim::{simulate, Outcome, Problem, SimError, SimOptions, Stop, Trace};
 use hybridsim_io::scenario::parse;
 use hybridsim_models::automaton::Automaton;
 use proptest::prelude::*;
@@ -64,7 +64,7 @@ fn either_ball_does_not_refire_after_its_jump(method: Method) {
     .unwrap();
     // Before: 43 impacts within 3e-12 s of the first, the ball 15.9 m below
     // the floor at the end, `completed`.
-    let Outcome::Zeno { t_accumulation, .. } = trace.outcome else {
+    let Outcome::Stop(Stop::Zeno { t_accumulation, .. }) = trace.outcome else {
         panic!("expected Zeno, got {:?}", trace.outcome)
     };
     let t_acc = impact(h0, e, 0) * (1.0 + e) / (1.0 - e);
@@ -93,7 +93,11 @@ fn both_balls_bounce_at_the_closed_form_times_with_dop853() {
     opts.step.method = hybridsim::options::Method::Dop853;
     for either in [true, false] {
         let trace = simulate(&ball(e, either), Problem::new(0, 0.0, &[h0, 0.0], 5.0), &opts).unwrap();
-        assert!(matches!(trace.outcome, Outcome::Zeno { .. }), "{:?}", trace.outcome);
+        assert!(
+            matches!(trace.outcome, Outcome::Stop(Stop::Zeno { .. })),
+            "{:?}",
+            trace.outcome
+        );
         assert!(trace.events.len() > 20, "{} impacts", trace.events.len());
         for (k, ev) in trace.events.iter().enumerate() {
             let exact = impact(h0, e, k);
@@ -208,7 +212,10 @@ fn a_cascade_of_jumps_within_the_time_resolution_is_one_instant(method: Method) 
     o.events.max_jumps_per_instant = 50;
     let trace = simulate(&model, Problem::new(0, 0.0, &[0.0], 2.0), &o).unwrap();
     assert!(
-        matches!(trace.outcome, Outcome::Chattering { .. } | Outcome::Error { .. }),
+        matches!(
+            trace.outcome,
+            Outcome::Stop(Stop::Chattering { .. }) | Outcome::Error { .. }
+        ),
         "a cascade within the resolution must stop: {:?} after {} jumps",
         trace.outcome,
         trace.events.len()
@@ -383,7 +390,7 @@ fn terminal_edge_stops_the_run_after_its_jump() {
         "edges": [{"name": "done", "from": "a", "to": "a", "guard": "x - 3", "terminal": true, "reset": {"x": "0"}}],
         "initial_mode": "a", "t_end": 10.0
     }));
-    let Outcome::Stopped { t, by, .. } = &trace.outcome else {
+    let Outcome::Stop(Stop::Terminal { t, by, .. }) = &trace.outcome else {
         panic!("expected stopped, got {:?}", trace.outcome)
     };
     assert_eq!(by, "done");

@@ -5,7 +5,7 @@ mod common;
 use common::{options, Closures};
 use hybridsim::model::{Cause, Direction, Guard};
 use hybridsim::trace::SampleKind;
-use hybridsim::{simulate, EventKind, Outcome, Problem, SimError};
+use hybridsim::{simulate, EventKind, Outcome, Problem, SimError, Stop};
 use std::f64::consts::PI;
 
 fn event_times<M>(trace: &hybridsim::Trace<M>) -> Vec<f64> {
@@ -167,7 +167,7 @@ fn crossing_guard_zero_right_after_a_jump_fires_nothing() {
         });
     let trace = simulate(&model, Problem::new(0, 0.0, &[-1.0], 3.0), &options(1e-10, 1e-12)).unwrap();
     assert_times(&event_times(&trace), &[1.0], 1e-9);
-    assert!(matches!(trace.outcome, Outcome::Completed { .. }));
+    assert!(matches!(trace.outcome, Outcome::Stop(Stop::Completed { .. })));
 }
 
 #[test]
@@ -216,7 +216,7 @@ fn jump_set_that_still_holds_after_its_jump_stops_with_chattering() {
     o.events.max_jumps_per_instant = 7;
     let trace = simulate(&model, Problem::new(0, 0.0, &[0.0], 3.0), &o).unwrap();
     match &trace.outcome {
-        Outcome::Chattering { t, jumps, guards, .. } => {
+        Outcome::Stop(Stop::Chattering { t, jumps, guards, .. }) => {
             assert!((t - 1.0).abs() < 1e-9, "at t = {t}");
             assert_eq!(*jumps, 7);
             assert_eq!(guards, &vec!["stuck".to_string()]);

@@ -76,7 +76,7 @@ fn impact(k: usize) -> f64 {
 
 fn assert_horizon_free(t_end: f64) {
     let (times, outcome) = ball_to(t_end);
-    let hybridsim::Outcome::Zeno { t_accumulation, .. } = outcome else {
+    let hybridsim::Outcome::Stop(hybridsim::Stop::Zeno { t_accumulation, .. }) = outcome else {
         panic!("t_end {t_end:e}: expected Zeno, got {outcome:?}")
     };
     // t1 (1 + e)/(1 − e) = 9 t1.

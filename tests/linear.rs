@@ -1,6 +1,6 @@
 //! The linear supervisor of the appendix (MODEL.md section 9).
 
-use hybridsim::{simulate, Outcome, Problem, Trace};
+use hybridsim::{simulate, Outcome, Problem, Stop, Trace};
 use hybridsim_io::scenario::parse;
 use hybridsim_models::linear::scenario::LinearSetup;
 use hybridsim_models::linear::{place, spectral_abscissa, LinearSupervisor};
@@ -30,7 +30,7 @@ fn run(d: &Value) -> (LinearSupervisor, Trace<hybridsim_models::linear::LinearMo
 fn switching_stops_in_finite_time_and_the_state_goes_to_zero() {
     let d = doc();
     let (model, trace) = run(&d);
-    assert!(matches!(trace.outcome, Outcome::Completed { .. }));
+    assert!(matches!(trace.outcome, Outcome::Stop(Stop::Completed { .. })));
     assert!(!trace.events.is_empty());
     let last = trace.events.last().unwrap().t;
     assert!(last < 10.0, "last switch at {last} of 30");

@@ -9,7 +9,7 @@ use common::family::WithFamily;
 use common::reference::{self, CoefficientBox, ScaledGrid};
 use common::{box_scenario, parking, run_parking, SplitMix};
 use hybridsim::model::{Cause, HybridModel};
-use hybridsim::{simulate, Outcome, Problem, Tolerance, Trace};
+use hybridsim::{simulate, Outcome, Problem, Stop, Tolerance, Trace};
 use hybridsim_hlm1999::boxlog::Offset;
 use hybridsim_hlm1999::config::Validated;
 use hybridsim_hlm1999::control::brockett;
@@ -29,8 +29,8 @@ fn switch_list<M: hybridsim_hlm1999::SupervisorState>(trace: &Trace<M>) -> Vec<(
 
 fn summary<M: std::fmt::Debug>(o: &Outcome<M>) -> (&'static str, String) {
     let message = match o {
-        Outcome::Completed { t } => format!("t = {t}"),
-        Outcome::Stopped { .. } => format!("{o:?}"),
+        Outcome::Stop(Stop::Completed { t }) => format!("t = {t}"),
+        Outcome::Stop(Stop::Terminal { .. }) => format!("{o:?}"),
         other => other.to_string(),
     };
     (o.status(), message)
@@ -131,7 +131,7 @@ fn grid_20_random_starts_stop_switching_by_t_30_and_decay_like_1_over_t_to_3000(
         );
         let (p, trace) = run_parking(&s);
         assert!(
-            matches!(trace.outcome, Outcome::Completed { .. }),
+            matches!(trace.outcome, Outcome::Stop(Stop::Completed { .. })),
             "case {case}: {:?}",
             trace.outcome
         );
@@ -241,7 +241,7 @@ fn log_form_and_the_previous_scaled_form_agree_on_the_grid_to_t_30() {
     let mut options = s.options.clone();
     options.step.atol = scaled_atol(old.dim(), 1e-12, p.pi0, (0..old.n()).map(|k| old.perf(k)));
     let old_trace = simulate(&old, Problem::new(mode0, 0.0, &y0, 30.0), &options).unwrap();
-    assert!(matches!(old_trace.outcome, Outcome::Completed { .. }));
+    assert!(matches!(old_trace.outcome, Outcome::Stop(Stop::Completed { .. })));
     let old_switches: Vec<_> = old_trace
         .events
         .iter()
@@ -282,7 +282,7 @@ fn minimum_form_and_the_previous_coefficient_form_agree_on_the_box_to_t_12() {
     options.step.atol = scaled_atol(17, 1e-12, b.pi0, 11..17);
     let old_trace = simulate(&old, Problem::new(mode0, 0.0, &y0, 12.0), &options).unwrap();
     assert!(
-        matches!(old_trace.outcome, Outcome::Completed { .. }),
+        matches!(old_trace.outcome, Outcome::Stop(Stop::Completed { .. })),
         "{:?}",
         old_trace.outcome
     );
@@ -327,7 +327,7 @@ fn box_hysteresis_agrees_with_an_integration_that_does_not_use_the_quadratic_to_
     options.step.atol = per(1e-12, 1e6);
     let trace = simulate(&model, Problem::new(b.mode0.clone(), 0.0, &y0, t_end), &options).unwrap();
     assert!(
-        matches!(trace.outcome, Outcome::Completed { .. }),
+        matches!(trace.outcome, Outcome::Stop(Stop::Completed { .. })),
         "{:?}",
         trace.outcome
     );
@@ -415,7 +415,7 @@ fn a_switch_that_leaves_the_hysteresis_test_holding_is_a_precision_error_not_cha
 fn theorem_1_to_t_3000_switching_stops_on_p_star_and_r_sigma_follows_equation_23() {
     let s = parking("parking-exact.json", json!({"t_end": 3000.0}));
     let (p, trace) = run_parking(&s);
-    assert!(matches!(trace.outcome, Outcome::Completed { .. }));
+    assert!(matches!(trace.outcome, Outcome::Stop(Stop::Completed { .. })));
     let sw = switch_list(&trace);
     assert!(sw.last().unwrap().0 < 30.0);
     assert_eq!(trace.mode_final.sigma, p.model.params.p_true);
@@ -438,7 +438,7 @@ fn theorem_1_to_t_3000_switching_stops_on_p_star_and_r_sigma_follows_equation_23
 fn theorem_5_to_t_3000_r_converges_to_r_star_and_z_to_zero() {
     let s = parking("parking-practical.json", json!({"t_end": 3000.0}));
     let (p, trace) = run_parking(&s);
-    assert!(matches!(trace.outcome, Outcome::Completed { .. }));
+    assert!(matches!(trace.outcome, Outcome::Stop(Stop::Completed { .. })));
     assert!(switch_list(&trace).last().unwrap().0 < 30.0);
     let c = p.model.circle().unwrap();
     let y = &trace.y_final;

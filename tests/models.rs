@@ -3,7 +3,7 @@
 mod common;
 
 use common::{options, ROOM};
-use hybridsim::{simulate, Outcome, Problem};
+use hybridsim::{simulate, Outcome, Problem, Stop};
 use hybridsim_models::bouncing_ball::BallMode;
 use hybridsim_models::{BouncingBall, Heater};
 
@@ -40,7 +40,7 @@ fn bouncing_ball_stops_with_zeno_near_the_closed_form_accumulation_time() {
     let closed = t1 * (1.0 + e) / (1.0 - e);
     assert!((closed - BALL.accumulation_time(10.0, 0.0)).abs() < 1e-12);
     match trace.outcome {
-        Outcome::Zeno { t_accumulation, t, .. } => {
+        Outcome::Stop(Stop::Zeno { t_accumulation, t, .. }) => {
             assert!(
                 (t_accumulation - closed).abs() < 1e-3,
                 "estimated {t_accumulation}, closed form {closed}"
@@ -131,5 +131,5 @@ fn thermostat_alternates_modes_and_switches_at_the_thresholds() {
         );
         mode = e.to;
     }
-    assert!(matches!(trace.outcome, Outcome::Completed { .. }));
+    assert!(matches!(trace.outcome, Outcome::Stop(Stop::Completed { .. })));
 }

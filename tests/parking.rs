@@ -4,7 +4,7 @@
 mod common;
 
 use common::{parking, run_parking, SplitMix};
-use hybridsim::{Outcome, Trace};
+use hybridsim::{Outcome, Stop, Trace};
 use hybridsim_hlm1999::control::{brockett, candidate, f_p, g_p, Estimate};
 use hybridsim_hlm1999::{Form, GridSupervisor, SupervisorMode};
 use serde_json::json;
@@ -243,7 +243,7 @@ fn no_chattering_for_20_random_initial_conditions() {
         );
         let (_, trace) = run_parking(&s);
         assert!(
-            matches!(trace.outcome, Outcome::Completed { .. }),
+            matches!(trace.outcome, Outcome::Stop(Stop::Completed { .. })),
             "case {case}: {:?}",
             trace.outcome
         );
@@ -259,7 +259,7 @@ fn zero_initial_performance_with_estimators_at_the_plant_is_chattering_at_t0() {
     let s = parking("parking-exact.json", json!({"pi0": 0.0, "estimator_init": "plant"}));
     let (_, trace) = run_parking(&s);
     match trace.outcome {
-        Outcome::Chattering { t, ref guards, .. } => {
+        Outcome::Stop(Stop::Chattering { t, ref guards, .. }) => {
             assert_eq!(t, 0.0);
             assert_eq!(guards, &vec!["hysteresis".to_string()]);
         }

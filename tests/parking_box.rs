@@ -5,7 +5,7 @@ mod common;
 
 use common::family::WithFamily;
 use common::{box_scenario, SplitMix};
-use hybridsim::{simulate, Outcome, Problem, Trace};
+use hybridsim::{simulate, Outcome, Problem, Stop, Trace};
 use hybridsim_hlm1999::boxlog::Offset;
 use hybridsim_hlm1999::boxmin::{minimize, value, Coefficients};
 use hybridsim_hlm1999::neighbourhood_entry;
@@ -127,7 +127,7 @@ fn with_family_run(t_end: f64) -> (WithFamily, BoxMode, Trace<BoxMode>) {
         .collect();
     let (model, y0) = WithFamily::new(&b, ps);
     let trace = simulate(&model, Problem::new(b.mode0.clone(), 0.0, &y0, t_end), &s.options).unwrap();
-    assert!(matches!(trace.outcome, Outcome::Completed { .. }));
+    assert!(matches!(trace.outcome, Outcome::Stop(Stop::Completed { .. })));
     assert!(trace.events.iter().any(|e| e.label.as_deref() == Some("switch")));
     assert!(
         trace

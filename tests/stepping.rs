@@ -5,7 +5,7 @@
 
 mod common;
 
-use hybridsim::{simulate, Outcome, Problem, SimOptions, Simulation, Step};
+use hybridsim::{simulate, Outcome, Problem, SimOptions, Simulation, Step, Stop};
 use hybridsim_models::bouncing_ball::BallMode;
 use hybridsim_models::{BouncingBall, Heater};
 
@@ -54,7 +54,7 @@ fn stepping_the_ball_by_hand_is_the_one_call_run() {
     assert!(expected.len() > 5, "{} impacts", expected.len());
     assert_eq!(jumps, expected);
     assert_eq!(outcome, trace.outcome);
-    assert!(matches!(outcome, Outcome::Zeno { .. }), "{outcome:?}");
+    assert!(matches!(outcome, Outcome::Stop(Stop::Zeno { .. })), "{outcome:?}");
     assert!(flows > 0);
     // And the impacts are the closed form's.
     for (t, exact) in jumps.iter().zip(ball.impact_times(5.0, 0.0, jumps.len())) {
@@ -84,7 +84,7 @@ fn a_stepped_run_ends_where_the_one_call_run_ends() {
     // The stop is reported again on every later call.
     let mut sim = Simulation::new(&common::ROOM, problem(), &options).unwrap();
     while !matches!(sim.step(), Step::Stop(_)) {}
-    assert!(matches!(sim.step(), Step::Stop(Outcome::Completed { .. })));
+    assert!(matches!(sim.step(), Step::Stop(Outcome::Stop(Stop::Completed { .. }))));
 }
 
 #[test]
@@ -121,7 +121,7 @@ fn a_terminal_jump_is_reported_as_a_jump_before_the_stop() {
     // x = t crosses 1.5 at t = 1.5: one jump, then the stop it causes.
     assert_eq!(jumps.len(), 1);
     assert!((jumps[0] - 1.5).abs() < 1e-12, "{}", jumps[0]);
-    let Outcome::Stopped { t, by } = outcome else {
+    let Outcome::Stop(Stop::Terminal { t, by }) = outcome else {
         panic!("expected a terminal stop, got {outcome:?}")
     };
     assert_eq!((t, by.as_str()), (jumps[0], "end"));

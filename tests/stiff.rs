@@ -9,7 +9,7 @@ use hybridsim::model::{ModelError, Transition};
 use hybridsim::norm::weighted_rms;
 use hybridsim::options::Method;
 use hybridsim::stepper::Stepper;
-use hybridsim::trace::{Outcome, SimError};
+use hybridsim::trace::{Outcome, SimError, Stop};
 use hybridsim::{simulate, Problem, SimOptions, StepControl, Tolerance};
 use nalgebra::DMatrix;
 
@@ -278,7 +278,7 @@ fn events_are_located_on_every_method() {
     for method in Method::ALL {
         let trace = simulate(&model, Problem::new(0, 0.0, &[1.0, 1.0], 2.5), &linear_options(method)).unwrap();
         assert!(
-            matches!(trace.outcome, Outcome::Completed { .. }),
+            matches!(trace.outcome, Outcome::Stop(Stop::Completed { .. })),
             "{}: {:?}",
             method.name(),
             trace.outcome

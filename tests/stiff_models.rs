@@ -6,7 +6,7 @@
 //! agree with each other.
 
 use hybridsim::options::Method;
-use hybridsim::{simulate, Outcome, Problem, Tolerance, Trace};
+use hybridsim::{simulate, Outcome, Problem, Stop, Tolerance, Trace};
 use hybridsim_io::scenario::Scenario;
 use hybridsim_models::automaton::{Automaton, AutomatonMode};
 use std::path::Path;
@@ -32,7 +32,7 @@ fn run(file: &str, method: Method, tol: Option<(f64, f64)>) -> Trace<AutomatonMo
     options.step.max_steps = 2_000_000;
     let trace = simulate(a, Problem::new(a.mode0(s.t0), s.t0, &a.init, s.t_end), &options).unwrap();
     assert!(
-        matches!(trace.outcome, Outcome::Completed { .. }),
+        matches!(trace.outcome, Outcome::Stop(Stop::Completed { .. })),
         "{file} with {}: {:?}",
         method.name(),
         trace.outcome

@@ -6,7 +6,7 @@ mod common;
 use common::{options, ROOM};
 use hybridsim::model::{ModelError, Transition};
 use hybridsim::trace::SampleKind;
-use hybridsim::{simulate, Outcome, Problem, Trace};
+use hybridsim::{simulate, Outcome, Problem, Stop, Trace};
 use hybridsim_models::bouncing_ball::BallMode;
 use hybridsim_models::{BouncingBall, Heater};
 
@@ -81,7 +81,7 @@ fn no_grid_point_past_the_end_of_a_run_that_stopped_early() {
         &with_grid(0.01),
     )
     .unwrap();
-    assert!(matches!(trace.outcome, Outcome::Zeno { .. }));
+    assert!(matches!(trace.outcome, Outcome::Stop(Stop::Zeno { .. })));
     let last = trace.trajectory.t.iter().copied().fold(f64::MIN, f64::max);
     assert!(
         last <= trace.t_final,

@@ -6,7 +6,7 @@
 //! the Rust vectors (no copy) and the report's JSON document, which Python
 //! parses once. The GIL is released while simulating.
 
-use hybridsim::trace::{mode_at, Outcome, SampleKind, Stats, Trace, Trajectory};
+use hybridsim::trace::{mode_at, Outcome, SampleKind, Stats, Stop, Trace, Trajectory};
 use hybridsim_io::overrides::{parse_path, Override};
 use hybridsim_io::registry::JsonMode;
 use hybridsim_io::report::{build_without_figures, mode_label};
@@ -123,7 +123,7 @@ fn dense_only(dense: Vec<hybridsim::trace::DenseSegment>, t: f64) -> Trace<()> {
         trajectory: Trajectory::new(0),
         events: Vec::new(),
         stats: Stats::default(),
-        outcome: Outcome::Completed { t },
+        outcome: Outcome::Stop(Stop::Completed { t }),
         t_final: t,
         j_final: 0,
         y_final: Vec::new(),
@@ -252,7 +252,9 @@ fn run_sweep(py: Python<'_>, doc: &str, base_dir: &str, jobs: Option<usize>) -> 
     let plan =
         sweep::plan(hybridsim_cli::registry(), &file, value).map_err(|e| ScenarioError::new_err(e.to_string()))?;
     let jobs = jobs.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
-    py.detach(move || -> Result<String, String> {
+    // A record that cannot be serialized or a pool that cannot start is an
+    // `OSError` (pyo3's mapping of `io::Error`).
+    py.detach(move || -> std::io::Result<String> {
         let indices: Vec<usize> = (0..plan.len()).collect();
         let mut out = String::from("[");
         sweep::run(&plan, &indices, jobs, |rec| {
@@ -265,7 +267,7 @@ fn run_sweep(py: Python<'_>, doc: &str, base_dir: &str, jobs: Option<usize>) -> 
         out.push(']');
         Ok(out)
     })
-    .map_err(ScenarioError::new_err)
+    .map_err(PyErr::from)
 }
 
 /// The extension module.

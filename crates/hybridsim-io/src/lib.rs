@@ -9,6 +9,8 @@
 //! sweeps ([`sweep`], feature `sweep`: the runner with shards, resume,
 //! records and progress).
 //!
+//! Its operations fail with one [`Error`].
+//!
 //! It knows no model: a [`registry::Registry`] of the models a program
 //! offers is handed to every load. Modules in dependency order:
 //! `strict`, `overrides` → `registry`, `figures` → `scenario` → `csv`,
@@ -16,8 +18,11 @@
 
 #![deny(missing_docs)]
 
+pub use error::Error;
+
 pub mod content;
 pub mod csv;
+pub mod error;
 pub mod figures;
 pub mod overrides;
 #[cfg(feature = "publish")]

@@ -10,8 +10,8 @@
 //! stays generic over [`hybridsim::HybridModel`].
 //!
 //! Adding a model is one new file (the model, its [`TypedModel`] entry and
-//! its [`Setup`]) and, in a model crate's `lib.rs`, its `mod` line and its
-//! line in `MODELS`.
+//! its [`Setup`]) and its line in a model crate's list of models
+//! (`hybridsim_models`' `builtins!`: `module => entry`).
 
 use crate::figures::Chart;
 use hybridsim::model::HybridModel;
@@ -505,12 +505,12 @@ pub fn erase_modes<M: Serialize + PartialEq>(trace: Trace<M>) -> Trace<JsonMode>
     // event's `to`, then its `from`, which is the previous event's `to`): a
     // mode equal to the last one shares its JSON.
     let mut last: Option<(M, JsonMode)> = None;
-    let mut failure: Option<String> = None;
+    let mut failure: Option<serde_json::Error> = None;
     let mut trace = trace.map_modes(|m| match &last {
         Some((prev, json)) if *prev == m => json.clone(),
         _ => {
             let value = serde_json::to_value(&m).unwrap_or_else(|e| {
-                failure.get_or_insert_with(|| e.to_string());
+                failure.get_or_insert(e);
                 Value::Null
             });
             let json = JsonMode::new(value);
@@ -518,12 +518,18 @@ pub fn erase_modes<M: Serialize + PartialEq>(trace: Trace<M>) -> Trace<JsonMode>
             json
         }
     });
-    if let Some(message) = failure {
+    if let Some(error) = failure {
         let t = trace.t_final;
-        trace.outcome = hybridsim::trace::Outcome::output_error(t, format!("a mode cannot be serialized: {message}"));
+        trace.outcome = hybridsim::trace::Outcome::output_error(t, std::io::Error::other(ModeNotSerializable(error)));
     }
     trace
 }
+
+/// A mode that `serde_json` cannot represent (a map with non-string keys,
+/// a float key): the run's output fails with it.
+#[derive(Debug, thiserror::Error)]
+#[error("a mode cannot be serialized: {0}")]
+struct ModeNotSerializable(#[source] serde_json::Error);
 
 /// A typed summary part as a JSON object (empty if it is not one).
 pub fn to_fields<T: Serialize>(value: &T) -> Map<String, Value> {

@@ -9,7 +9,7 @@ use crate::registry::LoadedModel;
 use crate::registry::{JsonMode, ModelReport, ModelRun};
 use crate::scenario::Scenario;
 use hybridsim::simulator::SetupError;
-use hybridsim::trace::{EventKind, EventRecord, Outcome, Stats, Trace, Trajectory};
+use hybridsim::trace::{EventKind, EventRecord, Outcome, Stats, Stop, Trace, Trajectory};
 use serde::Serialize;
 use serde_json::{Map, Value};
 use std::fmt::Write as _;
@@ -189,8 +189,8 @@ impl EventEntry<'static> {
 /// the command's own.)
 pub fn exit_code<M>(outcome: &Outcome<M>) -> u8 {
     match outcome {
-        Outcome::Completed { .. } | Outcome::Stopped { .. } => 0,
-        Outcome::Zeno { .. } | Outcome::Chattering { .. } => 3,
+        Outcome::Stop(Stop::Completed { .. }) | Outcome::Stop(Stop::Terminal { .. }) => 0,
+        Outcome::Stop(Stop::Zeno { .. }) | Outcome::Stop(Stop::Chattering { .. }) => 3,
         _ => 4,
     }
 }
@@ -464,7 +464,7 @@ fn human<L: LoadedModel + ?Sized>(scenario: &Scenario<L>, trace: &Trace<JsonMode
     let mut s = String::new();
     let _ = writeln!(s, "{} ({})", scenario.model_name, scenario.file.display());
     let _ = match &trace.outcome {
-        Outcome::Completed { .. } => writeln!(s, "  outcome: {}", trace.outcome),
+        Outcome::Stop(Stop::Completed { .. }) => writeln!(s, "  outcome: {}", trace.outcome),
         other => writeln!(s, "  outcome: {}: {other}", other.status()),
     };
     let n = trace.events.len();
@@ -574,18 +574,6 @@ pub fn write_dir(dir: &std::path::Path, report: &Report) -> io::Result<()> {
     crate::publish::publish(dir, &files(report)?)
 }
 
-/// Why [`run_into_dir`] failed.
-#[cfg(feature = "publish")]
-#[derive(Debug, thiserror::Error)]
-pub enum RunDirError {
-    /// The run could not start (bad input).
-    #[error(transparent)]
-    Setup(#[from] SetupError),
-    /// The output directory could not be written.
-    #[error(transparent)]
-    Output(#[from] io::Error),
-}
-
 /// Runs `scenario` and writes its output directory `dir`, all or none
 /// ([`crate::publish::Staging`]): `trajectory.csv` is written by a
 /// thread of its own while the run goes ([`crate::csv::CsvThread`]),
@@ -596,10 +584,11 @@ pub fn run_into_dir<L: LoadedModel + ?Sized>(
     scenario: &Scenario<L>,
     dir: &std::path::Path,
     cancel: crate::publish::Cancel,
-) -> Result<Report, RunDirError> {
+) -> Result<Report, crate::Error> {
     use crate::publish::Staging;
-    let staging = Staging::new(dir, cancel)?;
-    let file = staging.create("trajectory.csv")?;
+    let fail = |e: io::Error| crate::Error::write(dir, e);
+    let staging = Staging::new(dir, cancel).map_err(fail)?;
+    let file = staging.create("trajectory.csv").map_err(fail)?;
     let names = scenario.model.column_names();
     let columns = scenario
         .components
@@ -607,19 +596,21 @@ pub fn run_into_dir<L: LoadedModel + ?Sized>(
         .unwrap_or_else(|| (0..names.len()).collect());
     let w = io::BufWriter::with_capacity(1 << 20, crate::publish::DurableFile::new(file));
     let cancel = staging.cancel();
-    let mut csv = crate::csv::CsvThread::new(w, &names, &columns)?.stop_when(move || cancel.is_cancelled());
+    let mut csv = crate::csv::CsvThread::new(w, &names, &columns)
+        .map_err(fail)?
+        .stop_when(move || cancel.is_cancelled());
     let run = scenario.model.run(&scenario.request(true), &mut csv)?;
-    staging.check()?;
+    staging.check().map_err(fail)?;
     let mut report = build(scenario, run);
     // The samples are in the file and the figures are built: the kept copy
     // goes before the figures are drawn and the JSON written.
     report.trajectory = Trajectory::new(0);
-    for (rel, content) in files_but_trajectory(&report)? {
-        staging.write(&rel, &content)?;
+    for (rel, content) in files_but_trajectory(&report).map_err(fail)? {
+        staging.write(&rel, &content).map_err(fail)?;
     }
     // The CSV thread has flushed and synced its file meanwhile. A failed
     // write stopped the run: an output error, not the run's.
-    csv.into_inner()?;
-    staging.commit()?;
+    csv.into_inner().map_err(fail)?;
+    staging.commit().map_err(fail)?;
     Ok(report)
 }

@@ -485,7 +485,7 @@ pub fn in_shard(run: usize, shard: (usize, usize)) -> bool {
 /// Runs `indices` of the plan on `jobs` threads and hands each record to
 /// `sink` in increasing run order as soon as it and all before it are
 /// done (so the output does not depend on `jobs`).
-pub fn run<F>(plan: &Plan, indices: &[usize], jobs: usize, mut sink: F) -> Result<(), String>
+pub fn run<F>(plan: &Plan, indices: &[usize], jobs: usize, mut sink: F) -> std::io::Result<()>
 where
     F: FnMut(RunRecord) -> std::io::Result<()> + Send,
 {
@@ -495,7 +495,7 @@ where
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(jobs.max(1))
         .build()
-        .map_err(|e| e.to_string())?;
+        .map_err(std::io::Error::other)?;
     let (tx, rx) = mpsc::channel::<(usize, RunRecord)>();
     let mut result = Ok(());
     std::thread::scope(|scope| {
@@ -514,7 +514,7 @@ where
             while let Some(rec) = pending.remove(&next) {
                 next += 1;
                 if result.is_ok() {
-                    result = sink(rec).map_err(|e| e.to_string());
+                    result = sink(rec);
                 }
             }
         }
@@ -784,17 +784,6 @@ pub struct Progress {
     pub elapsed_s: f64,
 }
 
-/// A sweep that could not write its directory: the file and the error.
-#[derive(Debug, thiserror::Error)]
-#[error("cannot write {}: {error}", path.display())]
-pub struct SweepOutputError {
-    /// The file or directory.
-    pub path: PathBuf,
-    /// What went wrong.
-    #[source]
-    pub error: std::io::Error,
-}
-
 /// What [`run_into_dir`] did.
 #[derive(Debug, Clone)]
 pub struct SweepDone {
@@ -815,9 +804,9 @@ pub fn run_into_dir(
     out: &Path,
     options: RunOptions,
     mut progress: impl FnMut(Progress) + Send,
-) -> Result<SweepDone, SweepOutputError> {
+) -> Result<SweepDone, crate::Error> {
     use std::io::Write as _;
-    let fail = |path: PathBuf| move |error: std::io::Error| SweepOutputError { path, error };
+    let fail = |path: PathBuf| move |error: std::io::Error| crate::Error::write(path, error);
     if plan.keep_trajectory {
         let dir = out.join("trajectories");
         std::fs::create_dir_all(&dir).map_err(fail(dir.clone()))?;
@@ -826,7 +815,7 @@ pub fn run_into_dir(
     std::fs::create_dir_all(out).map_err(fail(out.to_path_buf()))?;
     let journal = out.join("runs.jsonl");
     let done = if options.resume {
-        read_runs(out, true).map_err(fail(journal.clone()))?
+        read_runs(out, true).map_err(|e| crate::Error::read(&journal, e))?
     } else {
         Vec::new()
     };
@@ -865,10 +854,7 @@ pub fn run_into_dir(
         });
         Ok(())
     })
-    .map_err(|m| SweepOutputError {
-        path: journal.clone(),
-        error: std::io::Error::other(m),
-    })?;
+    .map_err(fail(journal.clone()))?;
     let runs = done.len() + total;
     let summary = tally.summary(runs, clock.elapsed().as_secs_f64(), options.jobs);
     let text = serde_json::to_string_pretty(&summary).unwrap_or_default() + "\n";
@@ -878,6 +864,40 @@ pub fn run_into_dir(
         replace_file(&out.join(name), &bytes)?;
     }
     Ok(SweepDone { runs, tally })
+}
+
+/// Merges the sweep directories `dirs` (the shards of one sweep, say) into
+/// the directory `out`, all or none ([`crate::publish`]): their
+/// `runs.jsonl` records in run order, a run met twice kept once, with the
+/// summary and figures of them all. Returns the number of runs.
+pub fn merge(dirs: &[PathBuf], out: &Path, cancel: crate::publish::Cancel) -> Result<usize, crate::Error> {
+    use crate::content::Content;
+    let mut all = Vec::new();
+    for d in dirs {
+        all.extend(read_runs(d, false).map_err(|e| crate::Error::read(d.join("runs.jsonl"), e))?);
+    }
+    all.sort_by_key(|(r, _)| r["run"].as_u64().unwrap_or(u64::MAX));
+    all.dedup_by_key(|(r, _)| r["run"].as_u64());
+    let mut tally = Tally::default();
+    let mut text = String::new();
+    for (r, line) in &all {
+        tally.add(r, 0.0);
+        text.push_str(line);
+    }
+    let summary = serde_json::to_string_pretty(&tally.summary(all.len(), 0.0, 0)).unwrap_or_default() + "\n";
+    let mut files: crate::publish::Files<'_> = vec![
+        ("runs.jsonl".into(), Content::Bytes(text.into_bytes())),
+        ("summary.json".into(), Content::Bytes(summary.into_bytes())),
+    ];
+    #[cfg(feature = "figures")]
+    files.extend(
+        figures(&tally)
+            .map_err(|e| crate::Error::write(out, e))?
+            .into_iter()
+            .map(|(name, bytes)| (name, Content::Bytes(bytes))),
+    );
+    crate::publish::publish_with(out, &files, cancel).map_err(|e| crate::Error::write(out, e))?;
+    Ok(all.len())
 }
 
 /// A sweep's figures as `(file name, bytes)`, SVG and PNG each.
@@ -894,11 +914,8 @@ pub fn figures(tally: &Tally) -> std::io::Result<Vec<(String, Vec<u8>)>> {
 
 /// Writes `bytes` as `path`, whole or not at all: into a new file beside
 /// it, synced, then renamed over it.
-fn replace_file(path: &Path, bytes: &[u8]) -> Result<(), SweepOutputError> {
-    let fail = |error: std::io::Error| SweepOutputError {
-        path: path.to_path_buf(),
-        error,
-    };
+fn replace_file(path: &Path, bytes: &[u8]) -> Result<(), crate::Error> {
+    let fail = |error: std::io::Error| crate::Error::write(path, error);
     let dir = path.parent().unwrap_or(Path::new("."));
     let mut tmp = tempfile::NamedTempFile::new_in(dir).map_err(fail)?;
     std::io::Write::write_all(&mut tmp, bytes).map_err(fail)?;

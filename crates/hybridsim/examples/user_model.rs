@@ -13,7 +13,7 @@
 //! time event closes the throttle 40 s after the start.
 
 use hybridsim::model::{ModelError, Transition};
-use hybridsim::{simulate, Outcome, Problem, SimOptions};
+use hybridsim::{simulate, Outcome, Problem, SimOptions, Stop};
 use hybridsim::{Cause, Direction, Guard, HybridModel};
 
 /// The discrete state. Any `Clone + PartialEq + Debug` type works.
@@ -108,7 +108,7 @@ fn main() {
             e.to
         );
     }
-    assert!(matches!(trace.outcome, Outcome::Completed { .. }));
+    assert!(matches!(trace.outcome, Outcome::Stop(Stop::Completed { .. })));
     println!(
         "v(120 s) = {:.3} m/s after {} events",
         trace.y_final[0],

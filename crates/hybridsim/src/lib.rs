@@ -33,7 +33,7 @@
 //!
 //! ```
 //! use hybridsim::model::{Cause, Guard, HybridModel, ModelError, Transition};
-//! use hybridsim::{simulate, Outcome, Problem, SimOptions};
+//! use hybridsim::{simulate, Outcome, Stop, Problem, SimOptions};
 //!
 //! struct Ball;
 //!
@@ -61,7 +61,7 @@
 //! assert!((trace.events[0].t - t1).abs() < 1e-9);
 //! // The impacts accumulate at t1·(1 + e)/(1 − e) = 3·t1 < 2: Zeno behaviour.
 //! match trace.outcome {
-//!     Outcome::Zeno { t_accumulation, .. } => assert!((t_accumulation - 3.0 * t1).abs() < 1e-3),
+//!     Outcome::Stop(Stop::Zeno { t_accumulation, .. }) => assert!((t_accumulation - 3.0 * t1).abs() < 1e-3),
 //!     other => panic!("expected Zeno, got {other:?}"),
 //! }
 //! ```
@@ -97,4 +97,4 @@ pub struct WritingAModelDoctests;
 pub use model::{Cause, Direction, Guard, GuardKind, HybridModel, ModelError, Transition};
 pub use options::{EventOptions, OutputOptions, SimOptions, StepControl, Tolerance};
 pub use simulator::{simulate, Problem, SetupError, Simulation, Step};
-pub use trace::{EventKind, EventRecord, Outcome, SimError, Stats, Trace, Trajectory};
+pub use trace::{EventKind, EventRecord, Outcome, OutputError, SimError, Stats, Stop, Trace, Trajectory};

@@ -126,7 +126,7 @@ pub struct Transition<Mode> {
     /// beside the engine's kind.
     pub label: Option<Cow<'static, str>>,
     /// `Some(name)`: the run stops right after this jump with
-    /// [`crate::trace::Outcome::Stopped`] naming `name` (SciPy's
+    /// [`crate::trace::Stop::Terminal`] naming `name` (SciPy's
     /// `terminal=True`, DifferentialEquations.jl's `terminate!`).
     pub terminal: Option<Cow<'static, str>>,
 }

@@ -16,11 +16,16 @@ use crate::sink::Sink;
 use crate::stepper::StepError;
 use crate::stepper::Stepper;
 use crate::trace::{
-    DenseSegment, EventKind, EventRecord, GuardReport, Outcome, SampleKind, SimError, Stats, Trace, Trajectory,
+    DenseSegment, EventKind, EventRecord, GuardReport, Outcome, SampleKind, SimError, Stats, Stop, Trace, Trajectory,
 };
 use std::borrow::Cow;
+use std::ops::ControlFlow::{self, Break, Continue};
 use std::time::Instant;
 use thiserror::Error;
+
+/// The simulator's own result: go on with a `T`, or end the run with its
+/// outcome (a stop, or an error) — a value, so a normal stop is no `Err`.
+type Flow<T, Mo> = ControlFlow<Outcome<Mo>, T>;
 
 /// A run that cannot start.
 #[derive(Debug, Clone, PartialEq, Error)]
@@ -167,7 +172,7 @@ pub enum Step<'s, Mode> {
 /// assert!((t1 - (20.0f64 / 9.81).sqrt()).abs() < 1e-9);
 /// assert!(sim.y()[1] > 0.0); // rising after the bounce
 /// let trace = sim.finish();
-/// assert!(matches!(trace.outcome, Outcome::Completed { .. }));
+/// assert!(trace.outcome.is_completed());
 /// ```
 pub struct Simulation<'a, M: HybridModel> {
     run: Run<'a, M>,
@@ -259,7 +264,7 @@ impl<'a, M: HybridModel> Simulation<'a, M> {
             segment_steps: 0,
             started: false,
             stopped: false,
-            outcome: Outcome::Completed { t: t0 },
+            outcome: Outcome::Stop(Stop::Completed { t: t0 }),
             clock: Instant::now(),
         };
         Ok(Simulation { run })
@@ -599,7 +604,7 @@ impl<'a, M: HybridModel> Run<'a, M> {
     }
 
     /// The outcome of a sink that failed to take the sample at `t`.
-    fn output_failed(&self, t: f64, e: &std::io::Error) -> Outcome<M::Mode> {
+    fn output_failed(&self, t: f64, e: std::io::Error) -> Outcome<M::Mode> {
         Outcome::output_error(t, e)
     }
 
@@ -617,19 +622,17 @@ impl<'a, M: HybridModel> Run<'a, M> {
                 self.advance()
             } else {
                 self.started = true;
-                self.start().and_then(|()| {
-                    if self.events.len() > mark {
-                        Ok(Advanced::Jumped)
-                    } else {
-                        self.advance()
-                    }
-                })
+                match self.start() {
+                    Continue(()) if self.events.len() > mark => Continue(Advanced::Jumped),
+                    Continue(()) => self.advance(),
+                    Break(outcome) => Break(outcome),
+                }
             };
             match advanced {
-                Ok(Advanced::Flow { t_old, t_new }) => return Step::Flow { t_old, t_new },
-                Ok(Advanced::Jumped) => {}
-                Ok(Advanced::End) => self.stop(Outcome::Completed { t: self.t() }),
-                Err(outcome) => self.stop(outcome),
+                Continue(Advanced::Flow { t_old, t_new }) => return Step::Flow { t_old, t_new },
+                Continue(Advanced::Jumped) => {}
+                Continue(Advanced::End) => self.stop(Outcome::Stop(Stop::Completed { t: self.t() })),
+                Break(outcome) => self.stop(outcome),
             }
             // This call's jumps, a terminal one included, are reported
             // before the stop they may cause (the next call reports it).
@@ -646,7 +649,7 @@ impl<'a, M: HybridModel> Run<'a, M> {
 
     /// The start: the initial mode and sample, `t_eval` times at `t0`, the
     /// mode's entry and the jumps at `t0`.
-    fn start(&mut self) -> Result<(), Outcome<M::Mode>> {
+    fn start(&mut self) -> Flow<(), M::Mode> {
         let started = self
             .sink
             .mode(0, &self.mode)
@@ -659,7 +662,9 @@ impl<'a, M: HybridModel> Run<'a, M> {
                 }
                 Ok(())
             });
-        started.map_err(|e| self.output_failed(self.t(), &e))?;
+        if let Err(e) = started {
+            return Break(self.output_failed(self.t(), e));
+        }
         self.enter_mode()?;
         self.settle()?;
         self.resume()
@@ -669,7 +674,7 @@ impl<'a, M: HybridModel> Run<'a, M> {
     /// cannot be flushed fails the run that wrote it).
     fn stop(&mut self, outcome: Outcome<M::Mode>) {
         let outcome = match (self.sink.finish(), outcome) {
-            (Err(e), Outcome::Completed { .. }) => self.output_failed(self.t(), &e),
+            (Err(e), Outcome::Stop(Stop::Completed { .. })) => self.output_failed(self.t(), e),
             (_, o) => o,
         };
         self.outcome = outcome;
@@ -717,9 +722,9 @@ impl<'a, M: HybridModel> Run<'a, M> {
     }
 
     /// One accepted step of the flow, and the jumps if it ends at an event.
-    fn advance(&mut self) -> Result<Advanced, Outcome<M::Mode>> {
+    fn advance(&mut self) -> Flow<Advanced, M::Mode> {
         if self.t() >= self.t_end {
-            return Ok(Advanced::End);
+            return Continue(Advanced::End);
         }
         let t_stop = match self.time_event {
             Some(tau) if tau < self.t_end => tau,
@@ -730,11 +735,11 @@ impl<'a, M: HybridModel> Run<'a, M> {
         let mut rhs = ModeFlow { model, mode };
         if self.sink.held() >= self.max_samples {
             let samples = self.sink.held();
-            return Err(self.fail(SimError::SampleLimit { t: self.t(), samples }));
+            return Break(self.fail(SimError::SampleLimit { t: self.t(), samples }));
         }
         let step = match self.stepper.step(&mut rhs, t_stop) {
             Ok(step) => step,
-            Err(e) => return Err(self.fail(self.step_failure(e))),
+            Err(e) => return Break(self.fail(self.step_failure(e))),
         };
         // The dense output is built only when guards read it.
         let search = if self.set.is_empty() {
@@ -757,7 +762,7 @@ impl<'a, M: HybridModel> Run<'a, M> {
                 self.truncate_at(bad.t);
                 let guard = self.guards[bad.guard].name.to_string();
                 let mode = format!("{:?}", self.mode);
-                Err(self.fail(if bad.value.to_bits() == UNWRITTEN.to_bits() {
+                Break(self.fail(if bad.value.to_bits() == UNWRITTEN.to_bits() {
                     SimError::GuardNotWritten { t: bad.t, guard, mode }
                 } else {
                     SimError::NonFiniteGuard {
@@ -777,7 +782,7 @@ impl<'a, M: HybridModel> Run<'a, M> {
                 self.settle()?;
                 self.begin_segment();
                 self.resume()?;
-                Ok(Advanced::Jumped)
+                Continue(Advanced::Jumped)
             }
             Ok(Search::Pause { t: t_pause }) => {
                 // A guard entered its band past zero at t_pause: step on
@@ -787,7 +792,7 @@ impl<'a, M: HybridModel> Run<'a, M> {
                 self.emit_samples(step.t_old, t_pause)?;
                 self.truncate_at(t_pause);
                 self.reread_guards()?;
-                Ok(Advanced::Flow {
+                Continue(Advanced::Flow {
                     t_old: step.t_old,
                     t_new: t_pause,
                 })
@@ -798,7 +803,7 @@ impl<'a, M: HybridModel> Run<'a, M> {
                 if self.options.output.steps {
                     let (t, j) = (step.t_new, self.j);
                     if let Err(e) = self.sink.sample(t, j, SampleKind::Step, self.stepper.y()) {
-                        return Err(self.output_failed(t, &e));
+                        return Break(self.output_failed(t, e));
                     }
                 }
                 if self.time_event == Some(step.t_new) {
@@ -814,9 +819,9 @@ impl<'a, M: HybridModel> Run<'a, M> {
                     self.settle()?;
                     self.begin_segment();
                     self.resume()?;
-                    return Ok(Advanced::Jumped);
+                    return Continue(Advanced::Jumped);
                 }
-                Ok(Advanced::Flow {
+                Continue(Advanced::Flow {
                     t_old: step.t_old,
                     t_new: step.t_new,
                 })
@@ -846,13 +851,13 @@ impl<'a, M: HybridModel> Run<'a, M> {
 
     /// Restarts the stepper at the current point in the current mode, and
     /// orients the crossing guards that start on their surface.
-    fn resume(&mut self) -> Result<(), Outcome<M::Mode>> {
+    fn resume(&mut self) -> Flow<(), M::Mode> {
         let mut rhs = ModeFlow {
             model: self.model,
             mode: &self.mode,
         };
         if let Err(e) = self.stepper.resume(&mut rhs) {
-            return Err(self.fail(self.step_failure(e)));
+            return Break(self.fail(self.step_failure(e)));
         }
         if self.set.any_crossing() {
             self.orient()?;
@@ -860,7 +865,7 @@ impl<'a, M: HybridModel> Run<'a, M> {
         self.kept.active = false;
         self.losers.clear();
         self.fired_now.clear();
-        Ok(())
+        Continue(())
     }
 
     /// The slopes `dg/dt` of the guards at the current point into
@@ -868,7 +873,7 @@ impl<'a, M: HybridModel> Run<'a, M> {
     /// `δ = √ε·h` (`h` the proposed step; at least four event-time
     /// resolutions, so that `t + δ` is another time even far out on the
     /// axis): one guard evaluation.
-    fn guard_slopes(&mut self) -> Result<(), Outcome<M::Mode>> {
+    fn guard_slopes(&mut self) -> Flow<(), M::Mode> {
         let t = self.t();
         let h = self.stepper.h().unwrap_or(0.0).abs();
         let delta = (f64::EPSILON.sqrt() * h)
@@ -885,7 +890,7 @@ impl<'a, M: HybridModel> Run<'a, M> {
             .eval_guards(&self.mode, t + delta, &self.y_dense, &mut self.g_ahead);
         self.entry_guard_evals += 1;
         if let Some(i) = self.g_ahead.iter().position(|g| g.to_bits() == UNWRITTEN.to_bits()) {
-            return Err(self.fail(SimError::GuardNotWritten {
+            return Break(self.fail(SimError::GuardNotWritten {
                 t: t + delta,
                 guard: self.guards[i].name.to_string(),
                 mode: format!("{:?}", self.mode),
@@ -894,7 +899,7 @@ impl<'a, M: HybridModel> Run<'a, M> {
         for (ahead, &now) in self.g_ahead.iter_mut().zip(&self.set.value) {
             *ahead = (*ahead - now) / delta;
         }
-        Ok(())
+        Continue(())
     }
 
     /// Sides at the start of a flow segment: a guard that did not fire at
@@ -902,7 +907,7 @@ impl<'a, M: HybridModel> Run<'a, M> {
     /// it had when the flow reached the instant (so its own crossing, however
     /// close, still fires); the others are oriented by [`GuardSet::orient`]
     /// from their slopes.
-    fn orient(&mut self) -> Result<(), Outcome<M::Mode>> {
+    fn orient(&mut self) -> Flow<(), M::Mode> {
         let t = self.t();
         self.guard_slopes()?;
         let resolution = time_tolerance(t, t);
@@ -929,15 +934,15 @@ impl<'a, M: HybridModel> Run<'a, M> {
         }
         self.kept.scratch = kept;
         self.kept.active = false;
-        Ok(())
+        Continue(())
     }
 
     /// Re-reads the guard values at the current point (after a truncation
     /// inside a step), their sides following from the step's start sides
     /// by the band rule.
-    fn reread_guards(&mut self) -> Result<(), Outcome<M::Mode>> {
+    fn reread_guards(&mut self) -> Flow<(), M::Mode> {
         if self.set.is_empty() {
-            return Ok(());
+            return Continue(());
         }
         let t = self.t();
         self.set.value.fill(UNWRITTEN);
@@ -948,27 +953,27 @@ impl<'a, M: HybridModel> Run<'a, M> {
         for i in 0..self.set.len() {
             self.set.side[i] = side_of(self.set.kinds[i], self.set.value[i], self.set.side[i], self.set.atol[i]);
         }
-        Ok(())
+        Continue(())
     }
 
     /// Stops the run if a guard value at `t` is unwritten or not finite.
-    fn check_guard_values(&self, t: f64) -> Result<(), Outcome<M::Mode>> {
+    fn check_guard_values(&self, t: f64) -> Flow<(), M::Mode> {
         if let Some(i) = self.set.value.iter().position(|g| g.to_bits() == UNWRITTEN.to_bits()) {
-            return Err(self.fail(SimError::GuardNotWritten {
+            return Break(self.fail(SimError::GuardNotWritten {
                 t,
                 guard: self.guards[i].name.to_string(),
                 mode: format!("{:?}", self.mode),
             }));
         }
         if let Some(i) = self.set.value.iter().position(|g| !g.is_finite()) {
-            return Err(self.fail(SimError::NonFiniteGuard {
+            return Break(self.fail(SimError::NonFiniteGuard {
                 t,
                 guard: self.guards[i].name.to_string(),
                 value: self.set.value[i],
                 mode: format!("{:?}", self.mode),
             }));
         }
-        Ok(())
+        Continue(())
     }
 
     /// Keeps the guards' values and sides as the flow left them, before the
@@ -987,32 +992,34 @@ impl<'a, M: HybridModel> Run<'a, M> {
     /// event-time resolution, on their way to the side where they fire (a
     /// crossing, or a jump set about to hold): at a time event, they take
     /// part in the choice of transition, as if located with it.
-    fn crossing_now(&mut self) -> Result<Vec<usize>, Outcome<M::Mode>> {
+    fn crossing_now(&mut self) -> Flow<Vec<usize>, M::Mode> {
         let n = self.set.len();
         let near = (0..n).any(|i| self.set.value[i].abs() <= self.set.atol[i]);
         if !near {
-            return Ok(Vec::new());
+            return Continue(Vec::new());
         }
         self.guard_slopes()?;
         let t = self.t();
         let resolution = time_tolerance(t, t);
-        Ok((0..n)
-            .filter(|&i| {
-                let (kind, g, d, side) = (self.set.kinds[i], self.set.value[i], self.g_ahead[i], self.set.side[i]);
-                let target = match side {
-                    Side::Low => Side::High,
-                    Side::High => Side::Low,
-                    _ => return false,
-                };
-                let heading = (target == Side::High && d > 0.0) || (target == Side::Low && d < 0.0);
-                triggers(kind, side, target) && heading && g.abs() <= 2.0 * d.abs() * resolution
-            })
-            .collect())
+        Continue(
+            (0..n)
+                .filter(|&i| {
+                    let (kind, g, d, side) = (self.set.kinds[i], self.set.value[i], self.g_ahead[i], self.set.side[i]);
+                    let target = match side {
+                        Side::Low => Side::High,
+                        Side::High => Side::Low,
+                        _ => return false,
+                    };
+                    let heading = (target == Side::High && d > 0.0) || (target == Side::Low && d < 0.0);
+                    triggers(kind, side, target) && heading && g.abs() <= 2.0 * d.abs() * resolution
+                })
+                .collect(),
+        )
     }
 
     /// Reads the guards and the time event of the current mode at the
     /// current point.
-    fn enter_mode(&mut self) -> Result<(), Outcome<M::Mode>> {
+    fn enter_mode(&mut self) -> Flow<(), M::Mode> {
         let t = self.t();
         self.tally_fold();
         if self.kept.take_list {
@@ -1059,8 +1066,8 @@ impl<'a, M: HybridModel> Run<'a, M> {
         self.stepper.cap_steps(time_scale);
         self.time_event = self.model.time_event(&self.mode, t);
         match self.time_event {
-            Some(t_event) if !t_event.is_finite() => Err(self.fail(SimError::InvalidTimeEvent { t, t_event })),
-            _ => Ok(()),
+            Some(t_event) if !t_event.is_finite() => Break(self.fail(SimError::InvalidTimeEvent { t, t_event })),
+            _ => Continue(()),
         }
     }
 
@@ -1133,7 +1140,7 @@ impl<'a, M: HybridModel> Run<'a, M> {
     }
 
     /// Event iteration at the current instant.
-    fn settle(&mut self) -> Result<(), Outcome<M::Mode>> {
+    fn settle(&mut self) -> Flow<(), M::Mode> {
         loop {
             let pending = self.pending_losers();
             if !pending.is_empty() {
@@ -1151,7 +1158,7 @@ impl<'a, M: HybridModel> Run<'a, M> {
             self.holding = holding;
             match self.time_event {
                 Some(tau) if tau <= self.t() => self.fire(Cause::TimeEvent)?,
-                _ => return Ok(()),
+                _ => return Continue(()),
             }
         }
     }
@@ -1174,7 +1181,7 @@ impl<'a, M: HybridModel> Run<'a, M> {
     }
 
     /// Applies one jump at the current point.
-    fn fire(&mut self, cause: Cause<'_>) -> Result<(), Outcome<M::Mode>> {
+    fn fire(&mut self, cause: Cause<'_>) -> Flow<(), M::Mode> {
         let t = self.t();
         let names: Vec<String> = match cause {
             Cause::Guards(g) => g.iter().map(|&i| self.guards[i].name.to_string()).collect(),
@@ -1196,25 +1203,25 @@ impl<'a, M: HybridModel> Run<'a, M> {
             Some(instant) if (t - instant.last).abs() <= TIME_RESOLUTION * t.abs() => {
                 instant.last = t;
                 if instant.jumps >= self.options.events.max_jumps_per_instant {
-                    return Err(Outcome::Chattering {
+                    return Break(Outcome::Stop(Stop::Chattering {
                         t,
                         mode: self.mode.clone(),
                         mode_text: format!("{:?}", self.mode),
                         guards: names,
                         jumps: instant.jumps,
-                    });
+                    }));
                 }
                 instant.jumps += 1;
             }
             _ => {
                 self.instant = Some(JumpInstant { last: t, jumps: 1 });
                 if let Some(stop) = self.zeno_check() {
-                    return Err(stop);
+                    return Break(stop);
                 }
             }
         }
         if self.events.len() as u64 >= self.max_jumps {
-            return Err(self.fail(SimError::JumpLimit {
+            return Break(self.fail(SimError::JumpLimit {
                 t,
                 jumps: self.max_jumps,
             }));
@@ -1222,11 +1229,11 @@ impl<'a, M: HybridModel> Run<'a, M> {
         let y_minus = self.stepper.y().to_vec();
         let Transition { to, label, terminal } = match self.model.jump(&self.mode, cause, t, self.stepper.y_mut()) {
             Ok(transition) => transition,
-            Err(error) => return Err(self.fail(SimError::Model { t, error })),
+            Err(error) => return Break(self.fail(SimError::Model { t, error })),
         };
         let y_plus = self.stepper.y().to_vec();
         if let Some(component) = y_plus.iter().position(|v| !v.is_finite()) {
-            return Err(self.fail(SimError::NonFiniteReset { t, component }));
+            return Break(self.fail(SimError::NonFiniteReset { t, component }));
         }
         let written = self
             .sink
@@ -1234,7 +1241,7 @@ impl<'a, M: HybridModel> Run<'a, M> {
             .and_then(|()| self.sink.mode(self.j + 1, &to))
             .and_then(|()| self.sink.sample(t, self.j + 1, SampleKind::PostJump, &y_plus));
         if let Err(e) = written {
-            return Err(self.output_failed(t, &e));
+            return Break(self.output_failed(t, e));
         }
         let (y_minus, y_plus) = match &self.options.output.event_states {
             EventStates::All => (y_minus, y_plus),
@@ -1261,7 +1268,7 @@ impl<'a, M: HybridModel> Run<'a, M> {
         self.j += 1;
         self.mode = to;
         if let Some(by) = terminal {
-            return Err(Outcome::Stopped { t, by: by.into_owned() });
+            return Break(Outcome::Stop(Stop::Terminal { t, by: by.into_owned() }));
         }
         self.enter_mode()
     }
@@ -1294,14 +1301,14 @@ impl<'a, M: HybridModel> Run<'a, M> {
         if z.run_len >= ev.zeno_min_intervals.max(ZENO_WINDOW + 1) && interval <= ev.zeno_shrink * z.run_first {
             let (t_accumulation, ratio) = z.geometric()?;
             let jumps = self.events.len() as u64;
-            return Some(Outcome::Zeno {
+            return Some(Outcome::Stop(Stop::Zeno {
                 t,
                 t_accumulation,
                 jumps,
                 intervals: z.run_len as u64,
                 shrink: interval / z.run_first,
                 ratio,
-            });
+            }));
         }
         None
     }
@@ -1318,19 +1325,19 @@ impl<'a, M: HybridModel> Run<'a, M> {
     /// Emits, in time order, the output grid points in `(previous, t_upper]`
     /// and `refine` evenly spaced interior points of the used part
     /// `t_old → t_upper` of the last step, all from its dense output.
-    fn emit_samples(&mut self, t_old: f64, t_upper: f64) -> Result<(), Outcome<M::Mode>> {
+    fn emit_samples(&mut self, t_old: f64, t_upper: f64) -> Flow<(), M::Mode> {
         let out = &self.options.output;
         let refine = out.refine;
         let eval_due = out.t_eval.get(self.eval_k).is_some_and(|&t| t <= t_upper);
         if out.dt.is_none() && refine == 0 && !eval_due && !out.dense {
-            return Ok(());
+            return Continue(());
         }
         let mut rhs = ModeFlow {
             model: self.model,
             mode: &self.mode,
         };
         let Some(dense) = self.stepper.dense(&mut rhs) else {
-            return Ok(());
+            return Continue(());
         };
         if out.dense {
             self.dense_segments.push(DenseSegment {
@@ -1358,7 +1365,7 @@ impl<'a, M: HybridModel> Run<'a, M> {
             // The earliest of the three; a time that two of them share is
             // one sample.
             let Some(t) = [t_r, t_g, t_e].into_iter().flatten().reduce(f64::min) else {
-                return Ok(());
+                return Continue(());
             };
             let kind = if t_g == Some(t) || t_e == Some(t) {
                 SampleKind::Grid
@@ -1367,7 +1374,7 @@ impl<'a, M: HybridModel> Run<'a, M> {
             };
             dense.eval(t, &mut self.y_dense);
             if let Err(e) = self.sink.sample(t, self.j, kind, &self.y_dense) {
-                return Err(self.output_failed(t, &e));
+                return Break(self.output_failed(t, e));
             }
             if t_g == Some(t) {
                 self.grid_k += 1;

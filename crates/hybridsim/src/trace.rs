@@ -286,12 +286,14 @@ pub enum SimError {
         samples: u64,
     },
     /// The sink could not take a sample (a stream's write failed).
-    #[error("cannot write a sample at t = {t}: {message}")]
+    #[error("cannot write a sample at t = {t}: {error}")]
     Output {
         /// Time.
         t: f64,
-        /// The sink's error.
-        message: String,
+        /// The sink's error (serialized as `message`, its `Display`).
+        #[cfg_attr(feature = "serde", serde(rename = "message"))]
+        #[source]
+        error: OutputError,
     },
     /// The jump limit of the run was reached.
     #[error("jump limit of {jumps} jumps reached at t = {t}")]
@@ -309,17 +311,58 @@ pub enum SimError {
     Step(#[from] StepError),
 }
 
-/// How a run ended: a value, whether it stopped normally (`t_end`, a
-/// terminal jump), on a property of the model (Zeno behaviour,
-/// chattering) or on an error. Its message for a person is its `Display`
-/// (and the `message` field of its JSON form), formed in one place.
+/// A sink's write that failed: the `std::io::Error` it returned, shared
+/// (an `io::Error` is neither `Clone` nor `PartialEq`, a [`SimError`] is
+/// both). Two are equal when their kinds and messages are.
+#[derive(Debug, Clone, thiserror::Error)]
+#[error(transparent)]
+pub struct OutputError(std::sync::Arc<std::io::Error>);
+
+impl OutputError {
+    /// The `io::Error` the sink returned.
+    pub fn io(&self) -> &std::io::Error {
+        &self.0
+    }
+}
+
+impl From<std::io::Error> for OutputError {
+    fn from(error: std::io::Error) -> Self {
+        OutputError(std::sync::Arc::new(error))
+    }
+}
+
+impl PartialEq for OutputError {
+    fn eq(&self, other: &Self) -> bool {
+        self.0.kind() == other.0.kind() && self.0.to_string() == other.0.to_string()
+    }
+}
+
+#[cfg(feature = "serde")]
+impl serde::Serialize for OutputError {
+    fn serialize<S: serde::Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
+        serializer.collect_str(&self.0)
+    }
+}
+
+/// How a run stopped when nothing went wrong: at `t_end`, by a terminal
+/// jump, or on a property of the model that the engine detects (Zeno
+/// behaviour, chattering). A value, not an error: the run's trace is whole
+/// up to the stop.
 #[derive(Debug, Clone, PartialEq)]
-// Exhaustive: reports and exit codes match every outcome, and a new one must make them decide.
-pub enum Outcome<M> {
+// Exhaustive: reports and exit codes match every stop, and a new one must make them decide.
+pub enum Stop<M> {
     /// Reached `t_end`.
     Completed {
         /// The end time.
         t: f64,
+    },
+    /// A terminal jump ended the run (status `stopped`; exit code 0, like
+    /// `completed`).
+    Terminal {
+        /// Time of the terminal jump.
+        t: f64,
+        /// What ended it (for an automaton, the edge's name).
+        by: String,
     },
     /// Jump instants accumulate: Zeno behaviour.
     Zeno {
@@ -349,58 +392,69 @@ pub enum Outcome<M> {
         /// Jumps made at that instant.
         jumps: u64,
     },
-    /// A terminal jump ended the run (exit code 0, like `completed`).
-    Stopped {
-        /// Time of the terminal jump.
-        t: f64,
-        /// What ended it (for an automaton, the edge's name).
-        by: String,
-    },
-    /// The run failed.
-    Error {
-        /// Time reached.
-        t: f64,
-        /// What went wrong.
-        error: SimError,
-    },
 }
 
-impl<M> Outcome<M> {
-    /// The outcome of `error` at `t`.
-    pub fn error(t: f64, error: SimError) -> Self {
-        Outcome::Error { t, error }
+impl<M> Stop<M> {
+    /// The instant of the stop.
+    pub fn t(&self) -> f64 {
+        match self {
+            Stop::Completed { t } | Stop::Terminal { t, .. } | Stop::Zeno { t, .. } | Stop::Chattering { t, .. } => *t,
+        }
     }
 
-    /// The outcome of an output (a sink, a stream, a serialization) that
-    /// failed at `t` with `message`.
-    pub fn output_error(t: f64, message: impl std::fmt::Display) -> Self {
-        Outcome::error(
-            t,
-            SimError::Output {
-                t,
-                message: message.to_string(),
-            },
-        )
-    }
-
-    /// Short status word: `completed`, `stopped`, `zeno`, `chattering` or
-    /// `error`.
+    /// Short status word: `completed`, `stopped`, `zeno` or `chattering`.
     pub fn status(&self) -> &'static str {
         match self {
-            Outcome::Completed { .. } => "completed",
-            Outcome::Zeno { .. } => "zeno",
-            Outcome::Chattering { .. } => "chattering",
-            Outcome::Stopped { .. } => "stopped",
-            Outcome::Error { .. } => "error",
+            Stop::Completed { .. } => "completed",
+            Stop::Terminal { .. } => "stopped",
+            Stop::Zeno { .. } => "zeno",
+            Stop::Chattering { .. } => "chattering",
+        }
+    }
+
+    /// The same stop with its mode mapped by `f`.
+    pub fn map_mode<N>(self, f: impl FnOnce(M) -> N) -> Stop<N> {
+        match self {
+            Stop::Completed { t } => Stop::Completed { t },
+            Stop::Terminal { t, by } => Stop::Terminal { t, by },
+            Stop::Zeno {
+                t,
+                t_accumulation,
+                jumps,
+                intervals,
+                shrink,
+                ratio,
+            } => Stop::Zeno {
+                t,
+                t_accumulation,
+                jumps,
+                intervals,
+                shrink,
+                ratio,
+            },
+            Stop::Chattering {
+                t,
+                mode,
+                mode_text,
+                guards,
+                jumps,
+            } => Stop::Chattering {
+                t,
+                mode: f(mode),
+                mode_text,
+                guards,
+                jumps,
+            },
         }
     }
 }
 
-impl<M> std::fmt::Display for Outcome<M> {
+impl<M> std::fmt::Display for Stop<M> {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
-            Outcome::Completed { t } => write!(f, "completed at t = {t}"),
-            Outcome::Zeno {
+            Stop::Completed { t } => write!(f, "completed at t = {t}"),
+            Stop::Terminal { t, by } => write!(f, "stopped by the terminal jump `{by}` at t = {t}"),
+            Stop::Zeno {
                 t_accumulation,
                 intervals,
                 shrink,
@@ -410,7 +464,7 @@ impl<M> std::fmt::Display for Outcome<M> {
                 f,
                 "Zeno behaviour: {intervals} jump intervals shrank by {shrink:.1e}, lately by a steady ratio {ratio:.4}; jumps accumulate near t = {t_accumulation}"
             ),
-            Outcome::Chattering {
+            Stop::Chattering {
                 t,
                 mode_text,
                 guards,
@@ -425,7 +479,87 @@ impl<M> std::fmt::Display for Outcome<M> {
                     guards.join(", ")
                 },
             ),
-            Outcome::Stopped { t, by } => write!(f, "stopped by the terminal jump `{by}` at t = {t}"),
+        }
+    }
+}
+
+/// How a run ended: a [`Stop`], or the error that ended it at `t`. Its
+/// message for a person is its `Display` (and the `message` field of its
+/// JSON form), formed in one place.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Outcome<M> {
+    /// The run stopped: completed, terminal, Zeno or chattering.
+    Stop(Stop<M>),
+    /// The run failed.
+    Error {
+        /// Time reached.
+        t: f64,
+        /// What went wrong.
+        error: SimError,
+    },
+}
+
+impl<M> From<Stop<M>> for Outcome<M> {
+    fn from(stop: Stop<M>) -> Self {
+        Outcome::Stop(stop)
+    }
+}
+
+impl<M> Outcome<M> {
+    /// The outcome of `error` at `t`.
+    pub fn error(t: f64, error: SimError) -> Self {
+        Outcome::Error { t, error }
+    }
+
+    /// The outcome of an output (a sink, a stream, a serialization) that
+    /// failed at `t` with `error`.
+    pub fn output_error(t: f64, error: impl Into<OutputError>) -> Self {
+        Outcome::error(t, SimError::Output { t, error: error.into() })
+    }
+
+    /// The stop, if the run did not fail.
+    pub fn stop(&self) -> Option<&Stop<M>> {
+        match self {
+            Outcome::Stop(stop) => Some(stop),
+            Outcome::Error { .. } => None,
+        }
+    }
+
+    /// Whether the run reached `t_end`.
+    pub fn is_completed(&self) -> bool {
+        matches!(self, Outcome::Stop(Stop::Completed { .. }))
+    }
+
+    /// The instant the run ended.
+    pub fn t(&self) -> f64 {
+        match self {
+            Outcome::Stop(stop) => stop.t(),
+            Outcome::Error { t, .. } => *t,
+        }
+    }
+
+    /// Short status word: `completed`, `stopped`, `zeno`, `chattering` or
+    /// `error`.
+    pub fn status(&self) -> &'static str {
+        match self {
+            Outcome::Stop(stop) => stop.status(),
+            Outcome::Error { .. } => "error",
+        }
+    }
+
+    /// The same outcome with its mode mapped by `f`.
+    pub fn map_mode<N>(self, f: impl FnOnce(M) -> N) -> Outcome<N> {
+        match self {
+            Outcome::Stop(stop) => Outcome::Stop(stop.map_mode(f)),
+            Outcome::Error { t, error } => Outcome::Error { t, error },
+        }
+    }
+}
+
+impl<M> std::fmt::Display for Outcome<M> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Outcome::Stop(stop) => write!(f, "{stop}"),
             Outcome::Error { error, .. } => write!(f, "{error}"),
         }
     }
@@ -440,26 +574,26 @@ impl<M: serde::Serialize> serde::Serialize for Outcome<M> {
         let mut map = serializer.serialize_map(None)?;
         map.serialize_entry("status", self.status())?;
         match self {
-            Outcome::Completed { t } => map.serialize_entry("t", t)?,
-            Outcome::Zeno {
+            Outcome::Stop(Stop::Completed { t }) => map.serialize_entry("t", t)?,
+            Outcome::Stop(Stop::Zeno {
                 t,
                 t_accumulation,
                 jumps,
                 ..
-            } => {
+            }) => {
                 map.serialize_entry("t", t)?;
                 map.serialize_entry("t_accumulation", t_accumulation)?;
                 map.serialize_entry("jumps", jumps)?;
             }
-            Outcome::Chattering {
+            Outcome::Stop(Stop::Chattering {
                 t, mode, guards, jumps, ..
-            } => {
+            }) => {
                 map.serialize_entry("t", t)?;
                 map.serialize_entry("mode", mode)?;
                 map.serialize_entry("guards", guards)?;
                 map.serialize_entry("jumps", jumps)?;
             }
-            Outcome::Stopped { t, by } => {
+            Outcome::Stop(Stop::Terminal { t, by }) => {
                 map.serialize_entry("t", t)?;
                 map.serialize_entry("by", by)?;
             }
@@ -468,7 +602,7 @@ impl<M: serde::Serialize> serde::Serialize for Outcome<M> {
                 map.serialize_entry("error", error)?;
             }
         }
-        if !matches!(self, Outcome::Completed { .. }) {
+        if !self.is_completed() {
             map.serialize_entry("message", &self.to_string())?;
         }
         map.end()
@@ -569,39 +703,7 @@ impl<M> Trace<M> {
             }
         }
         events.reverse();
-        let outcome = match self.outcome {
-            Outcome::Completed { t } => Outcome::Completed { t },
-            Outcome::Zeno {
-                t,
-                t_accumulation,
-                jumps,
-                intervals,
-                shrink,
-                ratio,
-            } => Outcome::Zeno {
-                t,
-                t_accumulation,
-                jumps,
-                intervals,
-                shrink,
-                ratio,
-            },
-            Outcome::Chattering {
-                t,
-                mode,
-                mode_text,
-                guards,
-                jumps,
-            } => Outcome::Chattering {
-                t,
-                mode: f(mode),
-                mode_text,
-                guards,
-                jumps,
-            },
-            Outcome::Stopped { t, by } => Outcome::Stopped { t, by },
-            Outcome::Error { t, error } => Outcome::Error { t, error },
-        };
+        let outcome = self.outcome.map_mode(&mut f);
         Trace {
             trajectory: self.trajectory,
             events,
