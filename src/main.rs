@@ -74,6 +74,9 @@ enum Command {
         #[arg(long, value_name = "DIR")]
         out: PathBuf,
     },
+    /// Print the JSON Schema (draft 2020-12) of scenario files: the common
+    /// fields and every built-in model's own, for editors and validators.
+    Schema,
     /// Reproduce Fig. 4 of Hespanha, Liberzon and Morse (1999): exact and
     /// practical regulation over the box of candidates, side by side, both
     /// paths, and an animation (SVG with SMIL).
@@ -222,6 +225,11 @@ fn main() -> ExitCode {
             resume,
         } => sweep_cmd(&sweep, &out, jobs, shard.as_deref(), resume),
         Command::Merge { dirs, out } => merge_cmd(&dirs, &out),
+        Command::Schema => {
+            let schema = hybridsim_io::schema::scenario_schema(hybridsim_cli::registry());
+            let text = serde_json::to_string_pretty(&schema).unwrap_or_default() + "\n";
+            print_out(&text).err().unwrap_or(ExitCode::SUCCESS)
+        }
         Command::Fig4 {
             out,
             exact,

@@ -122,3 +122,35 @@ fn the_output_section_of_the_reference_is_output_options() {
         &["components"],
     );
 }
+
+/// The book's copy of the scenario schema is what `hybridsim schema`
+/// prints today: a new option or model field cannot leave it behind.
+#[test]
+fn the_books_scenario_schema_is_the_programs() {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("book/src/scenario.schema.json");
+    let written: Value = serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
+    let schema = hybridsim_io::schema::scenario_schema(hybridsim_cli::registry());
+    assert!(
+        written == schema,
+        "book/src/scenario.schema.json is out of date: regenerate it with \
+         `cargo run --release -- schema > book/src/scenario.schema.json`"
+    );
+    // Every model of the registry is described, and every option section.
+    let models: Vec<&str> = schema["allOf"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|c| c["if"]["properties"]["model"]["const"].as_str().unwrap())
+        .collect();
+    assert_eq!(models, hybridsim_cli::registry().names());
+    for (section, default) in [
+        ("solver", serde_json::to_value(StepControl::default()).unwrap()),
+        ("events", serde_json::to_value(EventOptions::default()).unwrap()),
+        ("output", serde_json::to_value(OutputOptions::default()).unwrap()),
+    ] {
+        let props = schema["properties"][section]["properties"].as_object().unwrap();
+        for field in default.as_object().unwrap().keys() {
+            assert!(props.contains_key(field), "{section}.{field} missing from the schema");
+        }
+    }
+}

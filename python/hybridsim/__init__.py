@@ -30,7 +30,7 @@ import numpy as np
 from . import _hybridsim
 from ._hybridsim import ScenarioError
 
-__all__ = ["run", "run_record", "sweep", "Result", "SweepResult", "ScenarioError"]
+__all__ = ["run", "run_record", "sweep", "scenario_schema", "Result", "SweepResult", "ScenarioError"]
 
 Scenario = Union[str, "os.PathLike[str]", Mapping[str, Any]]
 
@@ -281,3 +281,12 @@ def sweep(
     if jobs is not None and jobs < 1:
         raise ValueError(f"jobs must be at least 1, found {jobs}")
     return SweepResult(json.loads(_hybridsim.run_sweep(json.dumps(doc), base_dir, jobs)))
+
+
+def scenario_schema() -> Dict[str, Any]:
+    """The JSON Schema (draft 2020-12) of scenario files: the common fields
+    and every built-in model's own, as ``hybridsim schema`` prints it (for
+    ``jsonschema``, editors and form generators). The loader checks more
+    than a schema can say (value domains, state names); it stays the
+    authority."""
+    return json.loads(_hybridsim.scenario_schema())

@@ -33,3 +33,5 @@ def run_record(kind: str, source: str, label: str, overrides: List[Tuple[str, st
 
 def run_sweep(doc: str, base_dir: str, jobs: Optional[int] = None) -> str:
     """Runs a sweep document; the records in run order as a JSON array."""
+
+def scenario_schema() -> str: ...

@@ -270,6 +270,13 @@ fn run_sweep(py: Python<'_>, doc: &str, base_dir: &str, jobs: Option<usize>) -> 
     .map_err(PyErr::from)
 }
 
+/// The JSON Schema (draft 2020-12) of scenario files, as `hybridsim schema`
+/// prints it.
+#[pyfunction]
+fn scenario_schema() -> String {
+    hybridsim_io::schema::scenario_schema(hybridsim_cli::registry()).to_string()
+}
+
 /// The extension module.
 #[pymodule]
 fn _hybridsim(m: &Bound<'_, PyModule>) -> PyResult<()> {
@@ -278,5 +285,6 @@ fn _hybridsim(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(run, m)?)?;
     m.add_function(wrap_pyfunction!(run_record, m)?)?;
     m.add_function(wrap_pyfunction!(run_sweep, m)?)?;
+    m.add_function(wrap_pyfunction!(scenario_schema, m)?)?;
     Ok(())
 }

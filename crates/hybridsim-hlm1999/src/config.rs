@@ -7,7 +7,7 @@ use super::{EstimatorInit, GridSupervisor, Parameters, SupervisorMode};
 use serde::Deserialize;
 
 /// The fields of a `"model": "parking"` scenario.
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct ParkingFields {
     /// `"exact"` (12) or `"practical"` (25).
@@ -34,7 +34,7 @@ pub struct ParkingFields {
 }
 
 /// The regulation's name.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, schemars::JsonSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum RegulationName {
     /// Exact regulation.
@@ -44,7 +44,7 @@ pub enum RegulationName {
 }
 
 /// The candidate set as written.
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, Deserialize, schemars::JsonSchema)]
 #[serde(rename_all = "snake_case", deny_unknown_fields)]
 pub enum Candidates {
     /// `{"grid": [[p1 values], [p2 values]]}`.
@@ -54,7 +54,7 @@ pub enum Candidates {
 }
 
 /// The estimators' start as written.
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, Deserialize, schemars::JsonSchema)]
 #[serde(untagged)]
 pub enum EstimatorInitField {
     /// `"plant"` or `"zero"`.

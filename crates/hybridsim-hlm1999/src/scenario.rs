@@ -38,6 +38,9 @@ impl TypedModel for ParkingEntry {
         let f: ParkingFields = registry::parse_fields(fields)?;
         f.validate(ctx)
     }
+    fn fields_schema(&self) -> Option<Value> {
+        Some(registry::fields_schema::<ParkingFields>())
+    }
 }
 
 /// The two supervisors behind one entry: each is a [`Setup`] run by the

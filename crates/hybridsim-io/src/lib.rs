@@ -32,6 +32,7 @@ pub mod registry;
 pub mod render;
 pub mod report;
 pub mod scenario;
+pub mod schema;
 pub mod strict;
 #[cfg(feature = "sweep")]
 pub mod sweep;

@@ -162,6 +162,20 @@ pub trait ScenarioModel: Sync {
     /// Parses the model's own fields (the scenario's object without the
     /// common fields) into a model ready to run. Errors name the field.
     fn load(&self, fields: Value, ctx: &LoadContext) -> Result<Box<dyn LoadedModel>, FieldErrors>;
+
+    /// A JSON Schema of the model's own fields (an object schema; see
+    /// [`fields_schema`]), for the scenario schema
+    /// ([`crate::schema::scenario_schema`]); `None` leaves them undescribed.
+    fn fields_schema(&self) -> Option<Value> {
+        None
+    }
+}
+
+/// The JSON Schema (draft 2020-12, every subschema inlined) of a model's
+/// fields type `T`, the serde type its entry parses them with: derived from
+/// that type, so it says what the parser accepts.
+pub fn fields_schema<T: schemars::JsonSchema>() -> Value {
+    crate::schema::inlined::<T>()
 }
 
 /// A [`ScenarioModel`] whose loaded model has a type of its own: every one
@@ -178,6 +192,11 @@ pub trait TypedModel: Sync {
 
     /// As [`ScenarioModel::load`], typed.
     fn load_typed(&self, fields: Value, ctx: &LoadContext) -> Result<Self::Loaded, FieldErrors>;
+
+    /// As [`ScenarioModel::fields_schema`].
+    fn fields_schema(&self) -> Option<Value> {
+        None
+    }
 }
 
 impl<E: TypedModel> ScenarioModel for E {
@@ -186,6 +205,9 @@ impl<E: TypedModel> ScenarioModel for E {
     }
     fn load(&self, fields: Value, ctx: &LoadContext) -> Result<Box<dyn LoadedModel>, FieldErrors> {
         Ok(Box::new(self.load_typed(fields, ctx)?))
+    }
+    fn fields_schema(&self) -> Option<Value> {
+        TypedModel::fields_schema(self)
     }
 }
 

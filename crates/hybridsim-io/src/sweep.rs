@@ -885,17 +885,21 @@ pub fn merge(dirs: &[PathBuf], out: &Path, cancel: crate::publish::Cancel) -> Re
         text.push_str(line);
     }
     let summary = serde_json::to_string_pretty(&tally.summary(all.len(), 0.0, 0)).unwrap_or_default() + "\n";
-    let mut files: crate::publish::Files<'_> = vec![
+    let files: crate::publish::Files<'_> = vec![
         ("runs.jsonl".into(), Content::Bytes(text.into_bytes())),
         ("summary.json".into(), Content::Bytes(summary.into_bytes())),
     ];
     #[cfg(feature = "figures")]
-    files.extend(
-        figures(&tally)
-            .map_err(|e| crate::Error::write(out, e))?
-            .into_iter()
-            .map(|(name, bytes)| (name, Content::Bytes(bytes))),
-    );
+    let files = {
+        let mut files = files;
+        files.extend(
+            figures(&tally)
+                .map_err(|e| crate::Error::write(out, e))?
+                .into_iter()
+                .map(|(name, bytes)| (name, Content::Bytes(bytes))),
+        );
+        files
+    };
     crate::publish::publish_with(out, &files, cancel).map_err(|e| crate::Error::write(out, e))?;
     Ok(all.len())
 }

@@ -90,7 +90,7 @@ impl BouncingBall {
 /// `x0 = [height, velocity]`.
 pub struct BouncingBallEntry;
 
-#[derive(serde::Deserialize)]
+#[derive(serde::Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 struct Fields {
     gravity: f64,
@@ -126,6 +126,9 @@ impl registry::TypedModel for BouncingBallEntry {
             restitution: e,
         };
         Ok(BallSetup { model, x0: f.x0 })
+    }
+    fn fields_schema(&self) -> Option<Value> {
+        Some(registry::fields_schema::<Fields>())
     }
 }
 

@@ -8,7 +8,7 @@ use serde::{Deserialize, Serialize};
 use serde_json::Value;
 
 /// The heater's mode.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum Heater {
     /// Heating: `T' = a (T_heater − T)`, off when `T ≥ high`.
@@ -109,7 +109,7 @@ impl Thermostat {
 /// `high`, `x0 = [T]`, `initial_mode` (`"on"` or `"off"`).
 pub struct ThermostatEntry;
 
-#[derive(Deserialize)]
+#[derive(Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 struct Fields {
     rate: f64,
@@ -174,6 +174,9 @@ impl registry::TypedModel for ThermostatEntry {
             x0: f.x0,
             mode0: f.initial_mode,
         })
+    }
+    fn fields_schema(&self) -> Option<Value> {
+        Some(registry::fields_schema::<Fields>())
     }
 }
 

@@ -21,6 +21,9 @@ impl TypedModel for AutomatonEntry {
     fn load_typed(&self, fields: Value, ctx: &LoadContext) -> Result<Automaton, FieldErrors> {
         registry::parse_fields_then(fields, |f: AutomatonFields| f.validate(ctx))
     }
+    fn fields_schema(&self) -> Option<Value> {
+        Some(registry::fields_schema::<AutomatonFields>())
+    }
 }
 
 impl Automaton {

@@ -18,7 +18,7 @@ fn names_in(text: &str) -> impl Iterator<Item = &str> {
 }
 
 /// The fields of a `"model": "automaton"` scenario.
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct AutomatonFields {
     /// Continuous variables, in state order.
@@ -47,7 +47,7 @@ pub struct AutomatonFields {
 }
 
 /// How a table interpolates.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize, schemars::JsonSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum InterpolationName {
     /// Straight lines between breakpoints.
@@ -67,7 +67,7 @@ impl From<InterpolationName> for Interpolation {
 }
 
 /// A lookup table: breakpoints `x` (strictly increasing) and values `y`.
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct TableSpec {
     /// Breakpoints.
@@ -81,7 +81,7 @@ pub struct TableSpec {
 
 /// An input: inline (`t` and `value`) or a column of a CSV file (`csv`,
 /// `column`; the file's first column is the time).
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct InputSpec {
     /// Times (inline).
@@ -102,7 +102,7 @@ pub struct InputSpec {
 }
 
 /// A variable and its initial value.
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct VariableSpec {
     /// Its name.
@@ -112,7 +112,7 @@ pub struct VariableSpec {
 }
 
 /// A mode: its name and one flow expression per variable.
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct ModeSpec {
     /// Its name.
@@ -125,7 +125,7 @@ pub struct ModeSpec {
 }
 
 /// How a guard triggers.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, schemars::JsonSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum KindName {
     /// Jump set `g ≥ 0`.
@@ -139,7 +139,7 @@ pub enum KindName {
 }
 
 /// An edge: a guard with its kind, or a time event; and resets.
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct EdgeSpec {
     /// A name for the event log (default `from->to`).

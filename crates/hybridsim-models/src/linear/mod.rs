@@ -170,7 +170,7 @@ impl HybridModel for LinearSupervisor {
 pub type Rows = Vec<Vec<f64>>;
 
 /// A candidate as written: `K` or `observer_poles`, `F` or `controller_poles`.
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct CandidateSpec {
     /// Its name.
@@ -199,7 +199,7 @@ pub struct CandidateSpec {
 }
 
 /// The fields of a `"model": "linear-supervisor"` scenario.
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct LinearFields {
     /// The candidates.

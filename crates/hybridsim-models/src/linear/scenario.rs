@@ -35,6 +35,9 @@ impl TypedModel for LinearEntry {
         let (model, y0, mode0) = f.validate()?;
         Ok(LinearSetup { model, y0, mode0 })
     }
+    fn fields_schema(&self) -> Option<Value> {
+        Some(registry::fields_schema::<LinearFields>())
+    }
 }
 
 /// The summary's additions.
