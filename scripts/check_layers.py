@@ -45,6 +45,15 @@ def main() -> int:
     for crate, src in CRATES.items():
         graph: dict[str, set[str]] = {}
         modules = {top_module(src, f) for f in src.rglob("*.rs")} - {"lib", "main"}
+        # Items the crate root re-exports (`pub use error::Error;`): a path
+        # `crate::Error` names the module `error`.
+        reexports: dict[str, str] = {}
+        lib = src / "lib.rs"
+        if lib.exists():
+            for module, items in re.findall(r"pub use (\w+)::\{?([\w\s,]*)\}?;", code(lib.read_text())):
+                if module in modules:
+                    for item in re.findall(r"\w+", items):
+                        reexports[item] = module
         for f in src.rglob("*.rs"):
             m = top_module(src, f)
             text = code(f.read_text())
@@ -55,6 +64,7 @@ def main() -> int:
             roots = ["crate"] + (["super"] if len(rel) == 1 or rel[1:] == ("mod.rs",) else [])
             root = "(?:" + "|".join(roots) + ")"
             for name in re.findall(rf"\b{root}::(\w+)", text):
+                name = reexports.get(name, name)
                 if name in modules and name != m:
                     deps.add(name)
             # `use crate::{a, b::c}` groups.

@@ -39,7 +39,7 @@ impl TypedModel for ParkingEntry {
         f.validate(ctx)
     }
     fn fields_schema(&self) -> Option<Value> {
-        Some(registry::fields_schema::<ParkingFields>())
+        Some(hybridsim_io::schema::fields_schema::<ParkingFields>())
     }
 }
 

@@ -7,6 +7,18 @@ use hybridsim::SetupError;
 use std::io;
 use std::path::PathBuf;
 
+/// A sweep that cannot be planned, with the field at fault.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("{file}: field `{field}`: {message}")]
+pub struct SweepError {
+    /// The sweep file.
+    pub file: String,
+    /// The field, as a path.
+    pub field: String,
+    /// What is wrong.
+    pub message: String,
+}
+
 /// Why an operation of this crate failed.
 #[derive(Debug, thiserror::Error)]
 pub enum Error {
@@ -14,9 +26,8 @@ pub enum Error {
     #[error(transparent)]
     Scenario(#[from] ScenarioError),
     /// A sweep file that cannot be planned.
-    #[cfg(feature = "sweep")]
     #[error(transparent)]
-    Sweep(#[from] crate::sweep::SweepError),
+    Sweep(#[from] SweepError),
     /// A run that cannot start from what the scenario gives.
     #[error(transparent)]
     Setup(#[from] SetupError),

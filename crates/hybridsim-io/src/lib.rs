@@ -13,7 +13,8 @@
 //!
 //! It knows no model: a [`registry::Registry`] of the models a program
 //! offers is handed to every load. Modules in dependency order:
-//! `strict`, `overrides` → `registry`, `figures` → `scenario` → `csv`,
+//! `strict`, `overrides` → `registry`, `figures` → `scenario`, `schema` →
+//! `error` → `csv`,
 //! `publish` → `report` → `render`, `sweep`.
 
 #![deny(missing_docs)]

@@ -163,19 +163,13 @@ pub trait ScenarioModel: Sync {
     /// common fields) into a model ready to run. Errors name the field.
     fn load(&self, fields: Value, ctx: &LoadContext) -> Result<Box<dyn LoadedModel>, FieldErrors>;
 
-    /// A JSON Schema of the model's own fields (an object schema; see
-    /// [`fields_schema`]), for the scenario schema
-    /// ([`crate::schema::scenario_schema`]); `None` leaves them undescribed.
+    /// A JSON Schema of the model's own fields (an object schema, as the
+    /// schema module's `fields_schema` derives from the fields' serde type),
+    /// for the scenario schema that `hybridsim schema` prints; `None` leaves
+    /// them undescribed.
     fn fields_schema(&self) -> Option<Value> {
         None
     }
-}
-
-/// The JSON Schema (draft 2020-12, every subschema inlined) of a model's
-/// fields type `T`, the serde type its entry parses them with: derived from
-/// that type, so it says what the parser accepts.
-pub fn fields_schema<T: schemars::JsonSchema>() -> Value {
-    crate::schema::inlined::<T>()
 }
 
 /// A [`ScenarioModel`] whose loaded model has a type of its own: every one

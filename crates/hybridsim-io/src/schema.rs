@@ -26,6 +26,14 @@ pub(crate) fn inlined<T: schemars::JsonSchema>() -> Value {
     value
 }
 
+/// The JSON Schema (draft 2020-12, every subschema inlined) of a model's
+/// fields type `T`, the serde type its entry parses them with, for
+/// [`crate::registry::ScenarioModel::fields_schema`]: derived from that
+/// type, so it says what the parser accepts.
+pub fn fields_schema<T: schemars::JsonSchema>() -> Value {
+    inlined::<T>()
+}
+
 /// The `output` section: [`OutputOptions`], with what the loader resolves
 /// by name once the model is known (`components`, and `event_states` as a
 /// list of state names).

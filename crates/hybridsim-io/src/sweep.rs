@@ -34,17 +34,7 @@ use serde::Serialize;
 use serde_json::{json, Map, Value};
 use std::path::{Path, PathBuf};
 
-/// A sweep that cannot be planned, with the field at fault.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-#[error("{file}: field `{field}`: {message}")]
-pub struct SweepError {
-    /// The sweep file.
-    pub file: String,
-    /// The field, as a path.
-    pub field: String,
-    /// What is wrong.
-    pub message: String,
-}
+pub use crate::error::SweepError;
 
 /// A planned sweep: the base scenario document and every run's overrides.
 #[derive(Debug, Clone)]

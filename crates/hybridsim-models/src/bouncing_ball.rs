@@ -128,7 +128,7 @@ impl registry::TypedModel for BouncingBallEntry {
         Ok(BallSetup { model, x0: f.x0 })
     }
     fn fields_schema(&self) -> Option<Value> {
-        Some(registry::fields_schema::<Fields>())
+        Some(hybridsim_io::schema::fields_schema::<Fields>())
     }
 }
 

@@ -176,7 +176,7 @@ impl registry::TypedModel for ThermostatEntry {
         })
     }
     fn fields_schema(&self) -> Option<Value> {
-        Some(registry::fields_schema::<Fields>())
+        Some(hybridsim_io::schema::fields_schema::<Fields>())
     }
 }
 

@@ -22,7 +22,7 @@ impl TypedModel for AutomatonEntry {
         registry::parse_fields_then(fields, |f: AutomatonFields| f.validate(ctx))
     }
     fn fields_schema(&self) -> Option<Value> {
-        Some(registry::fields_schema::<AutomatonFields>())
+        Some(hybridsim_io::schema::fields_schema::<AutomatonFields>())
     }
 }
 

@@ -36,7 +36,7 @@ impl TypedModel for LinearEntry {
         Ok(LinearSetup { model, y0, mode0 })
     }
     fn fields_schema(&self) -> Option<Value> {
-        Some(registry::fields_schema::<LinearFields>())
+        Some(hybridsim_io::schema::fields_schema::<LinearFields>())
     }
 }
 
