@@ -501,3 +501,71 @@ fn a_guard_slot_left_unwritten_inside_a_step_stops_the_run() {
         other => panic!("{other:?}"),
     }
 }
+
+/// A ball whose reset leaves the height where the event found it (as an
+/// FMU's does: `v := −r v` only), with a zero band narrower than what
+/// location resolves at that speed and no guard enclosures (so steps are
+/// sampled, as for an FMU): the guard starts each flight just past its band
+/// on the side it leaves, and each later impact must still fire, though
+/// the ball's short flights go up and come back between two samples.
+/// Impacts at `t1 + 2 t1 (r + … + r^k)`, `t1 = √(2/g)`.
+#[test]
+fn a_crossing_left_past_its_band_by_the_reset_still_fires_when_it_comes_back() {
+    use hybridsim::model::{Cause, HybridModel, ModelError, Transition};
+    struct Ball {
+        g: f64,
+        r: f64,
+    }
+    impl HybridModel for Ball {
+        type Mode = ();
+        fn dim(&self) -> usize {
+            2
+        }
+        fn flow(&self, _: &(), _t: f64, y: &[f64], dy: &mut [f64]) {
+            dy[0] = y[1];
+            dy[1] = -self.g;
+        }
+        fn guards(&self, _: &(), guards: &mut Vec<Guard>) {
+            guards.push(Guard::crossing("h", Direction::Either));
+        }
+        fn eval_guards(&self, _: &(), _t: f64, y: &[f64], g: &mut [f64]) {
+            g[0] = y[0];
+        }
+        fn jump(&self, _: &(), _: Cause<'_>, _t: f64, y: &mut [f64]) -> Result<Transition<()>, ModelError> {
+            if y[0] <= 0.0 && y[1] < 0.0 {
+                y[1] *= -self.r;
+            }
+            Ok(Transition::to(()))
+        }
+    }
+    // The impacts accumulate at t1 (1 + r)/(1 − r) = 0.8385: the first
+    // eight, up to 0.8384, are checked (the run goes on to t_end, where it
+    // may stop on Zeno behaviour or chattering near the accumulation).
+    let (g, r, t_end) = (9.81_f64, 0.3_f64, 1.5);
+    let t1 = (2.0 / g).sqrt();
+    let mut want = vec![t1];
+    let mut flight = 2.0 * t1 * r;
+    while want.len() < 8 {
+        want.push(want[want.len() - 1] + flight);
+        flight *= r;
+    }
+    for method in [Method::Dopri5, Method::Dop853] {
+        let mut o = options(1e-10, 1e-14);
+        o.step.method = method;
+        let trace = simulate(&Ball { g, r }, Problem::new((), 0.0, &[1.0, 0.0], t_end), &o).unwrap();
+        let got = times(&trace);
+        assert!(
+            got.len() >= want.len(),
+            "{method:?}: impacts at {got:?}, expected {want:?} first"
+        );
+        for (a, b) in got.iter().zip(&want) {
+            assert!((a - b).abs() < 1e-9, "{method:?}: impact at {a}, expected {b}");
+        }
+        // No impact is lost: the ball never falls through the floor.
+        assert!(
+            trace.y_final[0] > -1e-9,
+            "{method:?}: the ball ends at h = {}",
+            trace.y_final[0]
+        );
+    }
+}

@@ -300,3 +300,52 @@ fn non_finite_reset_stops_with_an_error_naming_the_component() {
         other => panic!("expected a non-finite reset error, got {other:?}"),
     }
 }
+
+/// A model that asks for a jump at the end of a step
+/// (`HybridModel::step_completed`, as an FMU's `CompletedIntegratorStep`
+/// does): the jump is made at once, at that step's end, as a time event.
+#[test]
+fn a_jump_asked_for_at_the_end_of_a_step_is_made_there() {
+    use hybridsim::model::{Cause, HybridModel, ModelError, Transition};
+    use std::cell::Cell;
+    struct Asks {
+        asked_at: Cell<Option<f64>>,
+    }
+    impl HybridModel for Asks {
+        type Mode = u8;
+        fn dim(&self) -> usize {
+            1
+        }
+        fn flow(&self, _: &u8, _t: f64, _y: &[f64], dy: &mut [f64]) {
+            dy[0] = 1.0;
+        }
+        fn eval_guards(&self, _: &u8, _t: f64, _y: &[f64], _g: &mut [f64]) {}
+        fn step_completed(&self, mode: &u8, t: f64, _y: &[f64]) -> bool {
+            // Once, at the first step end past t = 0.5.
+            let ask = *mode == 0 && t >= 0.5 && self.asked_at.get().is_none();
+            if ask {
+                self.asked_at.set(Some(t));
+            }
+            ask
+        }
+        fn jump(&self, _: &u8, cause: Cause<'_>, _t: f64, y: &mut [f64]) -> Result<Transition<u8>, ModelError> {
+            assert_eq!(cause, Cause::TimeEvent);
+            y[0] = 0.0;
+            Ok(Transition::to(1))
+        }
+    }
+    let model = Asks {
+        asked_at: Cell::new(None),
+    };
+    let mut o = hybridsim::SimOptions::default();
+    o.step.h_max = Some(0.1);
+    let trace = simulate(&model, Problem::new(0, 0.0, &[0.0], 1.0), &o).unwrap();
+    let asked = model.asked_at.get().expect("asked once");
+    assert!((0.5..0.6 + 1e-12).contains(&asked), "asked at {asked}");
+    assert_eq!(trace.events.len(), 1);
+    assert_eq!(trace.events[0].t, asked, "made at the step's end");
+    assert_eq!(trace.events[0].kind, EventKind::Time);
+    // x restarts from 0 there: x(1) = 1 − t_jump.
+    assert!((trace.y_final[0] - (1.0 - asked)).abs() < 1e-12);
+    assert!(trace.outcome.is_completed());
+}

@@ -336,16 +336,25 @@ pub fn run_typed<S: Setup + ?Sized>(
             .with_sink(&mut json)
             .finish()
     } else {
+        // The outputs of each sample are computed as the run makes it (the
+        // kept trajectory too), in the mode then in force: a model whose
+        // outputs depend on more than (mode, t, y) — an FMU's internal
+        // state — gives them as they were.
         let mut with = WithOutputs {
             setup,
             mode: problem.mode0.clone(),
             row: vec![0.0; model.dim() + outputs],
+            kept: request
+                .options
+                .output
+                .in_memory
+                .then(|| Trajectory::new(model.dim() + outputs)),
             inner: &mut json,
         };
         let mut trace = Simulation::new(model, problem, request.options)?
             .with_sink(&mut with)
             .finish();
-        trace.trajectory = with_outputs(setup, &trace, outputs);
+        trace.trajectory = with.kept.take().unwrap_or_else(|| Trajectory::new(0));
         trace
     };
     let report = setup.report(&trace, request);
@@ -358,6 +367,8 @@ struct WithOutputs<'a, S: Setup + ?Sized> {
     setup: &'a S,
     mode: ModeOf<S>,
     row: Vec<f64>,
+    /// The samples with their outputs, when the run keeps them.
+    kept: Option<Trajectory>,
     inner: &'a mut dyn Sink<ModeOf<S>>,
 }
 
@@ -366,6 +377,9 @@ impl<S: Setup + ?Sized> Sink<ModeOf<S>> for WithOutputs<'_, S> {
         let n = y.len();
         self.row[..n].copy_from_slice(y);
         self.setup.outputs(&self.mode, t, y, &mut self.row[n..]);
+        if let Some(kept) = &mut self.kept {
+            kept.push(t, j, kind, &self.row);
+        }
         self.inner.sample(t, j, kind, &self.row)
     }
     fn mode(&mut self, j: u64, mode: &ModeOf<S>) -> std::io::Result<()> {
@@ -378,32 +392,6 @@ impl<S: Setup + ?Sized> Sink<ModeOf<S>> for WithOutputs<'_, S> {
     fn held(&self) -> u64 {
         self.inner.held()
     }
-}
-
-/// The kept trajectory with the outputs appended to each sample (empty if
-/// nothing was kept).
-fn with_outputs<S: Setup + ?Sized>(setup: &S, trace: &Trace<ModeOf<S>>, outputs: usize) -> Trajectory {
-    let tr = &trace.trajectory;
-    if tr.dim == 0 {
-        return Trajectory::new(0);
-    }
-    let n = tr.dim;
-    let mode0 = trace.events.first().map_or(&trace.mode_final, |e| &e.from);
-    let mut out = Trajectory::new(n + outputs);
-    let mut row = vec![0.0; n + outputs];
-    // The mode is looked up when the jump count changes, not per sample.
-    let mut current = (0, mode0);
-    for k in 0..tr.len() {
-        let j = tr.j[k];
-        if j != current.0 {
-            current = (j, hybridsim::trace::mode_at(&trace.events, mode0, j));
-        }
-        let y = tr.y_at(k);
-        row[..n].copy_from_slice(y);
-        setup.outputs(current.1, tr.t[k], y, &mut row[n..]);
-        out.push(tr.t[k], j, tr.kind[k], &row);
-    }
-    out
 }
 
 /// A mode serialized to JSON once and shared: the events that leave and

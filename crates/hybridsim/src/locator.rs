@@ -144,12 +144,14 @@ impl GuardSet {
                     };
                     // A value just past the band on the side it leaves (a
                     // reset's rounding, a band narrower than what location
-                    // resolves) must not read as a crossing back on the
-                    // next sample: such a guard has no side until it is off
-                    // its surface. The band itself stays what the options
-                    // and the guard say.
+                    // resolves, a reset that leaves the state where the
+                    // event found it) must not read as a crossing back on
+                    // the next sample, nor hide one: the guard's band is
+                    // widened to hold it, for this flow segment (the next
+                    // mode entry sets the band again), so it takes the side
+                    // it moves to and fires when it comes back through.
                     if (d > 0.0 && g < -self.atol[i]) || (d < 0.0 && g > self.atol[i]) {
-                        self.side[i] = Side::Unknown;
+                        self.atol[i] = 2.0 * g.abs();
                     }
                 }
             }

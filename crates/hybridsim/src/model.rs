@@ -265,6 +265,16 @@ pub trait HybridModel {
         None
     }
 
+    /// Called after each accepted step of the flow with its end `(t, y)`
+    /// (the event instant, when a guard cut the step short): true asks for a
+    /// jump at `t` now, made with [`Cause::TimeEvent`]. For a model that
+    /// must hear of every step — an FMU's `CompletedIntegratorStep`, which
+    /// may ask for an event or for the end of the run. Default: false.
+    fn step_completed(&self, mode: &Self::Mode, t: f64, y: &[f64]) -> bool {
+        let _ = (mode, t, y);
+        false
+    }
+
     /// The jump: given the mode, its cause, `t` and `y = y(t⁻)`, overwrites
     /// `y` with `y(t⁺)` if it changes and returns the [`Transition`] (the
     /// new mode, its label, whether it ends the run), or a [`ModelError`]

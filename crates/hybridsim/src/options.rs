@@ -30,6 +30,14 @@ impl Tolerance {
         }
     }
 
+    /// The largest value (the scalar itself; NaN for an empty list).
+    pub fn max(&self) -> f64 {
+        match self {
+            Tolerance::Scalar(v) => *v,
+            Tolerance::PerComponent(v) => v.iter().copied().fold(f64::NAN, f64::max),
+        }
+    }
+
     /// Expands to one value per component.
     pub fn expand(&self, dim: usize) -> Vec<f64> {
         (0..dim).map(|i| self.get(i)).collect()

@@ -58,6 +58,9 @@ pub enum SetupError {
         /// Value.
         value: f64,
     },
+    /// The model cannot start (an FMU's initialization failed, say).
+    #[error("the model cannot start: {0}")]
+    Model(crate::model::ModelError),
 }
 
 /// An initial value problem of a hybrid model: the initial mode and state
@@ -777,6 +780,8 @@ impl<'a, M: HybridModel> Run<'a, M> {
                 self.emit_samples(step.t_old, t_event)?;
                 self.truncate_at(t_event);
                 self.reread_guards()?;
+                // The step ends at the event, whose jump follows anyway.
+                self.model.step_completed(&self.mode, t_event, self.stepper.y());
                 self.keep_sides();
                 self.fire(Cause::Guards(&guards))?;
                 self.settle()?;
@@ -792,6 +797,9 @@ impl<'a, M: HybridModel> Run<'a, M> {
                 self.emit_samples(step.t_old, t_pause)?;
                 self.truncate_at(t_pause);
                 self.reread_guards()?;
+                if self.model.step_completed(&self.mode, t_pause, self.stepper.y()) {
+                    return self.step_event();
+                }
                 Continue(Advanced::Flow {
                     t_old: step.t_old,
                     t_new: t_pause,
@@ -805,6 +813,10 @@ impl<'a, M: HybridModel> Run<'a, M> {
                     if let Err(e) = self.sink.sample(t, j, SampleKind::Step, self.stepper.y()) {
                         return Break(self.output_failed(t, e));
                     }
+                }
+                let asked = self.model.step_completed(&self.mode, step.t_new, self.stepper.y());
+                if asked && self.time_event != Some(step.t_new) {
+                    return self.step_event();
                 }
                 if self.time_event == Some(step.t_new) {
                     self.keep_sides();
@@ -827,6 +839,17 @@ impl<'a, M: HybridModel> Run<'a, M> {
                 })
             }
         }
+    }
+
+    /// The jump a model asked for at the end of a step
+    /// ([`HybridModel::step_completed`]), made as a time event.
+    fn step_event(&mut self) -> Flow<Advanced, M::Mode> {
+        self.keep_sides();
+        self.fire(Cause::TimeEvent)?;
+        self.settle()?;
+        self.begin_segment();
+        self.resume()?;
+        Continue(Advanced::Jumped)
     }
 
     /// A new flow segment starts after the jumps at this instant: the first
@@ -1227,6 +1250,11 @@ impl<'a, M: HybridModel> Run<'a, M> {
             }));
         }
         let y_minus = self.stepper.y().to_vec();
+        // The sample at t⁻ goes to the sink before the jump, so that a sink
+        // that evaluates the model (an FMU's outputs) sees it as it was.
+        if let Err(e) = self.sink.sample(t, self.j, SampleKind::PreJump, &y_minus) {
+            return Break(self.output_failed(t, e));
+        }
         let Transition { to, label, terminal } = match self.model.jump(&self.mode, cause, t, self.stepper.y_mut()) {
             Ok(transition) => transition,
             Err(error) => return Break(self.fail(SimError::Model { t, error })),
@@ -1237,8 +1265,7 @@ impl<'a, M: HybridModel> Run<'a, M> {
         }
         let written = self
             .sink
-            .sample(t, self.j, SampleKind::PreJump, &y_minus)
-            .and_then(|()| self.sink.mode(self.j + 1, &to))
+            .mode(self.j + 1, &to)
             .and_then(|()| self.sink.sample(t, self.j + 1, SampleKind::PostJump, &y_plus));
         if let Err(e) = written {
             return Break(self.output_failed(t, e));
