@@ -17,16 +17,18 @@ import sys
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 # The layers, lowest first: a crate may name only crates before it.
-LAYERS = ["hybridsim", "hybridsim_io", "hybridsim_models", "hybridsim_hlm1999", "hybridsim_cli"]
+LAYERS = ["hybridsim", "hybridsim_io", "hybridsim_models", "hybridsim_hlm1999", "hybridsim_fmi", "hybridsim_cli"]
 CRATES = {
     "hybridsim": ROOT / "crates/hybridsim/src",
     "hybridsim_io": ROOT / "crates/hybridsim-io/src",
     "hybridsim_models": ROOT / "crates/hybridsim-models/src",
     "hybridsim_hlm1999": ROOT / "crates/hybridsim-hlm1999/src",
+    "hybridsim_fmi": ROOT / "crates/hybridsim-fmi/src",
     "hybridsim_cli": ROOT / "src",
 }
 # Crates of one layer that may not name each other.
-PEERS = {("hybridsim_models", "hybridsim_hlm1999"), ("hybridsim_hlm1999", "hybridsim_models")}
+MODEL_CRATES = ["hybridsim_models", "hybridsim_hlm1999", "hybridsim_fmi"]
+PEERS = {(a, b) for a in MODEL_CRATES for b in MODEL_CRATES if a != b}
 
 
 def code(text: str) -> str:

@@ -12,13 +12,15 @@
 use hybridsim_io::registry::Registry;
 use std::sync::OnceLock;
 
-/// Every built-in model: `hybridsim-models`' then `hybridsim-hlm1999`'s.
+/// Every built-in model: `hybridsim-models`', `hybridsim-hlm1999`'s, then
+/// `hybridsim-fmi`'s (`"model": "fmu"`).
 pub fn registry() -> &'static Registry {
     static REGISTRY: OnceLock<Registry> = OnceLock::new();
     REGISTRY.get_or_init(|| {
         Registry::new()
             .with(hybridsim_models::MODELS)
             .with(hybridsim_hlm1999::MODELS)
+            .with(hybridsim_fmi::MODELS)
     })
 }
 
