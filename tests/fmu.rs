@@ -552,6 +552,10 @@ fn the_start_time_reaches_the_fmu_and_grid_points_beside_time_events_are_clean()
                           "output": {"dt": 0.1, "steps": false}});
         let s = summary(&doc);
         assert_eq!(event_times(&s), vec![3.0, 4.0, 5.0], "FMI {version}");
-        assert_eq!(s["events"][0]["from"]["counter"], json!(2.0), "FMI {version}: counter at t0 = 2.5");
+        assert_eq!(
+            s["events"][0]["from"]["counter"],
+            json!(2.0),
+            "FMI {version}: counter at t0 = 2.5"
+        );
     }
 }
