@@ -135,7 +135,7 @@ def description_fmi3(name, spec, token):
         rows.append(f"    <Float64 {attrs}/>")
     for i in range(spec["indicators"]):
         rows.append(
-            f'    <Float64 name="z[{i}]" valueReference="{INDICATOR_VR + i}" causality="local" variability="continuous"/>'
+            f'    <Float64 name="indicator_{i}" valueReference="{INDICATOR_VR + i}" causality="local" variability="continuous"/>'
         )
     structure = "".join(f'    <Output valueReference="{v[1]}"/>\n' for v in spec["vars"] if v[2] == "output")
     structure += "".join(f'    <ContinuousStateDerivative valueReference="{vr_of[der]}"/>\n' for _, der in spec["states"])

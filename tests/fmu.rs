@@ -107,9 +107,11 @@ fn the_ball_bounces_at_the_closed_form_impact_times_in_both_versions() {
         for (t, x) in times.iter().zip(&expected) {
             assert!((t - x).abs() < 1e-9, "FMI {version}: impact at {t}, closed form {x}");
         }
-        // Each event names its indicator, and the reset is the FMU's.
+        // Each event names its indicator (by index; in FMI 3 also by its
+        // variable), and the reset is the FMU's.
+        let name = if version == 2 { "z[0]" } else { "z[0] indicator_0" };
         for e in s["events"].as_array().unwrap() {
-            assert_eq!(e["guards"], json!(["z[0]"]));
+            assert_eq!(e["guards"], json!([name]));
             let (before, after) = (e["y_minus"][1].as_f64().unwrap(), e["y_plus"][1].as_f64().unwrap());
             assert!((after + 0.7 * before).abs() < 1e-12, "v⁺ = −e v⁻: {before} → {after}");
         }

@@ -150,6 +150,7 @@ functions!(Fmi3, "fmi3", {
     get_nominals: "fmi3GetNominalsOfContinuousStates" => fn(Handle, *mut f64, usize) -> Status;
 } optional {
     get_directional_derivative: "fmi3GetDirectionalDerivative" => fn(Handle, *const u32, usize, *const u32, usize, *const f64, usize, *mut f64, usize) -> Status;
+    get_number_of_event_indicators: "fmi3GetNumberOfEventIndicators" => fn(Handle, *mut usize) -> Status;
 });
 
 /// The functions of the FMU's version.

@@ -90,8 +90,8 @@ pub struct Description {
     /// The continuous states, in the order of the derivatives list: the
     /// index of the state's variable and of its derivative's.
     pub states: Vec<(usize, usize)>,
-    /// The event indicators' names (FMI 3: their variables'; FMI 2:
-    /// `z[i]`).
+    /// The event indicators' names: `z[i]` (FMI 2), `z[i] name` with the
+    /// indicator variable's name (FMI 3).
     pub indicators: Vec<String>,
 }
 
@@ -287,7 +287,14 @@ pub fn parse(xml: &str) -> Result<Description, FmuError> {
                         let k = vr
                             .and_then(by_vr)
                             .ok_or_else(|| malformed("an <EventIndicator> names no variable by its valueReference"))?;
-                        indicators.push(variables[k].name.clone());
+                        if variables[k].ty == VarType::Other {
+                            return Err(FmuError::Unsupported(format!(
+                                "event indicator `{}` is a {} or an array (only scalar Float64 indicators are supported)",
+                                variables[k].name, variables[k].type_name
+                            )));
+                        }
+                        // Named by index, as in FMI 2, and by variable.
+                        indicators.push(format!("z[{}] {}", indicators.len(), variables[k].name));
                     }
                     _ => {}
                 }

@@ -516,6 +516,23 @@ impl Instance {
         }
     }
 
+    /// FMI 3's `GetNumberOfEventIndicators`, where the FMU has it (after
+    /// initialization: an indicator array's size may depend on parameters).
+    pub fn number_of_event_indicators(&mut self) -> Option<Result<usize, CallError>> {
+        match self.api {
+            Api::Fmi3(Fmi3 {
+                get_number_of_event_indicators: Some(f),
+                ..
+            }) => {
+                let mut n = 0usize;
+                // SAFETY: a live handle; `n` outlives the call.
+                let s = unsafe { f(self.handle, &mut n) };
+                Some(self.check("fmi3GetNumberOfEventIndicators", s).map(|()| n))
+            }
+            _ => None,
+        }
+    }
+
     /// Whether the FMU has `GetDirectionalDerivative`.
     pub fn has_directional_derivative(&self) -> bool {
         match self.api {

@@ -365,6 +365,16 @@ impl FmuSetup {
             return Err(init_error("the FMU asked to terminate (terminateSimulation)"));
         }
         instance.enter_continuous_time_mode().map_err(fail)?;
+        let declared = o.description.indicators.len();
+        if let Some(n) = instance.number_of_event_indicators() {
+            let n = n.map_err(fail)?;
+            if n != declared {
+                return Err(init_error(format!(
+                    "the FMU has {n} event indicators and its modelDescription.xml declares {declared} \
+                     (array indicators are not supported)"
+                )));
+            }
+        }
         let mut y0 = vec![0.0; self.model.dim()];
         instance.states(&mut y0).map_err(fail)?;
         let mode0 = self
