@@ -54,6 +54,17 @@ MODELS = {
         "indicators": 0,
         "directional": True,
     },
+    "scaled": {
+        "vars": [
+            ("x", 0, "output", "continuous", 2.0, {"nominal": 100.0}),
+            ("y", 1, "output", "continuous", 0.0, {"nominal": 100.0}),
+            ("der(x)", 2, "local", "continuous", None),
+            ("der(y)", 3, "local", "continuous", None),
+            ("mu", 4, "parameter", "fixed", 1.0),
+        ],
+        "states": [("x", "der(x)"), ("y", "der(y)")],
+        "indicators": 0,
+    },
     "iteration": {
         "vars": [
             ("x", 0, "output", "continuous", 0.0),

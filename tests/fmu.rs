@@ -561,3 +561,30 @@ fn the_start_time_reaches_the_fmu_and_grid_points_beside_time_events_are_clean()
         );
     }
 }
+
+/// A scalar `atol` is scaled by the states' nominal values (FMPy #588): the
+/// FMU of nominal 100 with atol 1e-9 takes exactly the steps of the same
+/// equations as an automaton with atol 1e-7 per state.
+#[test]
+fn a_scalar_atol_is_scaled_by_the_nominal_values() {
+    let automaton = |atol: Value| {
+        summary(&json!({
+            "model": "automaton", "t_end": 10.0,
+            "variables": [{"name": "x", "init": 2.0}, {"name": "y", "init": 0.0}],
+            "parameters": {"mu": 1.0},
+            "modes": [{"name": "run", "flow": {"x": "y", "y": "mu * (1 - x*x) * y - x"}}],
+            "edges": [],
+            "initial_mode": "run",
+            "solver": {"rtol": 1e-12, "atol": atol}
+        }))
+    };
+    let scaled = automaton(json!([1e-7, 1e-7]));
+    let unscaled = automaton(json!(1e-9));
+    for version in [2, 3] {
+        let s = summary(&json!({"model": "fmu", "fmu": fmu("scaled", version), "t_end": 10.0,
+                                 "solver": {"rtol": 1e-12, "atol": 1e-9}}));
+        let steps = |s: &Value| s["stats"]["steps_accepted"].as_u64().unwrap();
+        assert_eq!(steps(&s), steps(&scaled), "FMI {version}: the steps of atol 1e-7");
+        assert!(steps(&unscaled) > steps(&s), "atol 1e-9 unscaled takes more steps");
+    }
+}

@@ -62,6 +62,15 @@ static int copy_in(Instance *m, const unsigned *vr, size_t n, const double *valu
     return 1;
 }
 
+static double nominal(size_t i) {
+#ifdef HAS_NOMINALS
+    return NOMINALS[i];
+#else
+    (void)i;
+    return 1.0;
+#endif
+}
+
 static Event update(Instance *m) {
     Event e = {0, 0, 0, 0, 0.0};
     event_update(m->t, m->v, &m->iteration, &e);
@@ -189,7 +198,7 @@ fmi2Status fmi2GetContinuousStates(fmi2Component c, fmi2Real x[], size_t nx) {
 }
 fmi2Status fmi2GetNominalsOfContinuousStates(fmi2Component c, fmi2Real x[], size_t nx) {
     (void)c;
-    for (size_t i = 0; i < nx; i++) x[i] = 1.0;
+    for (size_t i = 0; i < nx; i++) x[i] = nominal(i);
     return fmi2OK;
 }
 
@@ -280,7 +289,7 @@ fmi3Status fmi3GetContinuousStates(fmi3Instance c, fmi3Float64 x[], size_t nx) {
 }
 fmi3Status fmi3GetNominalsOfContinuousStates(fmi3Instance c, fmi3Float64 x[], size_t nx) {
     (void)c;
-    for (size_t i = 0; i < nx; i++) x[i] = 1.0;
+    for (size_t i = 0; i < nx; i++) x[i] = nominal(i);
     return fmi3OK;
 }
 fmi3Status fmi3GetNumberOfEventIndicators(fmi3Instance c, size_t *n) { (void)c; *n = NZ; return fmi3OK; }
