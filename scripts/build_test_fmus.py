@@ -65,6 +65,14 @@ MODELS = {
         "states": [("x", "der(x)"), ("y", "der(y)")],
         "indicators": 0,
     },
+    "failing": {
+        "vars": [
+            ("x", 0, "output", "continuous", 0.0),
+            ("der(x)", 1, "local", "continuous", None),
+        ],
+        "states": [("x", "der(x)")],
+        "indicators": 0,
+    },
     "iteration": {
         "vars": [
             ("x", 0, "output", "continuous", 0.0),

@@ -588,3 +588,26 @@ fn a_scalar_atol_is_scaled_by_the_nominal_values() {
         assert!(steps(&unscaled) > steps(&s), "atol 1e-9 unscaled takes more steps");
     }
 }
+
+/// An error status from the FMU ends the run with an error naming the
+/// function, its status and the time, and exit code 4.
+#[test]
+fn an_error_status_from_the_fmu_ends_the_run_naming_the_function_and_t() {
+    for (version, function) in [(2, "fmi2GetDerivatives"), (3, "fmi3GetContinuousStateDerivatives")] {
+        let out = run_doc(&json!({"model": "fmu", "fmu": fmu("failing", version), "t_end": 1.0}));
+        assert_eq!(out.status.code(), Some(4), "{}", String::from_utf8_lossy(&out.stderr));
+        let s: Value = serde_json::from_slice(&out.stdout).unwrap();
+        assert_eq!(s["outcome"]["status"], "error");
+        let message = s["outcome"]["message"].as_str().unwrap();
+        assert!(message.contains(&format!("{function} returned Error")), "{message}");
+        // The run stops at the first failing call, the first evaluation at
+        // or after t = 0.5 (where the steps put it), and says when.
+        let t = s["outcome"]["t"].as_f64().unwrap();
+        assert!((0.5..1.0).contains(&t), "at t = {t}: {message}");
+        assert!(message.contains(&format!("at t = {t}")), "{message}");
+        assert!(
+            s["final"]["t"].as_f64().unwrap() < 0.5,
+            "the state kept is the last good one"
+        );
+    }
+}

@@ -71,6 +71,17 @@ static double nominal(size_t i) {
 #endif
 }
 
+/* Whether the model has broken down (FAILS_FROM: its derivatives fail
+   from that time on). */
+static int fails(const Instance *m) {
+#ifdef FAILS_FROM
+    return m->t >= FAILS_FROM;
+#else
+    (void)m;
+    return 0;
+#endif
+}
+
 static Event update(Instance *m) {
     Event e = {0, 0, 0, 0, 0.0};
     event_update(m->t, m->v, &m->iteration, &e);
@@ -183,7 +194,7 @@ fmi2Status fmi2SetContinuousStates(fmi2Component c, const fmi2Real x[], size_t n
     return copy_in(c, STATES, nx, x) ? fmi2OK : fmi2Error;
 }
 fmi2Status fmi2GetDerivatives(fmi2Component c, fmi2Real dx[], size_t nx) {
-    if (nx != NX) return fmi2Error;
+    if (nx != NX || fails((Instance *)c)) return fmi2Error;
     return copy_out(c, DERS, nx, dx) ? fmi2OK : fmi2Error;
 }
 fmi2Status fmi2GetEventIndicators(fmi2Component c, fmi2Real z[], size_t nz) {
@@ -274,7 +285,7 @@ fmi3Status fmi3SetContinuousStates(fmi3Instance c, const fmi3Float64 x[], size_t
     return copy_in(c, STATES, nx, x) ? fmi3OK : fmi3Error;
 }
 fmi3Status fmi3GetContinuousStateDerivatives(fmi3Instance c, fmi3Float64 dx[], size_t nx) {
-    if (nx != NX) return fmi3Error;
+    if (nx != NX || fails((Instance *)c)) return fmi3Error;
     return copy_out(c, DERS, nx, dx) ? fmi3OK : fmi3Error;
 }
 fmi3Status fmi3GetEventIndicators(fmi3Instance c, fmi3Float64 z[], size_t nz) {

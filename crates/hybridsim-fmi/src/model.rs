@@ -181,8 +181,9 @@ impl FmuModel {
     }
 }
 
-fn model_error(t: f64, e: impl std::fmt::Display) -> ModelError {
-    ModelError::new(format!("{e} at t = {t}"))
+/// The error of a call at a jump (the engine's error adds the time).
+fn model_error(_t: f64, e: impl std::fmt::Display) -> ModelError {
+    ModelError::new(e.to_string())
 }
 
 impl HybridModel for FmuModel {
@@ -265,7 +266,7 @@ impl HybridModel for FmuModel {
     fn jump(&self, mode: &FmuMode, cause: Cause<'_>, t: f64, y: &mut [f64]) -> Result<Transition<FmuMode>, ModelError> {
         let mut live = self.live();
         if let Some((t_error, e)) = live.error.take() {
-            return Err(model_error(t_error, e));
+            return Err(ModelError::new(format!("{e} (at t = {t_error})")));
         }
         if live.terminate {
             return Ok(Transition::to(mode.clone())

@@ -524,7 +524,7 @@ impl LoadedModel for FmuRun {
                 t,
                 SimError::Model {
                     t,
-                    error: ModelError::new(format!("{e} at t = {t}")),
+                    error: ModelError::new(e.to_string()),
                 },
             );
         }
