@@ -153,8 +153,10 @@ pub struct FmuSetup {
     opened: Arc<Opened>,
     /// Variables set before initialization: (value reference, type, value).
     settings: Vec<(u32, VarType, f64)>,
-    /// Output variables that are not states: (name, value reference).
-    outputs: Vec<(String, u32)>,
+    /// Output variables that are not states: their names.
+    output_names: Vec<String>,
+    /// Their value references, read at every sample.
+    output_vrs: Vec<u32>,
     /// The initial value problem of the run in progress.
     initial: Mutex<Option<(FmuMode, Vec<f64>)>>,
 }
@@ -295,19 +297,20 @@ impl FmuEntry {
             model.max_iterations = n;
         }
         let states: Vec<usize> = description.states.iter().map(|&(s, _)| s).collect();
-        let outputs = description
+        let (output_names, output_vrs) = description
             .variables
             .iter()
             .enumerate()
             .filter(|(k, v)| v.causality == "output" && v.ty == VarType::Real && !states.contains(k))
             .map(|(_, v)| (v.name.clone(), v.vr))
-            .collect();
+            .unzip();
         Ok(FmuSetup {
             file,
             model,
             opened: Arc::clone(&opened),
             settings,
-            outputs,
+            output_names,
+            output_vrs,
             initial: Mutex::new(None),
         })
     }
@@ -426,14 +429,15 @@ impl Setup for FmuSetup {
     }
 
     fn output_names(&self) -> Vec<String> {
-        self.outputs.iter().map(|(n, _)| n.clone()).collect()
+        self.output_names.clone()
     }
 
     fn outputs(&self, _mode: &FmuMode, t: f64, y: &[f64], out: &mut [f64]) {
-        let vrs: Vec<u32> = self.outputs.iter().map(|&(_, vr)| vr).collect();
-        let ok = self
-            .model
-            .with_instance(|i| i.set_point(t, y).and_then(|()| i.get_reals(&vrs, out)).is_ok());
+        let ok = self.model.with_instance(|i| {
+            i.set_point(t, y)
+                .and_then(|()| i.get_reals(&self.output_vrs, out))
+                .is_ok()
+        });
         if ok != Some(true) {
             out.fill(f64::NAN);
         }
