@@ -79,13 +79,12 @@ pub fn unpack(file: &Path) -> Result<Unpacked, FmuError> {
         entry
             .read_to_end(&mut data)
             .map_err(|e| FmuError::NotZip(e.to_string()))?;
-        if path == Path::new("modelDescription.xml") {
-            description = Some(
-                String::from_utf8(data.clone())
-                    .map_err(|_| FmuError::Description("modelDescription.xml is not UTF-8".into()))?,
-            );
-        }
         std::fs::write(&target, &data).map_err(write)?;
+        if path == Path::new("modelDescription.xml") {
+            let text = String::from_utf8(data)
+                .map_err(|_| FmuError::Description("modelDescription.xml is not UTF-8".into()))?;
+            description = Some(text);
+        }
     }
     let description = description.ok_or(FmuError::NoDescription)?;
     Ok(Unpacked { dir, description })

@@ -22,21 +22,21 @@ use std::collections::BTreeMap;
 use std::path::PathBuf;
 use std::sync::{Arc, Mutex};
 
-/// A parameter's or start value's value: a number or a boolean.
+/// The value of a parameter or a start value: a number or a boolean.
 #[derive(Debug, Clone, Copy, Deserialize, schemars::JsonSchema)]
 #[serde(untagged)]
-pub enum Value01 {
+pub enum Setting {
     /// A number (an Integer variable takes an integral one).
     Number(f64),
     /// A boolean.
     Bool(bool),
 }
 
-impl Value01 {
+impl Setting {
     fn as_f64(self) -> f64 {
         match self {
-            Value01::Number(x) => x,
-            Value01::Bool(b) => f64::from(u8::from(b)),
+            Setting::Number(x) => x,
+            Setting::Bool(b) => f64::from(u8::from(b)),
         }
     }
 }
@@ -50,11 +50,11 @@ pub struct FmuFields {
     /// Parameters by name (causality `parameter`, variability `fixed` or
     /// `tunable`), set before initialization.
     #[serde(default)]
-    pub parameters: BTreeMap<String, Value01>,
+    pub parameters: BTreeMap<String, Setting>,
     /// Start values by name (continuous states and other variables with
     /// `initial` `exact` or `approx`), set before initialization.
     #[serde(default)]
-    pub start: BTreeMap<String, Value01>,
+    pub start: BTreeMap<String, Setting>,
     /// The longest event iteration (`NewDiscreteStates` calls at one
     /// event) before the run stops with an error. Default 100.
     #[serde(default)]
@@ -179,7 +179,7 @@ fn check_setting(
     d: &Description,
     section: &str,
     name: &str,
-    value: Value01,
+    value: Setting,
 ) -> Result<(u32, VarType, f64), FieldError> {
     let field = format!("{section}.{name}");
     let Some(v) = d.find(name) else {

@@ -798,7 +798,7 @@ impl<'a, M: HybridModel> Run<'a, M> {
                 self.truncate_at(t_pause);
                 self.reread_guards()?;
                 if self.model.step_completed(&self.mode, t_pause, self.stepper.y()) {
-                    return self.step_event();
+                    return self.jump_at_step_end();
                 }
                 Continue(Advanced::Flow {
                     t_old: step.t_old,
@@ -815,23 +815,8 @@ impl<'a, M: HybridModel> Run<'a, M> {
                     }
                 }
                 let asked = self.model.step_completed(&self.mode, step.t_new, self.stepper.y());
-                if asked && self.time_event != Some(step.t_new) {
-                    return self.step_event();
-                }
-                if self.time_event == Some(step.t_new) {
-                    self.keep_sides();
-                    // Crossings at this very instant take part in its
-                    // choice of transition, as when located with it.
-                    let crossing = self.crossing_now()?;
-                    if crossing.is_empty() {
-                        self.fire(Cause::TimeEvent)?;
-                    } else {
-                        self.fire(Cause::Guards(&crossing))?;
-                    }
-                    self.settle()?;
-                    self.begin_segment();
-                    self.resume()?;
-                    return Continue(Advanced::Jumped);
+                if asked || self.time_event == Some(step.t_new) {
+                    return self.jump_at_step_end();
                 }
                 Continue(Advanced::Flow {
                     t_old: step.t_old,
@@ -841,11 +826,19 @@ impl<'a, M: HybridModel> Run<'a, M> {
         }
     }
 
-    /// The jump a model asked for at the end of a step
+    /// The jump at the end of a step that no guard cut short: the mode's
+    /// time event, or one the model asked for
     /// ([`HybridModel::step_completed`]), made as a time event.
-    fn step_event(&mut self) -> Flow<Advanced, M::Mode> {
+    fn jump_at_step_end(&mut self) -> Flow<Advanced, M::Mode> {
         self.keep_sides();
-        self.fire(Cause::TimeEvent)?;
+        // Crossings at this very instant take part in its choice of
+        // transition, as when located with it.
+        let crossing = self.crossing_now()?;
+        if crossing.is_empty() {
+            self.fire(Cause::TimeEvent)?;
+        } else {
+            self.fire(Cause::Guards(&crossing))?;
+        }
         self.settle()?;
         self.begin_segment();
         self.resume()?;
