@@ -60,7 +60,7 @@ pub struct Fmi2EventInfo {
 pub type Fmi3Logger = unsafe extern "C" fn(*mut c_void, Status, *const c_char, *const c_char);
 
 macro_rules! functions {
-    ($table:ident, $prefix:literal, { $($field:ident : $name:literal => fn($($arg:ty),*) $(-> $ret:ty)?;)* } optional { $($ofield:ident : $oname:literal => fn($($oarg:ty),*) $(-> $oret:ty)?;)* }) => {
+    ($table:ident, { $($field:ident : $name:literal => fn($($arg:ty),*) $(-> $ret:ty)?;)* } optional { $($ofield:ident : $oname:literal => fn($($oarg:ty),*) $(-> $oret:ty)?;)* }) => {
         /// The functions of one FMI version, looked up in the library.
         #[derive(Clone, Copy)]
         pub struct $table {
@@ -99,7 +99,7 @@ macro_rules! functions {
     };
 }
 
-functions!(Fmi2, "fmi2", {
+functions!(Fmi2, {
     instantiate: "fmi2Instantiate" => fn(*const c_char, c_int, *const c_char, *const c_char, *const Fmi2Callbacks, c_int, c_int) -> Handle;
     free_instance: "fmi2FreeInstance" => fn(Handle);
     setup_experiment: "fmi2SetupExperiment" => fn(Handle, c_int, f64, f64, c_int, f64) -> Status;
@@ -126,7 +126,7 @@ functions!(Fmi2, "fmi2", {
     get_directional_derivative: "fmi2GetDirectionalDerivative" => fn(Handle, *const u32, usize, *const u32, usize, *const f64, *mut f64) -> Status;
 });
 
-functions!(Fmi3, "fmi3", {
+functions!(Fmi3, {
     instantiate: "fmi3InstantiateModelExchange" => fn(*const c_char, *const c_char, *const c_char, bool, bool, *mut c_void, Option<Fmi3Logger>) -> Handle;
     free_instance: "fmi3FreeInstance" => fn(Handle);
     enter_initialization_mode: "fmi3EnterInitializationMode" => fn(Handle, bool, f64, f64, bool, f64) -> Status;

@@ -15,16 +15,6 @@ pub enum Version {
     Fmi3,
 }
 
-impl Version {
-    /// `fmi2` or `fmi3`, the prefix of the C functions.
-    pub fn prefix(self) -> &'static str {
-        match self {
-            Version::Fmi2 => "fmi2",
-            Version::Fmi3 => "fmi3",
-        }
-    }
-}
-
 /// A variable's type, as far as it can be read and set here.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum VarType {

@@ -3,7 +3,7 @@
 //! FMU does not answer `OK` (or `Warning`).
 
 use crate::binding::{Api, Fmi2Callbacks, Fmi2EventInfo, Handle, Status};
-use crate::description::{Description, VarType, Version};
+use crate::description::{Description, VarType};
 use crate::FmuError;
 use std::ffi::{c_char, c_int, c_void, CStr, CString};
 use std::sync::{Arc, Mutex};
@@ -185,14 +185,6 @@ impl Instance {
             _callbacks: callbacks,
             _library: library,
         })
-    }
-
-    /// The FMI version.
-    pub fn version(&self) -> Version {
-        match self.api {
-            Api::Fmi2(_) => Version::Fmi2,
-            Api::Fmi3(_) => Version::Fmi3,
-        }
     }
 
     fn check(&self, function: &'static str, status: Status) -> Result<(), CallError> {
