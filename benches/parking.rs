@@ -47,11 +47,7 @@ fn bench(c: &mut Criterion) {
             st.steps_accepted,
             st.steps_rejected,
             st.guard_evals,
-            trace
-                .events
-                .iter()
-                .filter(|e| e.label.as_deref() == Some("switch"))
-                .count()
+            trace.events.iter().filter(|e| e.label == Some("switch")).count()
         );
         g.bench_function(format!("run_rtol_{rtol:e}"), |b| {
             b.iter(|| {
@@ -146,7 +142,7 @@ fn methods(c: &mut Criterion) {
             let last_switch = trace
                 .events
                 .iter()
-                .filter(|e| e.label.as_deref() == Some("switch"))
+                .filter(|e| e.label == Some("switch"))
                 .map(|e| e.t)
                 .next_back()
                 .unwrap_or(f64::NAN);

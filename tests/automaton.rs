@@ -371,14 +371,14 @@ fn lotka_volterra_from_the_edge_of_the_initial_box_crosses_the_circle() {
     .unwrap();
     let a = &*s.model;
     let trace = simulate(a, Problem::new(a.mode0(0.0), 0.0, &a.init, s.t_end), &s.options).unwrap();
-    let names: Vec<&str> = trace.events.iter().map(|e| e.label.as_deref().unwrap()).collect();
+    let names: Vec<&str> = trace.events.iter().map(|e| e.label.unwrap()).collect();
     assert_eq!(names, ["enter", "leave"]);
     for e in &trace.events {
         let d = (e.y_minus[0] - 1.0).hypot(e.y_minus[1] - 1.0);
         assert!((d - 0.15).abs() < 1e-9, "crossing at distance {d}");
     }
     // The clock measured the time inside.
-    let inside = trace.events[1].t - trace.events[0].t;
+    let inside = trace.events.get(1).unwrap().t - trace.events.get(0).unwrap().t;
     assert!((trace.y_final[2] - inside).abs() < 1e-9);
 }
 
@@ -388,10 +388,10 @@ fn shipped_spacecraft_closes_in_then_aborts_at_120() {
     let a = &*s.model;
     let trace = simulate(a, Problem::new(a.mode0(0.0), 0.0, &a.init, s.t_end), &s.options).unwrap();
     assert!(matches!(trace.outcome, Outcome::Stop(Stop::Completed { .. })));
-    let names: Vec<&str> = trace.events.iter().map(|e| e.label.as_deref().unwrap()).collect();
+    let names: Vec<&str> = trace.events.iter().map(|e| e.label.unwrap()).collect();
     assert_eq!(names, ["close_in", "abort"]);
-    assert!((trace.events[0].y_minus[0] + 100.0).abs() < 1e-9);
-    assert!((trace.events[1].t - 120.0).abs() < 1e-9);
+    assert!((trace.events.get(0).unwrap().y_minus[0] + 100.0).abs() < 1e-9);
+    assert!((trace.events.get(1).unwrap().t - 120.0).abs() < 1e-9);
 }
 
 #[test]

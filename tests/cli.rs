@@ -69,7 +69,7 @@ fn json_summary_has_the_documented_fields() {
             assert!(e.get(field).is_some(), "event without `{field}`: {e}");
         }
     }
-    assert_eq!(events[0]["to"], "off");
+    assert_eq!(events.first().unwrap()["to"], "off");
     assert_eq!(doc["final"]["t"], 20.0);
     assert_eq!(doc["final"]["x"].as_array().unwrap().len(), 1);
     for field in [
@@ -604,9 +604,9 @@ fn the_trajectory_csv_names_the_mode_of_every_sample() {
         // Before the first jump the mode is the first event's `from`; after
         // jump j it is event j's `to`.
         let expected = if j == 0 {
-            &events[0]["from"]
+            &events.first().unwrap()["from"]
         } else {
-            &events[j - 1]["to"]
+            &events.get(j - 1).unwrap()["to"]
         };
         assert_eq!(f[3], expected.as_str().unwrap(), "row {row}");
         rows += 1;

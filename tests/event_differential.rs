@@ -369,7 +369,7 @@ fn hunt(cases: u64, t0: f64, seed0: u64) -> [usize; 4] {
             let got: Vec<(String, f64)> = trace
                 .events
                 .iter()
-                .map(|e| (e.label.clone().unwrap_or_default().into_owned(), e.t - t0))
+                .map(|e| (e.label.unwrap_or_default().to_string(), e.t - t0))
                 .collect();
             // The global error of the flow (≤ 1e-8 here) over the guard's
             // slope (≥ 1e-2), and the resolution at t0.

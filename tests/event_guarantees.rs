@@ -51,7 +51,7 @@ fn labels<M>(trace: &Trace<M>) -> Vec<String> {
     trace
         .events
         .iter()
-        .map(|e| e.label.clone().unwrap_or_default().into_owned())
+        .map(|e| e.label.unwrap_or_default().to_string())
         .collect()
 }
 
@@ -104,7 +104,7 @@ fn two_crossings_within_the_resolution_are_one_event_naming_both() {
     );
     let trace = simulate(&model, Problem::new(0, 0.0, &[0.0], 3.0), &options(1e-9, 1e-12)).unwrap();
     assert_eq!(trace.events.len(), 1, "{:?}", times(&trace));
-    assert_eq!(trace.events[0].guards, ["one", "two"]);
+    assert_eq!(trace.events.get(0).unwrap().guards, ["one", "two"]);
     // Sides persist for a Rust model too: 1e-11 apart, two events.
     let c2 = 1.0 + 1e-11;
     let model = Closures::new(1, |_, _, _, dy| dy[0] = 1.0).guards(
@@ -178,6 +178,10 @@ fn a_guard_that_reads_t_is_not_undersampled_on_a_trivial_flow(method: Method) {
 
 #[test]
 fn a_rust_guard_with_a_time_scale_is_not_undersampled() {
+    // sin t rises above 0.99 for 2·acos(0.99) ≈ 0.28 s in each period of
+    // 2π: a narrow excursion that steps of a flow at rest would step over.
+    let level: f64 = 0.99;
+    let width = 2.0 * level.acos();
     let model = |scale: Option<f64>| {
         let guard = Guard::crossing("s", Direction::Rising);
         let guard = match scale {
@@ -185,25 +189,20 @@ fn a_rust_guard_with_a_time_scale_is_not_undersampled() {
             None => guard,
         };
         Closures::new(1, |_, _, _, dy| dy[0] = 0.0)
-            .guards(vec![guard], |_, t, _, g| g[0] = t.sin() - 0.5)
+            .guards(vec![guard], move |_, t, _, g| g[0] = t.sin() - level)
             .jump(|m, _, _, _| m)
     };
     let want: Vec<f64> = (0..8)
-        .map(|k| std::f64::consts::FRAC_PI_6 + 2.0 * std::f64::consts::PI * k as f64)
+        .map(|k| level.asin() + 2.0 * std::f64::consts::PI * k as f64)
         .collect();
     let o = options(1e-9, 1e-12);
-    // Half a period: no step can hold a crossing and come back unseen.
-    let trace = simulate(
-        &model(Some(std::f64::consts::PI)),
-        Problem::new(0, 0.0, &[0.0], 50.0),
-        &o,
-    )
-    .unwrap();
+    // The excursion's width: no step can hold a crossing and come back unseen.
+    let trace = simulate(&model(Some(width)), Problem::new(0, 0.0, &[0.0], 50.0), &o).unwrap();
     assert_times(&times(&trace), &want, 4.0);
     // Without it, sampling is all a model without enclosures gets (the
     // README says so): fewer crossings.
     let trace = simulate(&model(None), Problem::new(0, 0.0, &[0.0], 50.0), &o).unwrap();
-    assert!(trace.events.len() < want.len());
+    assert!(trace.events.len() < want.len(), "{:?}", times(&trace));
 }
 
 /// A Rust model whose time events come `interval(k)` after the k-th jump.
@@ -351,17 +350,13 @@ fn priorities_and_ties_decide_between_every_pair_of_trigger_kinds() {
                 });
                 let trace = run(Method::Dopri5, doc);
                 assert!(!trace.events.is_empty(), "{a} vs {b}: no event");
-                let e = &trace.events[0];
+                let e = &trace.events.get(0).unwrap();
                 assert!(
                     (e.t - 1.0).abs() <= 4.0 * TIME_RESOLUTION,
                     "{a} (p{pa}) vs {b} (p{pb}): first event at {}",
                     e.t
                 );
-                assert_eq!(
-                    e.label.as_deref(),
-                    Some(first),
-                    "{a} (p{pa}) vs {b} (p{pb}), {a} listed first"
-                );
+                assert_eq!(e.label, Some(first), "{a} (p{pa}) vs {b} (p{pb}), {a} listed first");
             }
         }
     }

@@ -250,7 +250,7 @@ fn labels<M>(trace: &Trace<M>) -> Vec<String> {
     trace
         .events
         .iter()
-        .map(|e| e.label.clone().unwrap_or_default().into_owned())
+        .map(|e| e.label.unwrap_or_default().to_string())
         .collect()
 }
 
@@ -410,10 +410,10 @@ fn guarded_timer_fires_at_the_first_instant_after_the_deadline_where_the_guard_h
         }))
     };
     // The guard holds from t = 0.5 on: the edge waits for the deadline.
-    let t = timer("x - 0.5").events[0].t;
+    let t = timer("x - 0.5").events.get(0).unwrap().t;
     assert!((t - 1.0).abs() < 1e-12, "{t}");
     // The guard holds from t = 2 on: the edge waits for the guard.
-    let t = timer("x - 2").events[0].t;
+    let t = timer("x - 2").events.get(0).unwrap().t;
     assert!((t - 2.0).abs() < 1e-9, "{t}");
     // after: 0 fires on entry.
     let trace = run_automaton(json!({
@@ -423,7 +423,7 @@ fn guarded_timer_fires_at_the_first_instant_after_the_deadline_where_the_guard_h
         "initial_mode": "a", "t_end": 1.0
     }));
     assert_eq!(trace.events.len(), 1);
-    assert_eq!(trace.events[0].t, 0.0);
+    assert_eq!(trace.events.get(0).unwrap().t, 0.0);
 }
 
 #[test]

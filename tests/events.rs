@@ -47,7 +47,7 @@ fn exponential_decay_enters_a_jump_set_at_ln_2() {
     let trace = simulate(&model, Problem::new(0, 0.0, &[1.0], 2.0), &options(1e-10, 1e-12)).unwrap();
     assert_times(&event_times(&trace), &[2f64.ln()], 1e-9);
     // The reported time is the far side of the bracket: the guard holds there.
-    assert!(0.5 - trace.events[0].y_minus[0] >= 0.0);
+    assert!(0.5 - trace.events.get(0).unwrap().y_minus[0] >= 0.0);
 }
 
 /// y = cos t from (1, 0): zeros at π/2 (falling), 3π/2 (rising), 5π/2 (falling).
@@ -180,8 +180,8 @@ fn jump_set_that_holds_at_t0_fires_at_t0() {
         });
     let trace = simulate(&model, Problem::new(0, 0.0, &[1.0], 3.0), &options(1e-10, 1e-12)).unwrap();
     assert_eq!(event_times(&trace), vec![0.0]);
-    assert_eq!(trace.events[0].j, 0);
-    assert_eq!(trace.events[0].y_plus, vec![0.0]);
+    assert_eq!(trace.events.get(0).unwrap().j, 0);
+    assert_eq!(trace.events.get(0).unwrap().y_plus, vec![0.0]);
 }
 
 #[test]
@@ -203,8 +203,11 @@ fn two_guards_crossing_at_one_instant_make_one_simultaneous_event() {
         });
     let trace = simulate(&model, Problem::new(0, 0.0, &[1.0], 2.0), &options(1e-10, 1e-12)).unwrap();
     assert_eq!(trace.events.len(), 1);
-    assert_eq!(trace.events[0].guards, vec!["a".to_string(), "b".to_string()]);
-    assert!((trace.events[0].t - 2f64.ln()).abs() < 1e-9);
+    assert_eq!(
+        trace.events.get(0).unwrap().guards,
+        vec!["a".to_string(), "b".to_string()]
+    );
+    assert!((trace.events.get(0).unwrap().t - 2f64.ln()).abs() < 1e-9);
 }
 
 #[test]
@@ -224,7 +227,7 @@ fn jump_set_that_still_holds_after_its_jump_stops_with_chattering() {
         other => panic!("expected chattering, got {other:?}"),
     }
     assert_eq!(trace.events.len(), 7);
-    assert!(trace.events.iter().all(|e| e.t == trace.events[0].t));
+    assert!(trace.events.iter().all(|e| e.t == trace.events.get(0).unwrap().t));
     let js: Vec<u64> = trace.events.iter().map(|e| e.j).collect();
     assert_eq!(js, (0..7).collect::<Vec<u64>>());
 }
@@ -234,8 +237,8 @@ fn time_event_is_hit_exactly_and_the_next_step_is_not_tiny() {
     let model = decay().time(|m, _| (m == 0).then_some(0.5));
     let trace = simulate(&model, Problem::new(0, 0.0, &[1.0], 3.0), &options(1e-8, 1e-10)).unwrap();
     assert_eq!(trace.events.len(), 1);
-    assert_eq!(trace.events[0].t, 0.5);
-    assert_eq!(trace.events[0].kind, EventKind::Time);
+    assert_eq!(trace.events.get(0).unwrap().t, 0.5);
+    assert_eq!(trace.events.get(0).unwrap().kind, EventKind::Time);
     let tr = &trace.trajectory;
     let steps: Vec<f64> = (0..tr.len())
         .filter(|&k| tr.kind[k] == SampleKind::Step)
@@ -343,8 +346,8 @@ fn a_jump_asked_for_at_the_end_of_a_step_is_made_there() {
     let asked = model.asked_at.get().expect("asked once");
     assert!((0.5..0.6 + 1e-12).contains(&asked), "asked at {asked}");
     assert_eq!(trace.events.len(), 1);
-    assert_eq!(trace.events[0].t, asked, "made at the step's end");
-    assert_eq!(trace.events[0].kind, EventKind::Time);
+    assert_eq!(trace.events.get(0).unwrap().t, asked, "made at the step's end");
+    assert_eq!(trace.events.get(0).unwrap().kind, EventKind::Time);
     // x restarts from 0 there: x(1) = 1 − t_jump.
     assert!((trace.y_final[0] - (1.0 - asked)).abs() < 1e-12);
     assert!(trace.outcome.is_completed());

@@ -22,7 +22,7 @@ fn switch_list<M: hybridsim_hlm1999::SupervisorState>(trace: &Trace<M>) -> Vec<(
     trace
         .events
         .iter()
-        .filter(|e| e.label.as_deref() == Some("switch"))
+        .filter(|e| e.label == Some("switch"))
         .map(|e| (e.t, e.to.sigma()))
         .collect()
 }
@@ -245,7 +245,7 @@ fn log_form_and_the_previous_scaled_form_agree_on_the_grid_to_t_30() {
     let old_switches: Vec<_> = old_trace
         .events
         .iter()
-        .filter(|e| e.label.as_deref() == Some("switch"))
+        .filter(|e| e.label == Some("switch"))
         .map(|e| (e.t, e.to.sigma))
         .collect();
     assert!(old_switches.len() >= 4);
@@ -289,7 +289,7 @@ fn minimum_form_and_the_previous_coefficient_form_agree_on_the_box_to_t_12() {
     let old_switches: Vec<_> = old_trace
         .events
         .iter()
-        .filter(|e| e.label.as_deref() == Some("switch"))
+        .filter(|e| e.label == Some("switch"))
         .map(|e| (e.t, e.to.sigma))
         .collect();
     assert!(old_switches.len() >= 3, "{old_switches:?}");
@@ -351,7 +351,7 @@ fn box_hysteresis_agrees_with_an_integration_that_does_not_use_the_quadratic_to_
     // At every switch before λt = 100: ln(π_σ(t⁻)/π_σnew(t⁻)) = ln(1 + h), in
     // the direct signals, for switches whose σ are distinct floats.
     let mut checked = 0;
-    for e in trace.events.iter().filter(|e| e.label.as_deref() == Some("switch")) {
+    for e in trace.events.iter().filter(|e| e.label == Some("switch")) {
         let (k_from, k_to) = (nearest(e.from.sigma), nearest(e.to.sigma));
         let direct = (e.y_minus[model.pi_bar(k_from)] / e.y_minus[model.pi_bar(k_to)]).ln();
         let off = e.from.offset.minus(&e.to.offset);
@@ -387,14 +387,10 @@ fn box_hysteresis_agrees_with_an_integration_that_does_not_use_the_quadratic_to_
 fn a_switch_that_leaves_the_hysteresis_test_holding_is_a_precision_error_not_chattering() {
     let s = parking("parking-exact.json", json!({}));
     let (p, trace) = run_parking(&s);
-    let e = trace
-        .events
-        .iter()
-        .find(|e| e.label.as_deref() == Some("switch"))
-        .unwrap();
+    let e = trace.events.iter().find(|e| e.label == Some("switch")).unwrap();
     // A corrupted switch: σ set to a candidate other than the argmin.
     let wrong = (0..p.model.n())
-        .find(|&k| k != e.to.index && p.model.hysteresis(e.to.form, k, &e.y_plus) >= 0.0)
+        .find(|&k| k != e.to.index && p.model.hysteresis(e.to.form, k, e.y_plus) >= 0.0)
         .expect("some candidate satisfies the hysteresis test");
     let to = SupervisorMode {
         sigma: p.model.candidates[wrong],
@@ -403,11 +399,11 @@ fn a_switch_that_leaves_the_hysteresis_test_holding_is_a_precision_error_not_cha
     };
     let err = p
         .model
-        .check_switch(&to, Cause::Guards(&[0]), e.t, &e.y_plus)
+        .check_switch(&to, Cause::Guards(&[0]), e.t, e.y_plus)
         .unwrap_err();
     assert!(err.message.contains("lost precision"), "{err}");
     // The real switch passes the check.
-    assert!(p.model.check_switch(&e.to, Cause::Guards(&[0]), e.t, &e.y_plus).is_ok());
+    assert!(p.model.check_switch(e.to, Cause::Guards(&[0]), e.t, e.y_plus).is_ok());
     assert_eq!(e.to.form, Form::Linear);
 }
 
@@ -511,7 +507,7 @@ fn box_switch_offsets(lambda: f64, t_end: f64, rtol: f64) -> Vec<(f64, f64)> {
     trace
         .events
         .iter()
-        .filter(|e| e.label.as_deref() == Some("switch"))
+        .filter(|e| e.label == Some("switch"))
         .filter_map(|e| e.to.offset.log10_norm().map(|l| (e.t, l)))
         .collect()
 }

@@ -66,9 +66,9 @@ fn bouncing_ball_thrown_upward_matches_the_closed_form() {
     let want = ball.impact_times(2.0, 4.0, 15);
     for (k, w) in want.iter().enumerate() {
         assert!(
-            (trace.events[k].t - w).abs() < 1e-9,
+            (trace.events.get(k).unwrap().t - w).abs() < 1e-9,
             "impact {k}: {} vs {w}",
-            trace.events[k].t
+            trace.events.get(k).unwrap().t
         );
     }
 }
@@ -122,14 +122,14 @@ fn thermostat_alternates_modes_and_switches_at_the_thresholds() {
     .unwrap();
     let mut mode = Heater::Off;
     for e in &trace.events {
-        assert_eq!(e.from, mode);
+        assert_eq!(*e.from, mode);
         let threshold = if mode == Heater::On { ROOM.high } else { ROOM.low };
         assert!(
             (e.y_minus[0] - threshold).abs() < 1e-9,
             "switched at T = {}",
             e.y_minus[0]
         );
-        mode = e.to;
+        mode = *e.to;
     }
     assert!(matches!(trace.outcome, Outcome::Stop(Stop::Completed { .. })));
 }

@@ -16,7 +16,7 @@ fn solver(rtol: f64, atol: f64) -> serde_json::Value {
 /// Indices of the switch events.
 fn switches(trace: &Trace<SupervisorMode>) -> Vec<usize> {
     (0..trace.events.len())
-        .filter(|&k| trace.events[k].label.as_deref() == Some("switch"))
+        .filter(|&k| trace.events.get(k).unwrap().label == Some("switch"))
         .collect()
 }
 
@@ -166,7 +166,7 @@ fn error_coordinates_agree_with_the_paper_coordinates_at_every_event() {
     for (e, paper) in trace.events.iter().zip(&at_events) {
         let b = brockett(paper[0], paper[1], paper[2]);
         for k in 0..p.model.n() {
-            let engine = p.model.estimate(e.from.form, e.t, &e.y_minus, k);
+            let engine = p.model.estimate(e.from.form, e.t, e.y_minus, k);
             let i = 3 + 3 * k;
             let d = [
                 engine.ex - (paper[i] - b.x),
@@ -211,13 +211,13 @@ fn every_located_switch_has_a_zero_guard_at_its_left_limit() {
     let (p, trace) = run_parking(&s);
     let mut checked = 0;
     for k in switches(&trace) {
-        let e = &trace.events[k];
+        let e = &trace.events.get(k).unwrap();
         // A switch at the instant s became 1 is a level check, not a crossing.
-        if k > 0 && trace.events[k - 1].t == e.t {
+        if k > 0 && trace.events.get(k - 1).unwrap().t == e.t {
             continue;
         }
-        let min = e.y_minus[p.model.perf(p.model.argmin(&e.y_minus))];
-        let before = p.model.hysteresis(e.from.form, e.from.index, &e.y_minus);
+        let min = e.y_minus[p.model.perf(p.model.argmin(e.y_minus))];
+        let before = p.model.hysteresis(e.from.form, e.from.index, e.y_minus);
         assert!(before >= 0.0, "the jump set must hold at the event time");
         // Relative to π: the guard is ln π_σ − ln((1 + h) min π) in log form.
         let relative = match e.from.form {
@@ -225,7 +225,7 @@ fn every_located_switch_has_a_zero_guard_at_its_left_limit() {
             Form::Log => before,
         };
         assert!(relative <= 1e-9, "guard {before:e} at the left limit, π min {min:e}");
-        let after = p.model.hysteresis(e.to.form, e.to.index, &e.y_plus);
+        let after = p.model.hysteresis(e.to.form, e.to.index, e.y_plus);
         assert!(after < 0.0, "guard {after:e} right after the switch");
         checked += 1;
     }
@@ -247,7 +247,10 @@ fn no_chattering_for_20_random_initial_conditions() {
             "case {case}: {:?}",
             trace.outcome
         );
-        let times: Vec<f64> = switches(&trace).iter().map(|&k| trace.events[k].t).collect();
+        let times: Vec<f64> = switches(&trace)
+            .iter()
+            .map(|&k| trace.events.get(k).unwrap().t)
+            .collect();
         for w in times.windows(2) {
             assert!(w[1] > w[0], "case {case}: two switches at t = {}", w[0]);
         }
@@ -300,7 +303,7 @@ fn theorem_1_switching_stops_and_r_sigma_follows_equation_23() {
     let s = parking("parking-exact.json", json!({"t_end": t_end}));
     let (p, trace) = run_parking(&s);
     let sw = switches(&trace);
-    let t_last = trace.events[*sw.last().unwrap()].t;
+    let t_last = trace.events.get(*sw.last().unwrap()).unwrap().t;
     assert!(t_last < 0.2 * t_end, "last switch at {t_last}");
     let worst = tail_deviation(&p.model, &trace, |r_0, dt| r_0 / (r_0 * dt + 1.0));
     assert!(worst <= 1e-7, "r_σ deviates from (23) by {worst:e}");
@@ -349,8 +352,8 @@ fn dwell_timer_on_the_z_axis_sets_s_at_exactly_delta() {
     let (p, trace) = run_parking(&s);
     assert_eq!(p.mode0.s, 0, "r_σ(0) = 0 on the z-axis with estimators at the plant");
     assert_eq!(p.mode0.deadline, Some(p.model.params.delta));
-    let first = &trace.events[0];
-    assert_eq!(first.label.as_deref(), Some("dwell_end"));
+    let first = &trace.events.get(0).unwrap();
+    assert_eq!(first.label, Some("dwell_end"));
     assert_eq!(first.t, p.model.params.delta);
     assert_eq!(first.from.sigma, first.to.sigma);
     assert_eq!((first.from.s, first.to.s), (0, 1));
@@ -364,7 +367,7 @@ fn sequence(trace: &Trace<SupervisorMode>) -> (Vec<Step>, Vec<f64>) {
     let seq = trace
         .events
         .iter()
-        .map(|e| (e.label.clone().unwrap_or_default().to_string(), e.to.sigma, e.to.s))
+        .map(|e| (e.label.unwrap_or_default().to_string(), e.to.sigma, e.to.s))
         .collect();
     (seq, trace.events.iter().map(|e| e.t).collect())
 }

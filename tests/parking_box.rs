@@ -128,7 +128,7 @@ fn with_family_run(t_end: f64) -> (WithFamily, BoxMode, Trace<BoxMode>) {
     let (model, y0) = WithFamily::new(&b, ps);
     let trace = simulate(&model, Problem::new(b.mode0.clone(), 0.0, &y0, t_end), &s.options).unwrap();
     assert!(matches!(trace.outcome, Outcome::Stop(Stop::Completed { .. })));
-    assert!(trace.events.iter().any(|e| e.label.as_deref() == Some("switch")));
+    assert!(trace.events.iter().any(|e| e.label == Some("switch")));
     assert!(
         trace
             .events
@@ -191,11 +191,11 @@ fn every_switch_of_a_box_run_has_a_zero_guard_at_its_left_limit() {
     let trace = simulate(&b.model, Problem::new(b.mode0.clone(), 0.0, &b.y0, s.t_end), &s.options).unwrap();
     let mut checked = 0;
     for (k, e) in trace.events.iter().enumerate() {
-        if e.label.as_deref() != Some("switch") || (k > 0 && trace.events[k - 1].t == e.t) {
+        if e.label != Some("switch") || (k > 0 && trace.events.get(k - 1).unwrap().t == e.t) {
             continue;
         }
-        let (_, _, ln_min) = b.model.argmin(e.from.representation, e.t, &e.y_minus);
-        let g = b.model.hysteresis(&e.from, e.t, &e.y_minus);
+        let (_, _, ln_min) = b.model.argmin(e.from.representation, e.t, e.y_minus);
+        let g = b.model.hysteresis(e.from, e.t, e.y_minus);
         // Relative to π: the guard is linear in π̄ in coefficient form.
         let relative = match e.from.representation {
             Representation::Coefficients => g / ln_min.exp(),
@@ -206,7 +206,7 @@ fn every_switch_of_a_box_run_has_a_zero_guard_at_its_left_limit() {
             "guard {g:e} at the left limit of the switch at t = {}",
             e.t
         );
-        assert!(b.model.hysteresis(&e.to, e.t, &e.y_plus) < 0.0);
+        assert!(b.model.hysteresis(e.to, e.t, e.y_plus) < 0.0);
         checked += 1;
     }
     assert!(checked >= 3, "only {checked} located switches");

@@ -187,7 +187,7 @@ fn kept_interpolants_answer_y_at_any_time_and_both_limits_at_a_jump() {
             assert!((y[1] - (v_up - g * s)).abs() < 1e-8, "{method:?}: v({t})");
         }
         // At the impact instant: left limit falling, right limit rising.
-        let t = trace.events[0].t;
+        let t = trace.events.get(0).unwrap().t;
         let (left, right) = (trace.at_left(t).unwrap(), trace.at(t).unwrap());
         assert!((left[1] + g * ta).abs() < 1e-7, "{method:?}: v(t⁻) = {}", left[1]);
         assert!((right[1] - v_up).abs() < 1e-7, "{method:?}: v(t⁺) = {}", right[1]);
@@ -361,4 +361,45 @@ fn a_mode_that_cannot_be_serialized_is_an_error_not_a_null() {
         other => panic!("expected an error, found {other:?}"),
     };
     assert!(message.contains("this mode has no JSON form"), "{message}");
+}
+
+/// A sink that keeps what `Sink::event` streams to it.
+#[derive(Default)]
+struct EventTimes {
+    seen: Vec<(f64, u64, Vec<String>, f64)>,
+}
+
+impl Sink<BallMode> for EventTimes {
+    fn sample(&mut self, _: f64, _: u64, _: SampleKind, _: &[f64]) -> std::io::Result<()> {
+        Ok(())
+    }
+    fn event(&mut self, e: &hybridsim::Event<'_, BallMode>) -> std::io::Result<()> {
+        self.seen.push((e.t, e.j, e.guards.to_vec(), e.y_plus[1]));
+        Ok(())
+    }
+}
+
+#[test]
+fn events_stream_to_the_sink_as_the_log_records_them() {
+    let h0 = 10.0;
+    let t_end = 0.5 * (impact(h0, 5) + impact(h0, 6));
+    let mut sink = EventTimes::default();
+    let o = streamed(&ball_options());
+    let trace = Simulation::new(&BALL, Problem::new(BallMode::Flight, 0.0, &[h0, 0.0], t_end), &o)
+        .unwrap()
+        .with_sink(&mut sink)
+        .finish();
+    assert_eq!(trace.events.len(), 6);
+    let logged: Vec<_> = trace
+        .events
+        .iter()
+        .map(|e| (e.t, e.j, e.guards.to_vec(), e.y_plus[1]))
+        .collect();
+    assert_eq!(sink.seen, logged);
+    for (k, (t, j, guards, v_plus)) in sink.seen.iter().enumerate() {
+        assert!((t - impact(h0, k)).abs() < 1e-9, "impact {k} at {t}");
+        assert_eq!(*j, k as u64);
+        assert_eq!(guards, &["impact".to_string()]);
+        assert!(*v_plus > 0.0, "the ball leaves the floor upward");
+    }
 }

@@ -111,7 +111,7 @@ fn a_terminal_jump_is_reported_as_a_jump_before_the_stop() {
         match sim.step() {
             Step::Jump { t, events, .. } => {
                 assert_eq!(events.len(), 1);
-                assert_eq!(events[0].label.as_deref(), Some("end"));
+                assert_eq!(events.get(0).unwrap().label, Some("end"));
                 jumps.push(t);
             }
             Step::Flow { .. } => {}

@@ -44,7 +44,7 @@ fn events(trace: &Trace<AutomatonMode>) -> Vec<(f64, String)> {
     trace
         .events
         .iter()
-        .map(|e| (e.t, e.label.as_deref().unwrap_or("").to_string()))
+        .map(|e| (e.t, e.label.unwrap_or("").to_string()))
         .collect()
 }
 
@@ -252,11 +252,7 @@ fn robertson_conserves_mass_and_doses_on_time() {
     for method in STIFF {
         let trace = run("stiff-robertson-dosing.json", method, None);
         let ev = events(&trace);
-        let dose_events: Vec<_> = trace
-            .events
-            .iter()
-            .filter(|e| e.label.as_deref() == Some("dose"))
-            .collect();
+        let dose_events: Vec<_> = trace.events.iter().filter(|e| e.label == Some("dose")).collect();
         let doses: Vec<f64> = dose_events.iter().map(|e| e.t).collect();
         // Time events are hit bit for bit: k·20.
         for (k, t) in doses.iter().enumerate() {
@@ -295,7 +291,7 @@ fn robertson_threshold_agrees_with_the_reference() {
         trace
             .events
             .iter()
-            .find(|e| e.label.as_deref() == Some("threshold"))
+            .find(|e| e.label == Some("threshold"))
             .map(|e| e.t)
             .unwrap()
     };

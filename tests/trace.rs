@@ -33,8 +33,8 @@ fn every_jump_appears_in_the_trajectory_with_both_limits() {
     for (k, e) in trace.events.iter().enumerate() {
         assert_eq!((tr.t[pre[k]], tr.j[pre[k]]), (e.t, e.j));
         assert_eq!((tr.t[post[k]], tr.j[post[k]]), (e.t, e.j + 1));
-        assert_eq!(tr.y_at(pre[k]), &e.y_minus[..]);
-        assert_eq!(tr.y_at(post[k]), &e.y_plus[..]);
+        assert_eq!(tr.y_at(pre[k]), e.y_minus);
+        assert_eq!(tr.y_at(post[k]), e.y_plus);
         assert_eq!(post[k], pre[k] + 1, "the two limits are adjacent");
     }
 }

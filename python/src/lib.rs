@@ -121,7 +121,7 @@ impl RunOutput {
 fn dense_only(dense: Vec<hybridsim::trace::DenseSegment>, t: f64) -> Trace<()> {
     Trace {
         trajectory: Trajectory::new(0),
-        events: Vec::new(),
+        events: hybridsim::EventLog::default(),
         stats: Stats::default(),
         outcome: Outcome::Stop(Stop::Completed { t }),
         t_final: t,
@@ -165,7 +165,7 @@ fn run(
     let n = tr.len();
     // Modes per sample, as indices into their labels.
     let events = &report.summary.events.events;
-    let mode0 = events.first().map_or(&report.summary.final_point.mode, |e| &e.from);
+    let mode0 = events.first().map_or(&report.summary.final_point.mode, |e| e.from);
     let mut modes: Vec<String> = Vec::new();
     let mut mode_index = Vec::with_capacity(n);
     let mut current: Option<(u64, i64)> = None;

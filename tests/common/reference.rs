@@ -44,7 +44,6 @@ pub enum SharedInit {
 
 mod logic {
     use hybridsim::model::{Cause, Guard};
-    use std::borrow::Cow;
     pub fn guards(s: u8, guards: &mut Vec<Guard>) {
         guards.clear();
         if s == 1 {
@@ -62,8 +61,8 @@ mod logic {
         let factor = (-lambda * period).exp();
         values.iter_mut().for_each(|v| *v *= factor);
     }
-    pub fn label(from_s: u8, to_s: u8, cause: Cause<'_>) -> Option<Cow<'static, str>> {
-        Some(Cow::Borrowed(match cause {
+    pub fn label(from_s: u8, to_s: u8, cause: Cause<'_>) -> Option<hybridsim::Name> {
+        Some(hybridsim::Name::from(match cause {
             Cause::Guards(_) => "switch",
             Cause::TimeEvent if from_s == 0 && to_s == 1 => "dwell_end",
             Cause::TimeEvent => "rescale",

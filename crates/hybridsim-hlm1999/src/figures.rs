@@ -17,7 +17,7 @@ pub fn switch_times<M>(trace: &Trace<M>) -> Vec<f64> {
     trace
         .events
         .iter()
-        .filter(|e| e.label.as_deref() == Some("switch"))
+        .filter(|e| e.label == Some("switch"))
         .map(|e| e.t)
         .collect()
 }
@@ -272,7 +272,7 @@ fn sigma_path(model: &BoxSupervisor, mode0: &BoxMode, trace: &Trace<BoxMode>) ->
         trace
             .events
             .iter()
-            .filter(|e| e.label.as_deref() == Some("switch"))
+            .filter(|e| e.label == Some("switch"))
             .map(|e| (e.to.sigma[0], e.to.sigma[1])),
     );
     let last = points[points.len() - 1];

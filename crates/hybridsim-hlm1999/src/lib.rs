@@ -97,7 +97,7 @@ pub enum Form {
 /// with σ kept) and the constants of their long-horizon representations.
 pub mod logic {
     use hybridsim::model::Cause;
-    use std::borrow::Cow;
+    use hybridsim::Name;
 
     /// The change from the starting representation of the performance
     /// signals to the one that is sound at every horizon happens at
@@ -116,8 +116,8 @@ pub mod logic {
 
     /// `switch` for a state event, `dwell_end` for the deadline (`s` goes
     /// from 0 to 1), `change_of_variables` for any other time event.
-    pub fn label(from_s: u8, to_s: u8, cause: Cause<'_>) -> Option<Cow<'static, str>> {
-        Some(Cow::Borrowed(match cause {
+    pub fn label(from_s: u8, to_s: u8, cause: Cause<'_>) -> Option<Name> {
+        Some(Name::from(match cause {
             Cause::Guards(_) => "switch",
             Cause::TimeEvent if from_s == 0 && to_s == 1 => "dwell_end",
             Cause::TimeEvent => "change_of_variables",

@@ -39,7 +39,6 @@ use super::plant::{self, Circle};
 use super::{logic, Parameters, SupervisorState};
 use hybridsim::model::{Cause, Guard, HybridModel, ModelError, Transition};
 use serde::Serialize;
-use std::borrow::Cow;
 
 /// Which exact representation of `π̄` a mode uses.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
@@ -567,7 +566,7 @@ impl HybridModel for BoxSupervisor {
         let label = match cause {
             Cause::Guards(_) if !switched => {
                 debug_assert_ne!(mode.representation, to.representation);
-                Some(Cow::Borrowed("change_of_variables"))
+                Some("change_of_variables".into())
             }
             _ => logic::label(mode.s, to.s, cause),
         };

@@ -488,7 +488,7 @@ impl<M: Serialize> Sink<M> for ModesAsJson<'_> {
 /// Hands a finished trace's samples and modes to `sink`, as a run would.
 pub fn replay(trace: &Trace<JsonMode>, sink: &mut dyn Sink<Value>) -> std::io::Result<()> {
     let tr = &trace.trajectory;
-    let mode0 = trace.events.first().map_or(&trace.mode_final, |e| &e.from);
+    let mode0 = trace.events.first().map_or(&trace.mode_final, |e| e.from);
     let mut j_mode = None;
     for k in 0..tr.len() {
         let j = tr.j[k];

@@ -8,8 +8,9 @@ use crate::figures::{thin_by, thin_steps, Chart, Series, MAX_POINTS, PALETTE};
 use crate::registry::LoadedModel;
 use crate::registry::{JsonMode, ModelReport, ModelRun};
 use crate::scenario::Scenario;
+use hybridsim::event_log::{Event, GuardNames};
 use hybridsim::simulator::SetupError;
-use hybridsim::trace::{EventKind, EventRecord, Outcome, Stats, Stop, Trace, Trajectory};
+use hybridsim::trace::{EventKind, Outcome, Stats, Stop, Trace, Trajectory};
 use serde::Serialize;
 use serde_json::{Map, Value};
 use std::fmt::Write as _;
@@ -82,7 +83,7 @@ pub struct EventLog {
     /// The `initial` entry of models that report their initial mode.
     pub initial: Option<EventEntry<'static>>,
     /// The run's events.
-    pub events: Vec<EventRecord<JsonMode>>,
+    pub events: hybridsim::EventLog<JsonMode>,
 }
 
 impl EventLog {
@@ -132,7 +133,7 @@ pub struct EventEntry<'a> {
     pub cause: &'static str,
     /// The guards that fired (absent for the initial entry).
     #[serde(skip_serializing_if = "Option::is_none")]
-    pub guards: Option<&'a [String]>,
+    pub guards: Option<GuardNames<'a>>,
     /// Mode before (absent for the initial entry).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub from: Option<JsonMode>,
@@ -147,7 +148,7 @@ pub struct EventEntry<'a> {
 }
 
 impl<'a> EventEntry<'a> {
-    fn of(e: &'a EventRecord<JsonMode>) -> Self {
+    fn of(e: Event<'a, JsonMode>) -> Self {
         let cause = match e.kind {
             EventKind::Guard => "guard",
             EventKind::Time => "time",
@@ -155,14 +156,14 @@ impl<'a> EventEntry<'a> {
         EventEntry {
             t: e.t,
             j: e.j,
-            kind: e.label.as_deref().unwrap_or(cause),
+            kind: e.label.unwrap_or(cause),
             cause,
-            guards: Some(&e.guards),
+            guards: Some(e.guards),
             from: Some(e.from.clone()),
             to: e.to.clone(),
             // Absent when the run kept no event states (`event_states: none`).
-            y_minus: (!e.y_minus.is_empty()).then_some(&e.y_minus[..]),
-            y_plus: (!e.y_plus.is_empty()).then_some(&e.y_plus[..]),
+            y_minus: (!e.y_minus.is_empty()).then_some(e.y_minus),
+            y_plus: (!e.y_plus.is_empty()).then_some(e.y_plus),
         }
     }
 }
@@ -316,7 +317,7 @@ impl Report {
     pub fn write_csv(&self, w: &mut dyn io::Write) -> io::Result<()> {
         let events = &self.summary.events.events;
         // The mode before the first jump is that jump's `from`.
-        let mode0 = events.first().map_or(&self.summary.final_point.mode, |e| &e.from);
+        let mode0 = events.first().map_or(&self.summary.final_point.mode, |e| e.from);
         crate::csv::write_columns(w, &self.trajectory, &self.names, &self.columns, |j| {
             mode_label(hybridsim::trace::mode_at::<JsonMode>(events, mode0, j))
         })
@@ -410,11 +411,11 @@ fn modes_chart(t0: f64, trace: &Trace<JsonMode>) -> Option<Chart> {
         }) as f64
     };
     // The mode before the first jump is that jump's `from`.
-    let mut values = vec![index(&trace.events.first()?.from)];
+    let mut values = vec![index(trace.events.first()?.from)];
     for e in &trace.events {
-        values.push(index(&e.to));
+        values.push(index(e.to));
     }
-    let time = |k: usize| if k == 0 { t0 } else { trace.events[k - 1].t };
+    let time = |k: usize| if k == 0 { t0 } else { trace.events.times()[k - 1] };
     if labels.len() < 2 {
         return None;
     }
@@ -444,7 +445,7 @@ fn modes_chart(t0: f64, trace: &Trace<JsonMode>) -> Option<Chart> {
 /// The hybrid time domain: the jump count `j` against `t`, each jump a
 /// unit step (the `(t, j)` plane of a hybrid arc, as HyEQ draws it).
 fn hybrid_time_chart(t0: f64, trace: &Trace<JsonMode>) -> Chart {
-    let time = |k: usize| if k == 0 { t0 } else { trace.events[k - 1].t };
+    let time = |k: usize| if k == 0 { t0 } else { trace.events.times()[k - 1] };
     let n = trace.events.len() + 1;
     Chart {
         title: format!("hybrid time domain ({} jumps)", trace.events.len()),
@@ -475,7 +476,7 @@ fn human<L: LoadedModel + ?Sized>(scenario: &Scenario<L>, trace: &Trace<JsonMode
             let _ = writeln!(s, "    … {} more …", n - 2 * show);
         }
         if k < show || k + show >= n || n <= 2 * show {
-            let what = e.label.as_deref().map(str::to_string).unwrap_or_else(|| {
+            let what = e.label.map(str::to_string).unwrap_or_else(|| {
                 if e.guards.is_empty() {
                     "time event".into()
                 } else {

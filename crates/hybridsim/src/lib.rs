@@ -58,7 +58,7 @@
 //!
 //! let trace = simulate(&Ball, Problem::new(0, 0.0, &[1.0, 0.0], 2.0), &SimOptions::default()).unwrap();
 //! let t1 = (2.0_f64 / 9.81).sqrt(); // first impact, in closed form
-//! assert!((trace.events[0].t - t1).abs() < 1e-9);
+//! assert!((trace.events.times()[0] - t1).abs() < 1e-9);
 //! // The impacts accumulate at t1·(1 + e)/(1 − e) = 3·t1 < 2: Zeno behaviour.
 //! match trace.outcome {
 //!     Outcome::Stop(Stop::Zeno { t_accumulation, .. }) => assert!((t_accumulation - 3.0 * t1).abs() < 1e-3),
@@ -69,10 +69,12 @@
 #![deny(missing_docs)]
 
 pub mod dense;
+pub mod event_log;
 pub mod interval;
 pub mod locator;
 pub mod method;
 pub mod model;
+pub mod name;
 pub mod norm;
 pub mod options;
 pub mod root;
@@ -94,7 +96,9 @@ pub struct ReadmeDoctests;
 #[doc = include_str!("../../../book/src/writing-a-model.md")]
 pub struct WritingAModelDoctests;
 
+pub use event_log::{Event, EventLog, GuardNames};
 pub use model::{Cause, Direction, Guard, GuardKind, HybridModel, ModelError, Transition};
+pub use name::Name;
 pub use options::{EventOptions, OutputOptions, SimOptions, StepControl, Tolerance};
 pub use simulator::{simulate, Problem, SetupError, Simulation, Step};
-pub use trace::{EventKind, EventRecord, Outcome, OutputError, SimError, Stats, Stop, Trace, Trajectory};
+pub use trace::{EventKind, Outcome, OutputError, SimError, Stats, Stop, Trace, Trajectory};

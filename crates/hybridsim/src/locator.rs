@@ -307,6 +307,10 @@ pub struct Locator {
     root_boxes: Vec<Interval>,
     /// Pieces of the step still to search, latest first.
     pieces: Vec<(f64, f64)>,
+    /// The list of guards of the last event, lent to the caller with it
+    /// and given back by [`Locator::recycle`], so that an event costs no
+    /// allocation.
+    fired: Vec<usize>,
     stats: LocatorStats,
 }
 
@@ -332,8 +336,14 @@ impl Locator {
             slopes: Vec::new(),
             root_boxes: Vec::new(),
             pieces: Vec::new(),
+            fired: Vec::new(),
             stats: LocatorStats::default(),
         }
+    }
+
+    /// Takes back the guard list of a [`Search::Event`], for the next one.
+    pub fn recycle(&mut self, guards: Vec<usize>) {
+        self.fired = guards;
     }
 
     /// Counters so far.
@@ -662,7 +672,8 @@ impl Locator {
             b.root = Some(t_i);
         }
         let mut t_event = earliest;
-        let mut fired = Vec::new();
+        let mut fired = std::mem::take(&mut self.fired);
+        fired.clear();
         for b in &brackets {
             if let Some(t_i) = b.root.filter(|&t_i| t_i <= within(earliest)) {
                 fired.push(b.guard);

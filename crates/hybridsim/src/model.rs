@@ -8,7 +8,7 @@
 //! in `j`.
 
 use crate::interval::Interval;
-use std::borrow::Cow;
+pub use crate::name::Name;
 use std::fmt::Debug;
 
 /// Which changes of sign of a crossing guard are events.
@@ -53,7 +53,7 @@ pub enum GuardKind {
 #[cfg_attr(feature = "serde", derive(serde::Serialize))]
 pub struct Guard {
     /// A name for event logs and error messages.
-    pub name: Cow<'static, str>,
+    pub name: Name,
     /// How it triggers.
     pub kind: GuardKind,
     /// The zero band of a crossing: values with `|g| ≤ atol` count as zero.
@@ -70,7 +70,7 @@ pub struct Guard {
 
 impl Guard {
     /// A jump set `{g ≥ 0}`.
-    pub fn jump_set(name: impl Into<Cow<'static, str>>) -> Self {
+    pub fn jump_set(name: impl Into<Name>) -> Self {
         Guard {
             name: name.into(),
             kind: GuardKind::JumpSet,
@@ -80,7 +80,7 @@ impl Guard {
     }
 
     /// A crossing of `g = 0` in direction `direction`.
-    pub fn crossing(name: impl Into<Cow<'static, str>>, direction: Direction) -> Self {
+    pub fn crossing(name: impl Into<Name>, direction: Direction) -> Self {
         Guard {
             name: name.into(),
             kind: GuardKind::Crossing(direction),
@@ -124,11 +124,11 @@ pub struct Transition<Mode> {
     pub to: Mode,
     /// A model-level label (such as `"switch"`), shown in the event log
     /// beside the engine's kind.
-    pub label: Option<Cow<'static, str>>,
+    pub label: Option<Name>,
     /// `Some(name)`: the run stops right after this jump with
     /// [`crate::trace::Stop::Terminal`] naming `name` (SciPy's
     /// `terminal=True`, DifferentialEquations.jl's `terminate!`).
-    pub terminal: Option<Cow<'static, str>>,
+    pub terminal: Option<Name>,
 }
 
 impl<Mode> Transition<Mode> {
@@ -142,13 +142,13 @@ impl<Mode> Transition<Mode> {
     }
 
     /// The same jump labelled `label` in the event log.
-    pub fn labelled(mut self, label: impl Into<Cow<'static, str>>) -> Self {
+    pub fn labelled(mut self, label: impl Into<Name>) -> Self {
         self.label = Some(label.into());
         self
     }
 
     /// The same jump, ending the run right after it; `name` says which.
-    pub fn terminal(mut self, name: impl Into<Cow<'static, str>>) -> Self {
+    pub fn terminal(mut self, name: impl Into<Name>) -> Self {
         self.terminal = Some(name.into());
         self
     }
@@ -312,7 +312,7 @@ pub trait HybridModel {
 
     /// The name of state component `i`, for error messages. Default: none
     /// (messages say "component i").
-    fn component_name(&self, i: usize) -> Option<Cow<'_, str>> {
+    fn component_name(&self, i: usize) -> Option<std::borrow::Cow<'_, str>> {
         let _ = i;
         None
     }

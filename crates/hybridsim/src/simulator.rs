@@ -6,9 +6,11 @@
 //! repeatedly, every jump set that holds (all together, in guard order); then
 //! a due time event; until nothing applies.
 
+use crate::event_log::{EventLog, Events};
 use crate::interval::Interval;
 use crate::locator::{side_of, triggers, GuardEval, GuardSet, Locator, Search, Side};
 use crate::method::System;
+use crate::model::Name;
 use crate::model::{Cause, Guard, GuardKind, HybridModel, Transition};
 use crate::options::{EventStates, OptionsError, SimOptions};
 use crate::root::{time_tolerance, TIME_RESOLUTION};
@@ -16,9 +18,8 @@ use crate::sink::Sink;
 use crate::stepper::StepError;
 use crate::stepper::Stepper;
 use crate::trace::{
-    DenseSegment, EventKind, EventRecord, GuardReport, Outcome, SampleKind, SimError, Stats, Stop, Trace, Trajectory,
+    DenseSegment, EventKind, GuardReport, Outcome, SampleKind, SimError, Stats, Stop, Trace, Trajectory,
 };
-use std::borrow::Cow;
 use std::ops::ControlFlow::{self, Break, Continue};
 use std::time::Instant;
 use thiserror::Error;
@@ -122,7 +123,7 @@ pub enum Step<'s, Mode> {
         /// The jump instant: the new current time.
         t: f64,
         /// The jumps made at `t`.
-        events: &'s [EventRecord<Mode>],
+        events: Events<'s, Mode>,
     },
     /// The run is over: `t_end` reached, a terminal jump, Zeno behaviour,
     /// chattering or an error. Every jump is reported by a `Jump` first (a
@@ -254,7 +255,13 @@ impl<'a, M: HybridModel> Simulation<'a, M> {
                 kept: options.output.in_memory.then(|| Trajectory::new(dim)),
                 also: None,
             },
-            events: Vec::new(),
+            events: EventLog::new(match &options.output.event_states {
+                EventStates::All => dim,
+                EventStates::None => 0,
+                EventStates::Components(idx) => idx.len(),
+            }),
+            y_minus: vec![0.0; dim],
+            event_pair: Vec::new(),
             entry_guard_evals: 0,
             grid_k: 1,
             eval_k: 0,
@@ -314,7 +321,7 @@ impl<'a, M: HybridModel> Simulation<'a, M> {
     }
 
     /// The event log so far.
-    pub fn events(&self) -> &[EventRecord<M::Mode>] {
+    pub fn events(&self) -> &EventLog<M::Mode> {
         &self.run.events
     }
 }
@@ -339,6 +346,12 @@ impl<Mo> Sink<Mo> for Samples<'_, Mo> {
     fn mode(&mut self, j: u64, mode: &Mo) -> std::io::Result<()> {
         match &mut self.also {
             Some(also) => also.mode(j, mode),
+            None => Ok(()),
+        }
+    }
+    fn event(&mut self, event: &crate::event_log::Event<'_, Mo>) -> std::io::Result<()> {
+        match &mut self.also {
+            Some(also) => also.event(event),
             None => Ok(()),
         }
     }
@@ -505,14 +518,14 @@ struct Run<'a, M: HybridModel> {
     /// Scratch: guard enclosures.
     g_box: Vec<Interval>,
     /// The guards (name, kind) that fired at the current instant.
-    fired_now: Vec<(Cow<'static, str>, GuardKind)>,
+    fired_now: Vec<(Name, GuardKind)>,
     /// The guards of the flow that ended at the current instant, with their
     /// values and sides just before its first jump: a guard that did not
     /// fire and whose value the jumps left unchanged keeps its side.
     kept: Kept,
     /// Crossings that were part of a jump's cause but that the model's
     /// transition did not act on ([`HybridModel::consumes`]).
-    losers: Vec<(Cow<'static, str>, GuardKind)>,
+    losers: Vec<(Name, GuardKind)>,
     /// The zero band of crossing guards that set none of their own.
     guard_atol: f64,
     /// When the current flow segment began (`t0`, then each jump instant).
@@ -521,7 +534,11 @@ struct Run<'a, M: HybridModel> {
     max_samples: u64,
     max_jumps: u64,
     time_event: Option<f64>,
-    events: Vec<EventRecord<M::Mode>>,
+    events: EventLog<M::Mode>,
+    /// Scratch: the state before a jump, and the kept components of both
+    /// states (`output.event_states` as a list).
+    y_minus: Vec<f64>,
+    event_pair: Vec<f64>,
     entry_guard_evals: u64,
     grid_k: u64,
     /// The next of `output.t_eval` to sample.
@@ -643,7 +660,7 @@ impl<'a, M: HybridModel> Run<'a, M> {
                 return Step::Jump {
                     t_old,
                     t: self.t(),
-                    events: &self.events[mark..],
+                    events: self.events.iter_from(mark),
                 };
             }
         }
@@ -783,7 +800,9 @@ impl<'a, M: HybridModel> Run<'a, M> {
                 // The step ends at the event, whose jump follows anyway.
                 self.model.step_completed(&self.mode, t_event, self.stepper.y());
                 self.keep_sides();
-                self.fire(Cause::Guards(&guards))?;
+                let fired = self.fire(Cause::Guards(&guards));
+                self.locator.recycle(guards);
+                fired?;
                 self.settle()?;
                 self.begin_segment();
                 self.resume()?;
@@ -846,21 +865,27 @@ impl<'a, M: HybridModel> Run<'a, M> {
     }
 
     /// A new flow segment starts after the jumps at this instant: the first
-    /// step may not be longer than the segment that just ended. This is the
-    /// default step bound of hybrid runs: no step spans more than the time
-    /// between the last two jump instants, so steps scale with the events
-    /// and not with `t_end` (a flow the error estimate never limits, such as
-    /// a polynomial, would otherwise grow its steps to the horizon, and the
-    /// dense output of a step of length `H` loses `ε·|f|·H` to rounding).
+    /// step may not be longer than `SEGMENT_STRETCH` times the segment that
+    /// just ended. This is the default step bound of hybrid runs: no first
+    /// step spans much more than the time between the last two jump
+    /// instants, so steps scale with the events and not with `t_end` (a flow
+    /// the error estimate never limits, such as a polynomial, would
+    /// otherwise grow its steps to the horizon, and the dense output of a
+    /// step of length `H` loses `ε·|f|·H` to rounding). The stretch past the
+    /// segment makes a periodic event fall inside the first step: a step
+    /// that ended on the crossing itself would leave the guard inside its
+    /// band, and the crossing would be found only by a second step, thrown
+    /// away at once (twice the work per event of a relay or a PWM).
     /// Segments shorter than a thousand resolutions (jumps that follow each
     /// other within rounding, as in a cascade) set no bound: a step that
     /// short could not even be taken, and the bound of the last real segment
     /// still holds.
     fn begin_segment(&mut self) {
+        const SEGMENT_STRETCH: f64 = 1.125;
         let t = self.t();
         let segment = t - self.segment_start;
         if segment > 1e3 * TIME_RESOLUTION * t.abs() {
-            self.stepper.limit_step(segment);
+            self.stepper.limit_step(SEGMENT_STRETCH * segment);
         }
         self.segment_start = t;
     }
@@ -1196,13 +1221,11 @@ impl<'a, M: HybridModel> Run<'a, M> {
             .collect()
     }
 
-    /// Applies one jump at the current point.
+    /// Applies one jump at the current point. Nothing here allocates: the
+    /// names are shared ([`Name`]), the states go to scratch and then into
+    /// the log's one buffer.
     fn fire(&mut self, cause: Cause<'_>) -> Flow<(), M::Mode> {
         let t = self.t();
-        let names: Vec<String> = match cause {
-            Cause::Guards(g) => g.iter().map(|&i| self.guards[i].name.to_string()).collect(),
-            Cause::TimeEvent => Vec::new(),
-        };
         self.losers.clear();
         if let Cause::Guards(g) = cause {
             for &i in g {
@@ -1219,12 +1242,13 @@ impl<'a, M: HybridModel> Run<'a, M> {
             Some(instant) if (t - instant.last).abs() <= TIME_RESOLUTION * t.abs() => {
                 instant.last = t;
                 if instant.jumps >= self.options.events.max_jumps_per_instant {
+                    let jumps = instant.jumps;
                     return Break(Outcome::Stop(Stop::Chattering {
                         t,
                         mode: self.mode.clone(),
                         mode_text: format!("{:?}", self.mode),
-                        guards: names,
-                        jumps: instant.jumps,
+                        guards: self.names_of(cause),
+                        jumps,
                     }));
                 }
                 instant.jumps += 1;
@@ -1242,55 +1266,96 @@ impl<'a, M: HybridModel> Run<'a, M> {
                 jumps: self.max_jumps,
             }));
         }
-        let y_minus = self.stepper.y().to_vec();
+        self.y_minus.copy_from_slice(self.stepper.y());
         // The sample at t⁻ goes to the sink before the jump, so that a sink
         // that evaluates the model (an FMU's outputs) sees it as it was.
-        if let Err(e) = self.sink.sample(t, self.j, SampleKind::PreJump, &y_minus) {
+        if let Err(e) = self.sink.sample(t, self.j, SampleKind::PreJump, &self.y_minus) {
             return Break(self.output_failed(t, e));
         }
         let Transition { to, label, terminal } = match self.model.jump(&self.mode, cause, t, self.stepper.y_mut()) {
             Ok(transition) => transition,
             Err(error) => return Break(self.fail(SimError::Model { t, error })),
         };
-        let y_plus = self.stepper.y().to_vec();
+        let y_plus = self.stepper.y();
         if let Some(component) = y_plus.iter().position(|v| !v.is_finite()) {
             return Break(self.fail(SimError::NonFiniteReset { t, component }));
         }
         let written = self
             .sink
             .mode(self.j + 1, &to)
-            .and_then(|()| self.sink.sample(t, self.j + 1, SampleKind::PostJump, &y_plus));
+            .and_then(|()| self.sink.sample(t, self.j + 1, SampleKind::PostJump, y_plus));
         if let Err(e) = written {
             return Break(self.output_failed(t, e));
         }
-        let (y_minus, y_plus) = match &self.options.output.event_states {
-            EventStates::All => (y_minus, y_plus),
-            EventStates::None => (Vec::new(), Vec::new()),
-            EventStates::Components(idx) => (
-                idx.iter().filter_map(|&i| y_minus.get(i).copied()).collect(),
-                idx.iter().filter_map(|&i| y_plus.get(i).copied()).collect(),
-            ),
+        let kind = match cause {
+            Cause::Guards(_) => EventKind::Guard,
+            Cause::TimeEvent => EventKind::Time,
         };
-        self.events.push(EventRecord {
-            t,
-            j: self.j,
-            kind: match cause {
-                Cause::Guards(_) => EventKind::Guard,
-                Cause::TimeEvent => EventKind::Time,
-            },
-            label,
-            guards: names,
-            from: self.mode.clone(),
-            to: to.clone(),
-            y_minus,
-            y_plus,
-        });
+        let names = match cause {
+            Cause::Guards(g) => g,
+            Cause::TimeEvent => &[],
+        };
+        let guards = names.iter().map(|&i| &self.guards[i].name);
+        let (from, to_kept) = (self.mode.clone(), to.clone());
+        match &self.options.output.event_states {
+            EventStates::All => {
+                let y_plus = self.stepper.y();
+                self.events.push(
+                    t,
+                    self.j,
+                    kind,
+                    label.as_ref(),
+                    guards,
+                    from,
+                    to_kept,
+                    &self.y_minus,
+                    y_plus,
+                )
+            }
+            EventStates::None => self
+                .events
+                .push(t, self.j, kind, label.as_ref(), guards, from, to_kept, &[], &[]),
+            EventStates::Components(idx) => {
+                // Kept components side by side in the scratch: y(t⁻)'s
+                // first, then y(t⁺)'s (the log's width is idx.len()).
+                let (n, y_plus) = (idx.len(), self.stepper.y());
+                let mut pair = std::mem::take(&mut self.event_pair);
+                pair.clear();
+                pair.extend(idx.iter().map(|&i| self.y_minus[i]));
+                pair.extend(idx.iter().map(|&i| y_plus[i]));
+                self.events.push(
+                    t,
+                    self.j,
+                    kind,
+                    label.as_ref(),
+                    guards,
+                    from,
+                    to_kept,
+                    &pair[..n],
+                    &pair[n..],
+                );
+                self.event_pair = pair;
+            }
+        }
+        if let Some(e) = self.events.last() {
+            if let Err(err) = self.sink.event(&e) {
+                return Break(self.output_failed(t, err));
+            }
+        }
         self.j += 1;
         self.mode = to;
         if let Some(by) = terminal {
-            return Break(Outcome::Stop(Stop::Terminal { t, by: by.into_owned() }));
+            return Break(Outcome::Stop(Stop::Terminal { t, by: by.into() }));
         }
         self.enter_mode()
+    }
+
+    /// The names of the guards of `cause` (none for a time event).
+    fn names_of(&self, cause: Cause<'_>) -> Vec<String> {
+        match cause {
+            Cause::Guards(g) => g.iter().map(|&i| self.guards[i].name.to_string()).collect(),
+            Cause::TimeEvent => Vec::new(),
+        }
     }
 
     /// Called at each new jump instant: stops the run with `zeno` when the

@@ -5,6 +5,7 @@
 //! ([`Components`]), nothing ([`Discard`]), or a stream to a writer (the
 //! CSV sink of `io::csv`).
 
+use crate::event_log::Event;
 use crate::trace::{SampleKind, Trajectory};
 use std::io;
 
@@ -20,6 +21,13 @@ pub trait Sink<M> {
 
     /// The mode in force from jump count `j` on (`j = 0`: the initial mode).
     fn mode(&mut self, _j: u64, _mode: &M) -> io::Result<()> {
+        Ok(())
+    }
+
+    /// A jump, as the event log records it, right after its `PostJump`
+    /// sample: events stream to a sink as samples do (the trace's log
+    /// holds them too).
+    fn event(&mut self, _event: &Event<'_, M>) -> io::Result<()> {
         Ok(())
     }
 
@@ -54,6 +62,9 @@ impl<M, S: Sink<M> + ?Sized> Sink<M> for &mut S {
     fn mode(&mut self, j: u64, mode: &M) -> io::Result<()> {
         (**self).mode(j, mode)
     }
+    fn event(&mut self, event: &Event<'_, M>) -> io::Result<()> {
+        (**self).event(event)
+    }
     fn finish(&mut self) -> io::Result<()> {
         (**self).finish()
     }
@@ -67,6 +78,9 @@ macro_rules! forward_to_inner {
     () => {
         fn mode(&mut self, j: u64, mode: &M) -> io::Result<()> {
             self.inner.mode(j, mode)
+        }
+        fn event(&mut self, event: &Event<'_, M>) -> io::Result<()> {
+            self.inner.event(event)
         }
         fn finish(&mut self) -> io::Result<()> {
             self.inner.finish()
@@ -186,6 +200,10 @@ impl<M, A: Sink<M>, B: Sink<M>> Sink<M> for Tee<A, B> {
     fn mode(&mut self, j: u64, mode: &M) -> io::Result<()> {
         self.0.mode(j, mode)?;
         self.1.mode(j, mode)
+    }
+    fn event(&mut self, event: &Event<'_, M>) -> io::Result<()> {
+        self.0.event(event)?;
+        self.1.event(event)
     }
     fn finish(&mut self) -> io::Result<()> {
         self.0.finish()?;

@@ -4,7 +4,6 @@
 
 use crate::dense::DenseOutput;
 use crate::step::StepError;
-use std::borrow::Cow;
 
 /// Where a trajectory sample comes from.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -102,32 +101,6 @@ pub enum EventKind {
     Guard,
     /// A time event.
     Time,
-}
-
-/// One jump `(t, j) → (t, j + 1)`.
-#[derive(Debug, Clone, PartialEq)]
-#[cfg_attr(feature = "serde", derive(serde::Serialize))]
-pub struct EventRecord<M> {
-    /// Time of the jump.
-    pub t: f64,
-    /// Jump counter before the jump.
-    pub j: u64,
-    /// Engine kind.
-    pub kind: EventKind,
-    /// The model's label, if it gives one.
-    #[cfg_attr(feature = "serde", serde(skip_serializing_if = "Option::is_none"))]
-    pub label: Option<Cow<'static, str>>,
-    /// Names of the guards that fired together, in guard order (empty for a
-    /// time event).
-    pub guards: Vec<String>,
-    /// Mode before.
-    pub from: M,
-    /// Mode after.
-    pub to: M,
-    /// `y(t⁻)`.
-    pub y_minus: Vec<f64>,
-    /// `y(t⁺)`.
-    pub y_plus: Vec<f64>,
 }
 
 /// Counters of a run, kept by the engine around the model.
@@ -630,7 +603,7 @@ pub struct Trace<M> {
     /// Samples.
     pub trajectory: Trajectory,
     /// The event log, in order.
-    pub events: Vec<EventRecord<M>>,
+    pub events: crate::event_log::EventLog<M>,
     /// Counters.
     pub stats: Stats,
     /// How it ended.
@@ -679,30 +652,7 @@ impl<M> Trace<M> {
     /// The same trace with every mode mapped by `f` (for example to a
     /// serialized form), the rest moved as it is.
     pub fn map_modes<N>(self, mut f: impl FnMut(M) -> N) -> Trace<N> {
-        // From the back, releasing the old log as the new one grows, so that
-        // a long log is not held twice.
-        let mut old = self.events;
-        let mut events = Vec::with_capacity(old.len());
-        while let Some(e) = old.pop() {
-            // `to` before `from`: the modes come in reverse order of time.
-            let to = f(e.to);
-            let from = f(e.from);
-            events.push(EventRecord {
-                t: e.t,
-                j: e.j,
-                kind: e.kind,
-                label: e.label,
-                guards: e.guards,
-                from,
-                to,
-                y_minus: e.y_minus,
-                y_plus: e.y_plus,
-            });
-            if old.len().is_multiple_of(4096) {
-                old.shrink_to_fit();
-            }
-        }
-        events.reverse();
+        let events = self.events.map_modes(&mut f);
         let outcome = self.outcome.map_mode(&mut f);
         Trace {
             trajectory: self.trajectory,
@@ -764,9 +714,6 @@ fn eval_at(seg: &DenseSegment, t: f64) -> Vec<f64> {
 
 /// The mode in force at jump count `j` after the events `events` (in jump
 /// order) from `mode0`: see [`Trace::mode_at`].
-pub fn mode_at<'a, M>(events: &'a [EventRecord<M>], mode0: &'a M, j: u64) -> &'a M {
-    match events.partition_point(|e| e.j < j) {
-        0 => mode0,
-        k => &events[k - 1].to,
-    }
+pub fn mode_at<'a, M>(events: &'a crate::event_log::EventLog<M>, mode0: &'a M, j: u64) -> &'a M {
+    events.mode_at(mode0, j)
 }

@@ -85,7 +85,7 @@ pub fn edge_reports(a: &Automaton, trace: &Trace<AutomatonMode>) -> Vec<EdgeRepo
         by_label.entry((&e.name, &a.modes[e.from].name)).or_insert(e.spec);
     }
     for ev in &trace.events {
-        let (Some(label), from) = (ev.label.as_deref(), &*ev.from.name) else {
+        let (Some(label), from) = (ev.label, &*ev.from.name) else {
             continue;
         };
         if let Some(r) = by_label.get(&(label, from)).and_then(|&k| out.get_mut(k)) {
