@@ -156,13 +156,115 @@ fn the_postfix_evaluator_of_tables_agrees_with_exmex_on_every_function() {
     for c in CASES.iter().chain(&functions) {
         let e = Expr::compile(c, &Vars).unwrap();
         for (t, x, y) in [(T, X, Y), (0.5, -0.3, 2.5), (-1.0, 0.9, -0.2)] {
-            let (a, b) = (e.eval(t, &[x, y]), e.eval_postfix(t, &[x, y]));
-            assert!(
-                a.to_bits() == b.to_bits()
-                    || (a - b).abs() <= 4.0 * f64::EPSILON * a.abs()
-                    || (a.is_nan() && b.is_nan()),
-                "{c} at t = {t}, x = {x}, y = {y}: exmex {a}, postfix {b}"
-            );
+            let a = e.eval_exmex(t, &[x, y]);
+            for (b, by) in [
+                (e.eval_postfix(t, &[x, y]), "postfix"),
+                (e.eval(t, &[x, y]), "bytecode"),
+            ] {
+                assert!(
+                    a.to_bits() == b.to_bits()
+                        || (a - b).abs() <= 4.0 * f64::EPSILON * a.abs()
+                        || (a.is_nan() && b.is_nan()),
+                    "{c} at t = {t}, x = {x}, y = {y}: exmex {a}, {by} {b}"
+                );
+            }
+            assert!(e.is_compiled(), "{c} is compiled to bytecode");
+        }
+    }
+}
+
+mod bytecode_against_exmex {
+    //! The bytecode and exmex evaluate random expressions and their
+    //! symbolic derivatives to the same values: two independent
+    //! evaluators of one parse.
+    use super::Vars;
+    use hybridsim_models::automaton::expr::Expr;
+    use proptest::prelude::*;
+
+    fn expression() -> impl Strategy<Value = String> {
+        let leaf = prop_oneof![
+            Just("x".to_string()),
+            Just("y".to_string()),
+            Just("a".to_string()),
+            Just("b".to_string()),
+            Just("t".to_string()),
+            (-20i32..20).prop_map(|k| format!("{}", k as f64 / 4.0)),
+        ];
+        leaf.prop_recursive(5, 40, 3, |inner| {
+            prop_oneof![
+                (
+                    inner.clone(),
+                    inner.clone(),
+                    prop::sample::select(vec!["+", "-", "*", "/"])
+                )
+                    .prop_map(|(l, r, op)| format!("({l}) {op} ({r})")),
+                (inner.clone(), 0u32..4).prop_map(|(l, k)| format!("({l})^{k}")),
+                inner.clone().prop_map(|l| format!("-({l})")),
+                (
+                    inner.clone(),
+                    prop::sample::select(vec!["sin", "cos", "atan", "tanh", "abs"])
+                )
+                    .prop_map(|(l, f)| format!("{f}({l})")),
+                inner.clone().prop_map(|l| format!("exp(-({l})^2)")),
+                inner.clone().prop_map(|l| format!("sqrt(abs({l}))")),
+                (inner.clone(), inner, prop::sample::select(vec!["min", "max", "atan2"]))
+                    .prop_map(|(l, r, f)| format!("{f}({l}, {r})")),
+            ]
+        })
+    }
+
+    fn agree(a: f64, b: f64) -> bool {
+        a.to_bits() == b.to_bits() || (a.is_nan() && b.is_nan()) || (a - b).abs() <= 1e-12 * a.abs().max(b.abs())
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig {
+            cases: 400,
+            rng_seed: proptest::test_runner::RngSeed::Fixed(20_261_224),
+            ..ProptestConfig::default()
+        })]
+
+        #[test]
+        fn values_and_derivatives_agree(text in expression(), x in -3.0f64..3.0, y in -3.0f64..3.0, t in -2.0f64..2.0) {
+            let e = Expr::compile(&text, &Vars).unwrap();
+            prop_assert!(e.is_compiled());
+            let (a, b) = (e.eval_exmex(t, &[x, y]), e.eval(t, &[x, y]));
+            prop_assert!(agree(a, b), "{text} at ({t}, {x}, {y}): exmex {a}, bytecode {b}");
+            for component in 0..2 {
+                // exmex refuses some operators (abs, min, max): then there
+                // is nothing to compare.
+                if let Ok(Some(d)) = e.partial(component) {
+                    let (a, b) = (d.eval_exmex(t, &[x, y]), d.eval(t, &[x, y]));
+                    prop_assert!(agree(a, b), "d({text})/d#{component} at ({t}, {x}, {y}): exmex {a}, bytecode {b}");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn a_call_inside_the_second_argument_of_another_is_read() {
+        // exmex's parser rejects this text; the bytecode evaluates it.
+        let e = Expr::compile("min(x, min(x, y) + x)", &Vars).unwrap();
+        let (x, y) = (0.5, -2.0);
+        assert_eq!(e.eval(0.0, &[x, y]), x.min(x.min(y) + x));
+    }
+
+    #[test]
+    fn derivatives_of_smooth_flows_are_compiled() {
+        for text in [
+            "x^2 * y",
+            "-a * x + b * y",
+            "sin(x) * exp(-y)",
+            "x / (1 + y^2)",
+            "atan(x * t)",
+        ] {
+            let e = Expr::compile(text, &Vars).unwrap();
+            for component in 0..2 {
+                let Some(d) = e.partial(component).unwrap() else {
+                    continue; // it does not read that component
+                };
+                assert!(d.is_compiled(), "d({text})/d#{component} is evaluated by exmex");
+            }
         }
     }
 }

@@ -1,10 +1,13 @@
-//! Expressions of JSON automata: checked with positions, parsed once with
-//! `exmex`, and evaluated on the state slice without allocation (exmex's
-//! `FlatEx` evaluates on a stack buffer of 32 operands — a longer expression
-//! allocates on each evaluation —; the values of its variables are gathered
-//! into a fixed array here).
+//! Expressions of JSON automata: checked with positions, parsed by this
+//! crate's parser ([`super::ast`]) and by `exmex`, and evaluated at points
+//! by their compiled bytecode ([`super::bytecode`]: no allocation, the
+//! parameters folded in). exmex forms the symbolic derivatives of the
+//! implicit methods' Jacobians, which are compiled in turn; its own
+//! evaluation ([`Expr::eval_exmex`]) is the reference the tests hold the
+//! bytecode to.
 
 use super::ast::{self, IntervalOp, Op, Program};
+use super::bytecode::Code;
 use super::tables::Table;
 use exmex::prelude::*;
 use hybridsim::interval::Interval;
@@ -142,6 +145,34 @@ pub struct Expr {
     operands: usize,
     /// The same expression as a postfix program over intervals.
     interval: Arc<Vec<IntervalOp>>,
+    /// How it is evaluated at points.
+    point: Point,
+}
+
+/// How an expression is evaluated at a point: a constant, a variable or
+/// the time read directly (no call), else its bytecode, else (should the
+/// bytecode not compile) exmex or the postfix program.
+#[derive(Clone, Debug)]
+enum Point {
+    Const(f64),
+    State(usize),
+    Time,
+    Code(Arc<Code>),
+    Interpreted,
+}
+
+impl Point {
+    fn of(code: Option<Code>) -> Point {
+        match code {
+            None => Point::Interpreted,
+            Some(code) => match (code.constant(), code.variable()) {
+                (Some(x), _) => Point::Const(x),
+                (_, Some(Some(i))) => Point::State(i),
+                (_, Some(None)) => Point::Time,
+                _ => Point::Code(Arc::new(code)),
+            },
+        }
+    }
 }
 
 impl fmt::Debug for Expr {
@@ -413,33 +444,15 @@ impl Expr {
         if interval.iter().any(|op| matches!(op, IntervalOp::Table(_))) {
             // Tables and inputs are no functions exmex knows: evaluated
             // natively, differentiated by finite differences.
-            let slots = interval
-                .iter()
-                .filter_map(|op| match op {
-                    IntervalOp::State(i) => Some(Slot::State(*i)),
-                    IntervalOp::Time => Some(Slot::Time),
-                    _ => None,
-                })
-                .collect();
-            return Ok(Expr {
-                text: text.to_string(),
-                ex: None,
-                slots,
-                operands,
-                interval: Arc::new(interval),
-            });
+            return Ok(Self::without_exmex(text, interval, operands));
         }
-        let ex = exmex::parse::<f64>(&program.exmex_text()).map_err(|e| {
-            // exmex's messages end in debug dumps of its operators; keep the
-            // sentence. (The lexer's grammar checks come first and carry
-            // positions; what reaches exmex and fails is rare.)
-            let full = e.to_string();
-            let message = full.split(", Operator").next().unwrap_or(&full).to_string();
-            ExprError {
-                message: format!("cannot parse: {message}"),
-                position: None,
-            }
-        })?;
+        // exmex fails on some texts this crate's checks and parser accept
+        // (a call of two arguments inside another's second argument,
+        // `min(x, min(x, x) + x)`): such an expression is evaluated by its
+        // bytecode all the same, and differentiated by finite differences.
+        let Ok(ex) = exmex::parse::<f64>(&program.exmex_text()) else {
+            return Ok(Self::without_exmex(text, interval, operands));
+        };
         let vars = ex.var_names();
         let mut slots = Vec::with_capacity(vars.len());
         for v in vars {
@@ -460,8 +473,31 @@ impl Expr {
             ex: Some(ex),
             slots,
             operands,
+            point: Point::of(Code::compile(&interval)),
             interval: Arc::new(interval),
         })
+    }
+
+    /// An expression that exmex does not take: evaluated by its bytecode
+    /// (by the postfix program should that fail to compile), differentiated
+    /// by finite differences.
+    fn without_exmex(text: &str, interval: Vec<IntervalOp>, operands: usize) -> Expr {
+        let slots = interval
+            .iter()
+            .filter_map(|op| match op {
+                IntervalOp::State(i) => Some(Slot::State(*i)),
+                IntervalOp::Time => Some(Slot::Time),
+                _ => None,
+            })
+            .collect();
+        Expr {
+            text: text.to_string(),
+            ex: None,
+            slots,
+            operands,
+            point: Point::of(Code::compile(&interval)),
+            interval: Arc::new(interval),
+        }
     }
 
     /// An enclosure of the expression's values for `t` and the state
@@ -552,7 +588,7 @@ impl Expr {
             }));
         }
         let Some(own) = &self.ex else {
-            return Some(Err(not_differentiable("it reads a lookup table or an input")));
+            return Some(Err(not_differentiable("it reads a lookup table or an input, or exmex does not parse it")));
         };
         let ex = match derivative(own, var)? {
             Ok(ex) => ex,
@@ -563,6 +599,7 @@ impl Expr {
         if ex.var_names().len() != self.slots.len() {
             return Some(Err(not_differentiable("its derivative reads other variables")));
         }
+        let point = Point::of(compile_derivative(&ex, &self.slots));
         Some(Ok(Some(Expr {
             text: format!("d({})/d#{component}", self.text),
             ex: Some(ex),
@@ -570,13 +607,34 @@ impl Expr {
             operands: self.operands,
             // A derivative is evaluated at points only.
             interval: Arc::new(vec![IntervalOp::Value(Interval::ENTIRE)]),
+            point,
         })))
     }
 
-    /// The value at `(t, y)`; NaN if exmex fails (the engine then stops with
-    /// a non-finite error naming the place).
+    /// The value at `(t, y)`, from the bytecode (from exmex where there is
+    /// none); NaN where it is undefined (the engine then stops with a
+    /// non-finite error naming the place).
     #[inline]
     pub fn eval(&self, t: f64, y: &[f64]) -> f64 {
+        match &self.point {
+            Point::Const(x) => *x,
+            Point::State(i) => y.get(*i).copied().unwrap_or(f64::NAN),
+            Point::Time => t,
+            Point::Code(code) => code.eval(t, y),
+            Point::Interpreted => self.eval_exmex(t, y),
+        }
+    }
+
+    /// Whether it is evaluated from bytecode (or is a constant or a
+    /// variable read directly).
+    pub fn is_compiled(&self) -> bool {
+        !matches!(self.point, Point::Interpreted)
+    }
+
+    /// The value at `(t, y)` by exmex's evaluator (by this crate's stack
+    /// machine for an expression that reads a table or an input): the
+    /// reference for the bytecode.
+    pub fn eval_exmex(&self, t: f64, y: &[f64]) -> f64 {
         let Some(ex) = &self.ex else {
             return self.eval_native(t, y);
         };
@@ -598,6 +656,73 @@ impl Expr {
             ex.eval(&buf).unwrap_or(f64::NAN)
         }
     }
+}
+
+/// The bytecode of a derivative that exmex formed: its text (exmex writes
+/// it back with every operation in parentheses) parsed by this crate's
+/// parser, its variables — those of the original expression, in exmex's
+/// order — read from `slots`. `None` if exmex wrote something the parser
+/// does not read; the derivative is then evaluated by exmex.
+fn compile_derivative(ex: &FlatEx<f64>, slots: &[Slot]) -> Option<Code> {
+    let names = ex.var_names();
+    let text = ex.unparse().to_string();
+    // exmex writes variables in braces ({x}) where a name could be misread.
+    let text = text.replace(['{', '}'], "");
+    let program = ast::parse(&text).ok()?;
+    let mut ops = Vec::with_capacity(program.ops.len());
+    for op in &program.ops {
+        ops.push(match op {
+            Op::Number(x) => IntervalOp::Value(Interval::point(*x)),
+            Op::Name(n) => {
+                if let Some(v) = constant(n) {
+                    IntervalOp::Value(Interval::around(v))
+                } else {
+                    match slots.get(names.iter().position(|v| v == n)?)? {
+                        Slot::State(i) => IntervalOp::State(*i),
+                        Slot::Const(v) => IntervalOp::Value(Interval::point(*v)),
+                        Slot::Time => IntervalOp::Time,
+                    }
+                }
+            }
+            Op::Neg => IntervalOp::Neg,
+            Op::Binary(c) => IntervalOp::Binary(*c),
+            Op::Call(name, arity) => IntervalOp::Call(FUNCTIONS.iter().copied().find(|f| f == name)?, *arity),
+        });
+    }
+    let code = Code::compile(&ops)?;
+    // exmex's text is not this crate's grammar by contract: the compiled
+    // derivative is kept only if it agrees with exmex's own evaluation at
+    // a few points (else exmex evaluates it).
+    let probe = |k: usize| {
+        let vals: Vec<f64> = (0..slots.len()).map(|i| 0.3 + 0.7 * ((i * 7 + k * 3) % 11) as f64 / 11.0).collect();
+        let state_len = slots
+            .iter()
+            .filter_map(|s| if let Slot::State(i) = s { Some(i + 1) } else { None })
+            .max()
+            .unwrap_or(0);
+        let mut y = vec![0.0; state_len];
+        let mut t = 0.0;
+        let mut buf = Vec::with_capacity(slots.len());
+        for (s, v) in slots.iter().zip(&vals) {
+            buf.push(match *s {
+                Slot::State(i) => {
+                    y[i] = *v;
+                    *v
+                }
+                Slot::Const(c) => c,
+                Slot::Time => {
+                    t = *v;
+                    *v
+                }
+            });
+        }
+        (ex.eval(&buf).unwrap_or(f64::NAN), code.eval(t, &y))
+    };
+    let agree = (0..3).all(|k| {
+        let (a, b) = probe(k);
+        (a.is_nan() && b.is_nan()) || a == b || (a - b).abs() <= 1e-12 * a.abs().max(b.abs())
+    });
+    agree.then_some(code)
 }
 
 /// The value of one of exmex's named constants.

@@ -7,6 +7,7 @@
 //! other model.
 
 pub mod ast;
+pub mod bytecode;
 pub mod expr;
 pub mod outputs;
 pub mod report;
