@@ -250,6 +250,19 @@ mod bytecode_against_exmex {
     }
 
     #[test]
+    fn expressions_nested_deeper_than_the_closure_trees_agree_too() {
+        // 200 levels: run as register instructions, not recursive closures.
+        let mut text = "x".to_string();
+        for k in 0..200 {
+            text = format!("{}*y + ({text})", k % 7);
+        }
+        let e = Expr::compile(&text, &Vars).unwrap();
+        let (t, x, y) = (0.3, 0.7, -0.45);
+        let (a, b) = (e.eval_exmex(t, &[x, y]), e.eval(t, &[x, y]));
+        assert!(agree(a, b), "exmex {a}, bytecode {b}");
+    }
+
+    #[test]
     fn derivatives_of_smooth_flows_are_compiled() {
         for text in [
             "x^2 * y",

@@ -1,16 +1,19 @@
-//! Expressions compiled once, at load time, to a register bytecode that
-//! evaluates without allocation: how a JSON automaton's flows, guards,
-//! resets and Jacobian entries are evaluated at points.
+//! Expressions compiled once, at load time, to code that evaluates without
+//! allocation: how a JSON automaton's flows, guards, resets and Jacobian
+//! entries are evaluated at points.
 //!
 //! The compiler walks the postfix program of [`super::ast`] with a symbolic
 //! stack. An operand that is known at load time — a number, a parameter, a
 //! constant such as `π` — stays a constant, and an operation on constants
 //! only is done at once (constant folding: `-g`, `2 * k / m` cost nothing
-//! per evaluation). The other operations become instructions whose
-//! operands are constants, state components, the time or registers; the
-//! value at stack depth `d` lives in register `d`, so an expression needs
-//! as many registers as its stack is deep (a few, even for a long sum) and
-//! they fit on the machine stack.
+//! per evaluation). Each remaining operation becomes a closure specialized
+//! to the kinds of its operands (`c·y[i]`, `y[i] − y[j]`, `f(node)`, …), so
+//! that evaluating an expression is a few direct calls with no dispatch on
+//! operand kinds (closure compilation; an expression of ten operations
+//! costs a few nanoseconds). An expression nested deeper than
+//! [`MAX_TREE_DEPTH`] (a chain of hundreds of right-nested powers, say)
+//! would recurse as deep: it is compiled instead to register instructions,
+//! the value at stack depth `d` in register `d`, run by a loop.
 //!
 //! The arithmetic is the same `f64` arithmetic as exmex's, operation for
 //! operation, except `x^2`, evaluated as `x·x`: both are the correctly
@@ -20,6 +23,211 @@
 use super::ast::IntervalOp;
 use super::tables::Table;
 use std::sync::Arc;
+
+/// Deepest expression tree compiled to closures; deeper ones use the
+/// register instructions (no recursion at evaluation).
+pub const MAX_TREE_DEPTH: usize = 64;
+
+/// A compiled expression.
+#[derive(Clone)]
+pub struct Code(Form);
+
+#[derive(Clone)]
+enum Form {
+    Tree(Tree),
+    Registers(Registers),
+}
+
+impl std::fmt::Debug for Code {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match &self.0 {
+            Form::Tree(t) => write!(f, "Code::Tree({t:?})"),
+            Form::Registers(r) => write!(f, "Code::Registers({} instructions)", r.instrs.len()),
+        }
+    }
+}
+
+/// An evaluator of one operation, its operands bound in.
+type Node = Arc<dyn Fn(f64, &[f64]) -> f64 + Send + Sync>;
+
+/// A value of the closure compiler: known, read directly, or computed.
+#[derive(Clone)]
+enum Tree {
+    Const(f64),
+    State(usize),
+    Time,
+    Node(Node),
+}
+
+impl std::fmt::Debug for Tree {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Tree::Const(x) => write!(f, "{x}"),
+            Tree::State(i) => write!(f, "y[{i}]"),
+            Tree::Time => write!(f, "t"),
+            Tree::Node(_) => write!(f, "node"),
+        }
+    }
+}
+
+#[inline(always)]
+fn at(y: &[f64], i: usize) -> f64 {
+    y.get(i).copied().unwrap_or(f64::NAN)
+}
+
+impl Tree {
+    /// The tree as a node (a leaf becomes a closure reading it).
+    fn node(self) -> Node {
+        match self {
+            Tree::Const(x) => Arc::new(move |_, _| x),
+            Tree::State(i) => Arc::new(move |_, y| at(y, i)),
+            Tree::Time => Arc::new(|t, _| t),
+            Tree::Node(n) => n,
+        }
+    }
+
+    fn unary(self, f: impl Fn(f64) -> f64 + Send + Sync + Copy + 'static) -> Tree {
+        match self {
+            Tree::Const(x) => Tree::Const(f(x)),
+            Tree::State(i) => Tree::Node(Arc::new(move |_, y| f(at(y, i)))),
+            a => {
+                let a = a.node();
+                Tree::Node(Arc::new(move |t, y| f(a(t, y))))
+            }
+        }
+    }
+
+    fn binary(self, b: Tree, f: impl Fn(f64, f64) -> f64 + Send + Sync + Copy + 'static) -> Tree {
+        use Tree::{Const, Node as N, State};
+        Tree::Node(match (self, b) {
+            (Const(x), Const(z)) => return Const(f(x, z)),
+            (Const(x), State(j)) => Arc::new(move |_, y| f(x, at(y, j))),
+            (State(i), Const(z)) => Arc::new(move |_, y| f(at(y, i), z)),
+            (State(i), State(j)) => Arc::new(move |_, y| f(at(y, i), at(y, j))),
+            (Const(x), N(q)) => Arc::new(move |t, y| f(x, q(t, y))),
+            (N(p), Const(z)) => Arc::new(move |t, y| f(p(t, y), z)),
+            (State(i), N(q)) => Arc::new(move |t, y| f(at(y, i), q(t, y))),
+            (N(p), State(j)) => Arc::new(move |t, y| f(p(t, y), at(y, j))),
+            (a, b) => {
+                let (p, q) = (a.node(), b.node());
+                Arc::new(move |t, y| f(p(t, y), q(t, y)))
+            }
+        })
+    }
+
+    fn compile(ops: &[IntervalOp]) -> Option<Tree> {
+        // Each entry with the depth of its tree.
+        let mut stack: Vec<(Tree, usize)> = Vec::new();
+        for op in ops {
+            let entry = match op {
+                IntervalOp::Value(v) => (
+                    Tree::Const(if v.lo == v.hi { v.lo } else { 0.5 * v.lo + 0.5 * v.hi }),
+                    0,
+                ),
+                IntervalOp::State(i) => (Tree::State(*i), 0),
+                IntervalOp::Time => (Tree::Time, 0),
+                IntervalOp::Neg => {
+                    let (a, d) = stack.pop()?;
+                    (a.unary(|x| -x), d + 1)
+                }
+                IntervalOp::Binary(c) => {
+                    let (b, db) = stack.pop()?;
+                    let (a, da) = stack.pop()?;
+                    let tree = match c {
+                        '+' => a.binary(b, |x, z| x + z),
+                        '-' => a.binary(b, |x, z| x - z),
+                        '*' => a.binary(b, |x, z| x * z),
+                        '/' => a.binary(b, |x, z| x / z),
+                        // x^2 as x·x (the same correctly rounded value).
+                        '^' if matches!(b, Tree::Const(z) if z == 2.0) && !matches!(a, Tree::Const(_)) => {
+                            a.unary(|x| x * x)
+                        }
+                        '^' => a.binary(b, f64::powf),
+                        _ => return None,
+                    };
+                    (tree, da.max(db) + 1)
+                }
+                IntervalOp::Call(name, 2) => {
+                    let f = binary(name)?;
+                    let (b, db) = stack.pop()?;
+                    let (a, da) = stack.pop()?;
+                    (a.binary(b, f), da.max(db) + 1)
+                }
+                IntervalOp::Call(name, _) => {
+                    let f = unary(name)?;
+                    let (a, d) = stack.pop()?;
+                    (a.unary(f), d + 1)
+                }
+                IntervalOp::Table(table) => {
+                    let (a, d) = stack.pop()?;
+                    let table = table.clone();
+                    let a = a.node();
+                    (Tree::Node(Arc::new(move |t, y| table.eval(a(t, y)))), d + 1)
+                }
+            };
+            if entry.1 > MAX_TREE_DEPTH {
+                return None;
+            }
+            stack.push(entry);
+        }
+        let (tree, _) = stack.pop()?;
+        stack.is_empty().then_some(tree)
+    }
+}
+
+impl Code {
+    /// Compiles a resolved postfix program; `None` if it is malformed (an
+    /// operator without its operands, an unknown function), which the
+    /// loader's checks rule out.
+    pub fn compile(ops: &[IntervalOp]) -> Option<Code> {
+        match Tree::compile(ops) {
+            Some(tree) => Some(Code(Form::Tree(tree))),
+            None => Registers::compile(ops).map(|r| Code(Form::Registers(r))),
+        }
+    }
+
+    /// The value if it is known at load time (the expression reads no
+    /// state and no time).
+    pub fn constant(&self) -> Option<f64> {
+        match &self.0 {
+            Form::Tree(Tree::Const(x)) => Some(*x),
+            Form::Registers(r) if r.instrs.is_empty() => match r.result {
+                Operand::Const(x) => Some(x),
+                _ => None,
+            },
+            _ => None,
+        }
+    }
+
+    /// `Some(Some(i))` if it reads state component `i` and does nothing
+    /// else, `Some(None)` if it reads the time and does nothing else.
+    pub fn variable(&self) -> Option<Option<usize>> {
+        match &self.0 {
+            Form::Tree(Tree::State(i)) => Some(Some(*i)),
+            Form::Tree(Tree::Time) => Some(None),
+            _ => None,
+        }
+    }
+
+    /// Whether it runs as register instructions (nested too deep for
+    /// closures).
+    pub fn uses_registers(&self) -> bool {
+        matches!(self.0, Form::Registers(_))
+    }
+
+    /// The value at `(t, y)`. A state component the state does not have
+    /// reads as NaN (the loader resolves only components that exist).
+    #[inline]
+    pub fn eval(&self, t: f64, y: &[f64]) -> f64 {
+        match &self.0 {
+            Form::Tree(Tree::Node(n)) => n(t, y),
+            Form::Tree(Tree::Const(x)) => *x,
+            Form::Tree(Tree::State(i)) => at(y, *i),
+            Form::Tree(Tree::Time) => t,
+            Form::Registers(r) => r.eval(t, y),
+        }
+    }
+}
 
 /// Registers held on the machine stack; a deeper expression (rare: a
 /// right-nested chain of hundreds of operations) uses a thread's buffer.
@@ -71,9 +279,9 @@ enum Instr {
     Table { table: Arc<Table>, dst: u32, a: Operand },
 }
 
-/// A compiled expression.
+/// An expression compiled to register instructions.
 #[derive(Debug, Clone)]
-pub struct Code {
+struct Registers {
     instrs: Vec<Instr>,
     result: Operand,
     registers: usize,
@@ -121,11 +329,8 @@ fn binary(name: &str) -> Option<fn(f64, f64) -> f64> {
     })
 }
 
-impl Code {
-    /// Compiles a resolved postfix program; `None` if it is malformed (an
-    /// operator without its operands, an unknown function), which the
-    /// loader's checks rule out.
-    pub fn compile(ops: &[IntervalOp]) -> Option<Code> {
+impl Registers {
+    fn compile(ops: &[IntervalOp]) -> Option<Registers> {
         let mut stack: Vec<Operand> = Vec::new();
         let mut instrs = Vec::new();
         let mut registers = 0usize;
@@ -218,48 +423,15 @@ impl Code {
         if !stack.is_empty() {
             return None;
         }
-        Some(Code {
+        Some(Registers {
             instrs,
             result,
             registers,
         })
     }
 
-    /// The value if it is known at load time (the expression reads no
-    /// state and no time).
-    pub fn constant(&self) -> Option<f64> {
-        match self.result {
-            Operand::Const(x) if self.instrs.is_empty() => Some(x),
-            _ => None,
-        }
-    }
-
-    /// `Some(Some(i))` if it reads state component `i` and does nothing
-    /// else, `Some(None)` if it reads the time and does nothing else.
-    pub fn variable(&self) -> Option<Option<usize>> {
-        match self.result {
-            _ if !self.instrs.is_empty() => None,
-            Operand::State(i) => Some(Some(i as usize)),
-            Operand::Time => Some(None),
-            _ => None,
-        }
-    }
-
-    /// Instructions executed per evaluation (0 for a constant or a
-    /// variable read directly).
-    pub fn len(&self) -> usize {
-        self.instrs.len()
-    }
-
-    /// Whether it executes no instruction.
-    pub fn is_empty(&self) -> bool {
-        self.instrs.is_empty()
-    }
-
-    /// The value at `(t, y)`. A state component the state does not have
-    /// reads as NaN (the loader resolves only components that exist).
     #[inline]
-    pub fn eval(&self, t: f64, y: &[f64]) -> f64 {
+    fn eval(&self, t: f64, y: &[f64]) -> f64 {
         if self.instrs.is_empty() {
             return read(self.result, t, y, &[]);
         }
