@@ -37,7 +37,7 @@ pub enum Timing {
 #[derive(Debug, Clone, PartialEq)]
 pub struct Edge {
     /// A name for logs (`edges[k]` or the document's `name`).
-    pub name: String,
+    pub name: hybridsim::Name,
     /// Source mode.
     pub from: usize,
     /// Target mode.

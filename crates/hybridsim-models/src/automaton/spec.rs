@@ -693,10 +693,13 @@ impl AutomatonFields {
                 }
                 let reset = compiled_reset;
                 let index = edges.len();
+                // One shared text for the guard, the edge and the event
+                // log's label: copies of it never allocate.
+                let name = hybridsim::Name::from(name.clone());
                 if let Some((_, kind)) = &guard {
                     modes[f].guarded.push(index);
                     modes[f].guards.push(Guard {
-                        name: name.clone().into(),
+                        name: name.clone(),
                         kind: *kind,
                         atol: spec.guard_atol,
                         // The interval search needs no time scale.
