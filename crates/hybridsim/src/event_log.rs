@@ -6,9 +6,20 @@
 //! as an [`Event`], a view of one row.
 
 use crate::name::Name;
-use crate::trace::EventKind;
 use std::collections::HashMap;
 use std::fmt;
+
+/// The engine's kind of an event.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
+#[cfg_attr(feature = "serde", serde(rename_all = "snake_case"))]
+// Exhaustive: the report matches every kind, and a new one must make it say what it is.
+pub enum EventKind {
+    /// One or more guards changed domain (or a jump set holds).
+    Guard,
+    /// A time event.
+    Time,
+}
 
 /// "No label" in the label column.
 const NO_LABEL: u32 = u32::MAX;

@@ -91,17 +91,7 @@ impl Trajectory {
     }
 }
 
-/// The engine's kind of an event.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-#[cfg_attr(feature = "serde", derive(serde::Serialize))]
-#[cfg_attr(feature = "serde", serde(rename_all = "snake_case"))]
-// Exhaustive: the report matches every kind, and a new one must make it say what it is.
-pub enum EventKind {
-    /// One or more guards changed domain (or a jump set holds).
-    Guard,
-    /// A time event.
-    Time,
-}
+pub use crate::event_log::EventKind;
 
 /// Counters of a run, kept by the engine around the model.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
