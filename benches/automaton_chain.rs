@@ -54,6 +54,10 @@ impl HybridModel for Chain {
         };
         true
     }
+    fn guard_components(&self, _: &bool, components: &mut Vec<usize>) -> bool {
+        components.push(0);
+        true
+    }
     fn jump(&self, on: &bool, _: Cause<'_>, _: f64, _: &mut [f64]) -> Result<Transition<bool>, ModelError> {
         Ok(Transition::to(!*on))
     }

@@ -564,3 +564,76 @@ fn a_crossing_left_past_its_band_by_the_reset_still_fires_when_it_comes_back() {
         );
     }
 }
+
+/// Ten harmonic oscillators `x_k'' = −ω_k² x_k`; the guard `x_0 − 0.5`
+/// (rising) reads component 0 only, and says so when `listed`.
+struct Oscillators {
+    listed: bool,
+}
+
+impl hybridsim::HybridModel for Oscillators {
+    type Mode = ();
+    fn dim(&self) -> usize {
+        20
+    }
+    fn flow(&self, _: &(), _: f64, y: &[f64], dy: &mut [f64]) {
+        for k in 0..10 {
+            let w = 1.0 + k as f64;
+            dy[2 * k] = y[2 * k + 1];
+            dy[2 * k + 1] = -w * w * y[2 * k];
+        }
+    }
+    fn guards(&self, _: &(), guards: &mut Vec<Guard>) {
+        guards.push(Guard::crossing("x0", Direction::Rising));
+    }
+    fn eval_guards(&self, _: &(), _: f64, y: &[f64], g: &mut [f64]) {
+        g[0] = y[0] - 0.5;
+    }
+    fn eval_guards_interval(
+        &self,
+        _: &(),
+        _: hybridsim::interval::Interval,
+        y: &[hybridsim::interval::Interval],
+        g: &mut [hybridsim::interval::Interval],
+    ) -> bool {
+        g[0] = y[0] - hybridsim::interval::Interval::point(0.5);
+        true
+    }
+    fn guard_components(&self, _: &(), components: &mut Vec<usize>) -> bool {
+        if self.listed {
+            components.push(0);
+        }
+        self.listed
+    }
+    fn jump(
+        &self,
+        _: &(),
+        _: hybridsim::Cause<'_>,
+        _: f64,
+        _: &mut [f64],
+    ) -> Result<hybridsim::Transition<()>, hybridsim::ModelError> {
+        Ok(hybridsim::Transition::to(()))
+    }
+}
+
+#[test]
+fn enclosing_only_the_components_guards_read_finds_the_same_events() {
+    // x_0 = sin t crosses 0.5 rising at π/6 + 2πk.
+    let mut y0 = vec![0.0; 20];
+    for k in 0..10 {
+        y0[2 * k + 1] = 1.0 + k as f64;
+    }
+    let o = options(1e-10, 1e-12);
+    let run = |listed| simulate(&Oscillators { listed }, Problem::new((), 0.0, &y0, 40.0), &o).unwrap();
+    let (some, all) = (run(true), run(false));
+    let want: Vec<f64> = (0..7)
+        .map(|k| std::f64::consts::FRAC_PI_6 + 2.0 * std::f64::consts::PI * k as f64)
+        .collect();
+    assert_times(&times(&some), &want, 4.0);
+    assert_eq!(some.events.times(), all.events.times(), "the same events, bit for bit");
+    assert_eq!(
+        some.stats.guard_enclosures, all.stats.guard_enclosures,
+        "the same search"
+    );
+    assert!(some.stats.guard_enclosures > 0, "the interval search ran");
+}

@@ -238,7 +238,32 @@ impl DenseOutput {
     /// times the sum of the coefficients' magnitudes, with `n` the degree,
     /// since every intermediate is such a sum of products of factors in
     /// `[0, 1]`.
-    pub fn enclose(&self, t_lo: f64, t_hi: f64, out: &mut [Interval], mut slope: Option<&mut [Interval]>) {
+    pub fn enclose(&self, t_lo: f64, t_hi: f64, out: &mut [Interval], slope: Option<&mut [Interval]>) {
+        self.enclose_at(t_lo, t_hi, 0..out.len(), out, slope)
+    }
+
+    /// [`DenseOutput::enclose`] of the components `components` only (the
+    /// others of `out` and `slope` are left as they are): what the guards
+    /// of a mode read, when the model says which those are.
+    pub fn enclose_components(
+        &self,
+        t_lo: f64,
+        t_hi: f64,
+        components: &[usize],
+        out: &mut [Interval],
+        slope: Option<&mut [Interval]>,
+    ) {
+        self.enclose_at(t_lo, t_hi, components.iter().copied(), out, slope)
+    }
+
+    fn enclose_at(
+        &self,
+        t_lo: f64,
+        t_hi: f64,
+        components: impl Iterator<Item = usize>,
+        out: &mut [Interval],
+        mut slope: Option<&mut [Interval]>,
+    ) {
         const DEG_MAX: usize = MAX_COEFFICIENTS;
         let th_lo = (t_lo - self.t0) / self.h;
         let th_hi = if t_hi == self.t1 {
@@ -251,7 +276,8 @@ impl DenseOutput {
         let (a0, a1) = (th_lo, d);
         let (b0, b1) = (1.0 - th_lo, -d);
         let m = self.len;
-        for (i, o) in out.iter_mut().enumerate() {
+        for i in components {
+            let Some(o) = out.get_mut(i) else { continue };
             let mut p = [0.0f64; DEG_MAX + 1];
             let mut deg = 0usize;
             p[0] = self.r[m - 1][i];
@@ -300,7 +326,9 @@ impl DenseOutput {
                 let dslack = 2.0 * n as f64 * slack * (1.0 + 4.0 * f64::EPSILON);
                 // dy/dt = (dp/ds)/(h·d).
                 let scale = Interval::point(self.h) * Interval::point(d);
-                dy[i] = Interval::new(dlo - dslack, dhi + dslack) / scale;
+                if let Some(dy) = dy.get_mut(i) {
+                    *dy = Interval::new(dlo - dslack, dhi + dslack) / scale;
+                }
             }
         }
     }
@@ -310,6 +338,15 @@ impl DenseOutput {
     /// `θ` and `θ' = 1 − θ` the piece's intervals (exact for a linear
     /// interpolant, wider by the curvature terms otherwise).
     pub fn enclose_coarse(&self, t_lo: f64, t_hi: f64, out: &mut [Interval]) {
+        self.enclose_coarse_at(t_lo, t_hi, 0..out.len(), out)
+    }
+
+    /// [`DenseOutput::enclose_coarse`] of the components `components` only.
+    pub fn enclose_coarse_components(&self, t_lo: f64, t_hi: f64, components: &[usize], out: &mut [Interval]) {
+        self.enclose_coarse_at(t_lo, t_hi, components.iter().copied(), out)
+    }
+
+    fn enclose_coarse_at(&self, t_lo: f64, t_hi: f64, components: impl Iterator<Item = usize>, out: &mut [Interval]) {
         let th_lo = ((t_lo - self.t0) / self.h).clamp(0.0, 1.0);
         let th_hi = if t_hi == self.t1 {
             1.0
@@ -321,7 +358,8 @@ impl DenseOutput {
         let theta1 = Interval::new(1.0 - theta.hi, 1.0 - theta.lo);
         let theta1 = Interval::new(theta1.lo.next_down().max(0.0), theta1.hi.next_up().min(1.0));
         let m = self.len;
-        for (i, o) in out.iter_mut().enumerate() {
+        for i in components {
+            let Some(o) = out.get_mut(i) else { continue };
             // Both factors lie in [0, 1]: the product of [f_lo, f_hi] and
             // [lo, hi] is spanned by f_lo·lo, f_hi·lo, f_lo·hi, f_hi·hi, of
             // which the signs pick two. Plain arithmetic, with one bound on

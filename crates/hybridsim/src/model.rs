@@ -257,6 +257,19 @@ pub trait HybridModel {
         false
     }
 
+    /// The state components that the interval enclosures of `mode`'s
+    /// guards read ([`HybridModel::eval_guards_interval`] and
+    /// [`HybridModel::eval_guard_slopes_interval`]), written into
+    /// `components`; true if it wrote them. The locator then encloses the
+    /// interpolant of those components only (the others are the whole
+    /// line): for a model with many states and guards that read a few, the
+    /// enclosures are most of the search's cost. Default: false (all
+    /// components are enclosed).
+    fn guard_components(&self, mode: &Self::Mode, components: &mut Vec<usize>) -> bool {
+        let _ = (mode, components);
+        false
+    }
+
     /// The instant of the next time event of `mode`, asked each time a mode
     /// is entered at time `t` and after each time event. An instant `≤ t`
     /// fires at once. Default: none.

@@ -236,6 +236,8 @@ impl<'a, M: HybridModel> Simulation<'a, M> {
             kept: Kept::default(),
             losers: Vec::new(),
             enclosable: false,
+            enclose_some: false,
+            guard_components: Vec::new(),
             g_box: Vec::new(),
             segment_start: t0,
             max_samples: options
@@ -515,6 +517,9 @@ struct Run<'a, M: HybridModel> {
     dy_box: Vec<Interval>,
     /// Whether the current mode's guards have interval enclosures.
     enclosable: bool,
+    /// Whether they read only `guard_components` of the state.
+    enclose_some: bool,
+    guard_components: Vec<usize>,
     /// Scratch: guard enclosures.
     g_box: Vec<Interval>,
     /// The guards (name, kind) that fired at the current instant.
@@ -774,6 +779,7 @@ impl<'a, M: HybridModel> Run<'a, M> {
                 y_box: &mut self.y_box,
                 dy_box: &mut self.dy_box,
                 enclosable: self.enclosable,
+                components: self.enclose_some.then_some(&self.guard_components[..]),
             };
             self.locator.search(&mut self.set, step.t_old, step.t_new, eval)
         };
@@ -1098,6 +1104,13 @@ impl<'a, M: HybridModel> Run<'a, M> {
             self.model
                 .eval_guards_interval(&self.mode, Interval::ENTIRE, &self.y_box, &mut self.g_box)
         };
+        // The components those enclosures read (None: all); the others of
+        // `y_box` and `dy_box` stay the whole line for the mode.
+        self.guard_components.clear();
+        let listed = self.enclosable && self.model.guard_components(&self.mode, &mut self.guard_components);
+        self.guard_components.retain(|&i| i < self.y_box.len());
+        self.enclose_some = listed;
+        self.dy_box.fill(Interval::ENTIRE);
         let time_scale = self
             .guards
             .iter()
@@ -1531,15 +1544,20 @@ impl<M: HybridModel> StepGuards<'_, M> {
         match (dg, how) {
             (Some(dg), _) => {
                 self.dy_box.resize(self.y_box.len(), Interval::ENTIRE);
-                dense.enclose(t_lo, t_hi, self.y_box, Some(self.dy_box));
+                match self.components {
+                    Some(c) => dense.enclose_components(t_lo, t_hi, c, self.y_box, Some(self.dy_box)),
+                    None => dense.enclose(t_lo, t_hi, self.y_box, Some(self.dy_box)),
+                }
                 dg.fill(Interval::ENTIRE);
                 self.model
                     .eval_guard_slopes_interval(self.mode, t, self.y_box, self.dy_box, g, dg)
             }
             (None, how) => {
-                match how {
-                    Enclosure::Tight => dense.enclose(t_lo, t_hi, self.y_box, None),
-                    Enclosure::Coarse => dense.enclose_coarse(t_lo, t_hi, self.y_box),
+                match (how, self.components) {
+                    (Enclosure::Tight, Some(c)) => dense.enclose_components(t_lo, t_hi, c, self.y_box, None),
+                    (Enclosure::Tight, None) => dense.enclose(t_lo, t_hi, self.y_box, None),
+                    (Enclosure::Coarse, Some(c)) => dense.enclose_coarse_components(t_lo, t_hi, c, self.y_box),
+                    (Enclosure::Coarse, None) => dense.enclose_coarse(t_lo, t_hi, self.y_box),
                 }
                 self.model.eval_guards_interval(self.mode, t, self.y_box, g)
             }
@@ -1558,6 +1576,8 @@ struct StepGuards<'a, M: HybridModel> {
     near: &'a mut Vec<f64>,
     y_box: &'a mut Vec<Interval>,
     dy_box: &'a mut Vec<Interval>,
+    /// The components the guards' enclosures read (`None`: all).
+    components: Option<&'a [usize]>,
     /// Whether the mode's guards have enclosures (asked at mode entry).
     enclosable: bool,
 }

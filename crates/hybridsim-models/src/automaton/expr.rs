@@ -537,6 +537,15 @@ impl Expr {
         ast::eval_point(&self.interval, t, y, &mut Vec::new())
     }
 
+    /// Appends the state components that the expression's interval
+    /// evaluation reads.
+    pub fn states_read(&self, out: &mut Vec<usize>) {
+        out.extend(self.interval.iter().filter_map(|op| match op {
+            IntervalOp::State(i) => Some(*i),
+            _ => None,
+        }));
+    }
+
     /// The source text.
     pub fn text(&self) -> &str {
         &self.text

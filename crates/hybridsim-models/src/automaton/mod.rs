@@ -401,6 +401,17 @@ impl HybridModel for Automaton {
         }
     }
 
+    fn guard_components(&self, mode: &AutomatonMode, components: &mut Vec<usize>) -> bool {
+        for &e in &self.modes[mode.index].guarded {
+            if let Some((ex, _)) = &self.edges[e].guard {
+                ex.states_read(components);
+            }
+        }
+        components.sort_unstable();
+        components.dedup();
+        true
+    }
+
     fn eval_guards_interval(&self, mode: &AutomatonMode, t: Interval, y: &[Interval], g: &mut [Interval]) -> bool {
         thread_local! {
             // The evaluation stack, kept between calls: no allocation per
