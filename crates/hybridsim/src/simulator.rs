@@ -1310,46 +1310,30 @@ impl<'a, M: HybridModel> Run<'a, M> {
         };
         let guards = names.iter().map(|&i| &self.guards[i].name);
         let (from, to_kept) = (self.mode.clone(), to.clone());
-        match &self.options.output.event_states {
-            EventStates::All => {
-                let y_plus = self.stepper.y();
-                self.events.push(
-                    t,
-                    self.j,
-                    kind,
-                    label.as_ref(),
-                    guards,
-                    from,
-                    to_kept,
-                    &self.y_minus,
-                    y_plus,
-                )
-            }
-            EventStates::None => self
-                .events
-                .push(t, self.j, kind, label.as_ref(), guards, from, to_kept, &[], &[]),
+        let y_plus = self.stepper.y();
+        let (kept_minus, kept_plus): (&[f64], &[f64]) = match &self.options.output.event_states {
+            EventStates::All => (&self.y_minus, y_plus),
+            EventStates::None => (&[], &[]),
             EventStates::Components(idx) => {
                 // Kept components side by side in the scratch: y(t⁻)'s
                 // first, then y(t⁺)'s (the log's width is idx.len()).
-                let (n, y_plus) = (idx.len(), self.stepper.y());
-                let mut pair = std::mem::take(&mut self.event_pair);
-                pair.clear();
-                pair.extend(idx.iter().map(|&i| self.y_minus[i]));
-                pair.extend(idx.iter().map(|&i| y_plus[i]));
-                self.events.push(
-                    t,
-                    self.j,
-                    kind,
-                    label.as_ref(),
-                    guards,
-                    from,
-                    to_kept,
-                    &pair[..n],
-                    &pair[n..],
-                );
-                self.event_pair = pair;
+                self.event_pair.clear();
+                self.event_pair.extend(idx.iter().map(|&i| self.y_minus[i]));
+                self.event_pair.extend(idx.iter().map(|&i| y_plus[i]));
+                self.event_pair.split_at(idx.len())
             }
-        }
+        };
+        self.events.push(
+            t,
+            self.j,
+            kind,
+            label.as_ref(),
+            guards,
+            from,
+            to_kept,
+            kept_minus,
+            kept_plus,
+        );
         if let Some(e) = self.events.last() {
             if let Err(err) = self.sink.event(&e) {
                 return Break(self.output_failed(t, err));
