@@ -402,38 +402,12 @@ pub fn eval_point(ops: &[IntervalOp], t: f64, y: &[f64], stack: &mut Vec<f64>) -
     run(ops, t, y, stack)
 }
 
-/// The functions of expressions at a point.
+/// The functions of expressions at a point (those the bytecode calls).
 fn call_point(name: &str, a: f64, b: f64) -> f64 {
-    match name {
-        "abs" => a.abs(),
-        "signum" => a.signum(),
-        "sin" => a.sin(),
-        "cos" => a.cos(),
-        "tan" => a.tan(),
-        "asin" => a.asin(),
-        "acos" => a.acos(),
-        "atan" => a.atan(),
-        "sinh" => a.sinh(),
-        "cosh" => a.cosh(),
-        "tanh" => a.tanh(),
-        "asinh" => a.asinh(),
-        "acosh" => a.acosh(),
-        "atanh" => a.atanh(),
-        "floor" => a.floor(),
-        "round" => a.round(),
-        "ceil" => a.ceil(),
-        "trunc" => a.trunc(),
-        "fract" => a.fract(),
-        "exp" => a.exp(),
-        "sqrt" => a.sqrt(),
-        "cbrt" => a.cbrt(),
-        "ln" | "log" => a.ln(),
-        "log2" => a.log2(),
-        "log10" => a.log10(),
-        "atan2" => a.atan2(b),
-        "min" => a.min(b),
-        "max" => a.max(b),
-        _ => f64::NAN,
+    match (super::bytecode::unary(name), super::bytecode::binary(name)) {
+        (Some(f), _) => f(a),
+        (None, Some(f)) => f(a, b),
+        (None, None) => f64::NAN,
     }
 }
 

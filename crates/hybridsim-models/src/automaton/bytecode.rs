@@ -16,9 +16,9 @@
 //! the value at stack depth `d` in register `d`, run by a loop.
 //!
 //! The arithmetic is the same `f64` arithmetic as exmex's, operation for
-//! operation, except `x^2`, evaluated as `x·x`: both are the correctly
-//! rounded square (glibc's `pow` is correctly rounded). Tests check the
-//! two agree on random expressions and points.
+//! operation, except `x^2`, evaluated as `x·x` (the correctly rounded
+//! square; `pow` may differ from it in the last bit). Tests check the two
+//! agree on random expressions and points.
 
 use super::ast::IntervalOp;
 use super::tables::Table;
@@ -138,7 +138,7 @@ impl Tree {
                         '-' => a.binary(b, |x, z| x - z),
                         '*' => a.binary(b, |x, z| x * z),
                         '/' => a.binary(b, |x, z| x / z),
-                        // x^2 as x·x (the same correctly rounded value).
+                        // x^2 as x·x (the correctly rounded square).
                         '^' if matches!(b, Tree::Const(z) if z == 2.0) && !matches!(a, Tree::Const(_)) => {
                             a.unary(|x| x * x)
                         }
@@ -207,12 +207,6 @@ impl Code {
             Form::Tree(Tree::Time) => Some(None),
             _ => None,
         }
-    }
-
-    /// Whether it runs as register instructions (nested too deep for
-    /// closures).
-    pub fn uses_registers(&self) -> bool {
-        matches!(self.0, Form::Registers(_))
     }
 
     /// The value at `(t, y)`. A state component the state does not have
@@ -287,8 +281,9 @@ struct Registers {
     registers: usize,
 }
 
-/// The function of one argument called `name`.
-fn unary(name: &str) -> Option<fn(f64) -> f64> {
+/// The function of one argument called `name` (the one list of them: the
+/// postfix evaluator of [`super::ast`] calls these too).
+pub fn unary(name: &str) -> Option<fn(f64) -> f64> {
     Some(match name {
         "abs" => f64::abs,
         "signum" => f64::signum,
@@ -320,7 +315,7 @@ fn unary(name: &str) -> Option<fn(f64) -> f64> {
 }
 
 /// The function of two arguments called `name`.
-fn binary(name: &str) -> Option<fn(f64, f64) -> f64> {
+pub fn binary(name: &str) -> Option<fn(f64, f64) -> f64> {
     Some(match name {
         "atan2" => f64::atan2,
         "min" => f64::min,
@@ -367,7 +362,7 @@ impl Registers {
                         (Operand::Const(x), Operand::Const(y)) => Operand::Const(op.apply(x, y)),
                         _ => {
                             let dst = stack.len() as u32;
-                            // x^2 as x·x (the same correctly rounded value).
+                            // x^2 as x·x (the correctly rounded square).
                             let (op, b) = if op == BinOp::Pow && b == Operand::Const(2.0) {
                                 (BinOp::Mul, a)
                             } else {
