@@ -13,7 +13,7 @@
 //! decide either way) makes its guard ambiguous: such guards are drawn
 //! again, and their number is reported.
 
-mod common;
+use crate::common;
 
 use common::SplitMix;
 use hybridsim::options::Method;

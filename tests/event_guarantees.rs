@@ -2,8 +2,7 @@
 //! regression test against a closed form, on every integration method where
 //! the case is about locating events on a flow.
 
-#[macro_use]
-mod common;
+use crate::common;
 
 use common::{options, Closures};
 use hybridsim::model::{Direction, Guard};

@@ -2,8 +2,7 @@
 //! regression test against a closed form; the cases about locating events
 //! on a flow run on every integration method.
 
-#[macro_use]
-mod common;
+use crate::common;
 
 use common::{options, Closures};
 use hybridsim::model::{Cause, Direction, Guard, HybridModel};

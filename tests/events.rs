@@ -1,6 +1,6 @@
 //! Event location and event iteration, each case against a closed form.
 
-mod common;
+use crate::common;
 
 use common::{options, Closures};
 use hybridsim::model::{Cause, Direction, Guard};

@@ -3,7 +3,7 @@
 //! previous representations at short horizons, across tolerances, and
 //! against an independent integration that does not use the box quadratic.
 
-mod common;
+use crate::common;
 
 use common::family::WithFamily;
 use common::reference::{self, CoefficientBox, ScaledGrid};

@@ -1,6 +1,6 @@
 //! The built-in models against their closed forms.
 
-mod common;
+use crate::common;
 
 use common::{options, ROOM};
 use hybridsim::{simulate, Outcome, Problem, Stop};

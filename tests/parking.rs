@@ -1,7 +1,7 @@
 //! The paper's claims about the supervisor, each as its own test, to
 //! tolerances the integrator reaches.
 
-mod common;
+use crate::common;
 
 use common::{parking, run_parking, SplitMix};
 use hybridsim::{Outcome, Stop, Trace};

@@ -1,7 +1,7 @@
 //! State sharing over a box of candidates (Section 5) and the paper's
 //! observations on Fig. 4, each as its own test.
 
-mod common;
+use crate::common;
 
 use common::family::WithFamily;
 use common::{box_scenario, SplitMix};

@@ -2,7 +2,7 @@
 //! and the kept interpolants against closed forms, events without states,
 //! and a streamed run of 10⁷ samples in bounded memory.
 
-mod common;
+use crate::common;
 
 use common::options;
 use hybridsim::model::{ModelError, Transition};
@@ -259,7 +259,7 @@ fn a_streamed_run_of_ten_million_samples_runs_in_bounded_memory() {
     let mut cmd = std::process::Command::new(std::env::current_exe().unwrap());
     cmd.args([
         "--exact",
-        "child_streams_ten_million_samples",
+        "sinks::child_streams_ten_million_samples",
         "--ignored",
         "--test-threads=1",
     ]);

@@ -2,9 +2,9 @@
 //! solutions, agreement with `ode_solvers::Dopri5`, the dense output, and
 //! exact stop times.
 
-use hybridsim::norm::weighted_rms;
-mod common;
+use crate::common;
 use common::problems::{Analytic, ExponentialDecay, HarmonicOscillator, Ode, SmoothRing};
+use hybridsim::norm::weighted_rms;
 use hybridsim::stepper::Stepper;
 use hybridsim::{StepControl, Tolerance};
 

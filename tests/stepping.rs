@@ -3,7 +3,7 @@
 //! outcome and the same final state as `simulate`, and its steps tile the
 //! time axis (each starts where the last ended).
 
-mod common;
+use crate::common;
 
 use hybridsim::{simulate, Outcome, Problem, SimOptions, Simulation, Step, Stop};
 use hybridsim_models::bouncing_ball::BallMode;

@@ -1,7 +1,7 @@
 //! What the trace records: output grid, both limits of every jump, and
 //! statistics.
 
-mod common;
+use crate::common;
 
 use common::{options, ROOM};
 use hybridsim::model::{ModelError, Transition};
