@@ -181,7 +181,7 @@ mod bytecode_against_exmex {
     use hybridsim_models::automaton::expr::Expr;
     use proptest::prelude::*;
 
-    fn expression() -> impl Strategy<Value = String> {
+    pub(super) fn expression() -> impl Strategy<Value = String> {
         let leaf = prop_oneof![
             Just("x".to_string()),
             Just("y".to_string()),
@@ -277,6 +277,65 @@ mod bytecode_against_exmex {
                     continue; // it does not read that component
                 };
                 assert!(d.is_compiled(), "d({text})/d#{component} is evaluated by exmex");
+            }
+        }
+    }
+}
+
+mod shared_flows {
+    //! A mode's flows evaluated together, their common subexpressions
+    //! computed once, give bit for bit the values of each flow evaluated
+    //! alone: random flows built from a few random pieces, so that pieces
+    //! recur within and across flows.
+    use super::bytecode_against_exmex::expression;
+    use super::Vars;
+    use hybridsim_models::automaton::expr::Expr;
+    use hybridsim_models::automaton::shared::SharedFlows;
+    use proptest::prelude::*;
+
+    fn flows() -> impl Strategy<Value = Vec<String>> {
+        prop::collection::vec(expression(), 1..4).prop_flat_map(|pieces| {
+            let n = pieces.len();
+            let term = (0..n, prop::sample::select(vec!["+", "*", "-"]), 0..n).prop_map(move |(i, op, j)| (i, op, j));
+            let pieces = pieces.clone();
+            prop::collection::vec(prop::collection::vec(term, 1..4), 2).prop_map(move |flows| {
+                flows
+                    .into_iter()
+                    .map(|terms| {
+                        terms
+                            .into_iter()
+                            .map(|(i, op, j)| format!("(({}) {op} sin({}))", pieces[i], pieces[j]))
+                            .collect::<Vec<_>>()
+                            .join(" + ")
+                    })
+                    .collect()
+            })
+        })
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig {
+            cases: 300,
+            rng_seed: proptest::test_runner::RngSeed::Fixed(20_261_224),
+            ..ProptestConfig::default()
+        })]
+
+        #[test]
+        fn shared_values_change_no_bit(texts in flows(), x in -3.0f64..3.0, y in -3.0f64..3.0, t in -2.0f64..2.0) {
+            let flows: Vec<Expr> = texts.iter().map(|s| Expr::compile(s, &Vars).unwrap()).collect();
+            let Some(shared) = SharedFlows::build(&flows, 2) else {
+                // Only flows whose repeated pieces are constants share nothing.
+                return Ok(());
+            };
+            prop_assert!(shared.shared_values() >= 1);
+            let mut dy = [0.0; 2];
+            shared.eval(t, &[x, y], &mut dy);
+            for (k, flow) in flows.iter().enumerate() {
+                let alone = flow.eval(t, &[x, y]);
+                prop_assert!(
+                    dy[k].to_bits() == alone.to_bits() || (dy[k].is_nan() && alone.is_nan()),
+                    "{} at ({t}, {x}, {y}): shared {}, alone {alone}", texts[k], dy[k]
+                );
             }
         }
     }

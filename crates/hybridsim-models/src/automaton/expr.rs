@@ -551,6 +551,12 @@ impl Expr {
         &self.text
     }
 
+    /// Its resolved postfix program (what the bytecode and the interval
+    /// screen are compiled from).
+    pub(crate) fn program(&self) -> &[IntervalOp] {
+        &self.interval
+    }
+
     /// Whether it reads the time `t`.
     pub fn reads_time(&self) -> bool {
         self.slots.iter().any(|s| matches!(s, Slot::Time))

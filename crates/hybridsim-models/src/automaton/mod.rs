@@ -12,10 +12,12 @@ pub mod expr;
 pub mod outputs;
 pub mod report;
 pub mod scenario;
+pub mod shared;
 pub mod spec;
 pub mod tables;
 
 use expr::Expr;
+use shared::SharedFlows;
 use hybridsim::interval::Interval;
 use hybridsim::model::{Cause, Guard, GuardKind, HybridModel, ModelError, Transition};
 use hybridsim::root::TIME_RESOLUTION;
@@ -72,6 +74,9 @@ pub struct Mode {
     pub name: Arc<str>,
     /// One flow expression per variable, in variable order.
     pub flow: Vec<Expr>,
+    /// The same flows compiled together, when they have subexpressions in
+    /// common (computed once per evaluation); `None` when they share none.
+    pub shared: Option<SharedFlows>,
     /// The flow's Jacobian as its nonzero entries `(i, j, ∂flow_i/∂y_j)`,
     /// differentiated symbolically the first time an implicit method asks
     /// for it (explicit runs, and every run that only validates, pay
@@ -361,7 +366,11 @@ impl HybridModel for Automaton {
     }
 
     fn flow(&self, mode: &AutomatonMode, t: f64, y: &[f64], dy: &mut [f64]) {
-        for (d, ex) in dy.iter_mut().zip(&self.modes[mode.index].flow) {
+        let m = &self.modes[mode.index];
+        if let Some(shared) = &m.shared {
+            return shared.eval(t, y, dy);
+        }
+        for (d, ex) in dy.iter_mut().zip(&m.flow) {
             *d = ex.eval(t, y);
         }
     }

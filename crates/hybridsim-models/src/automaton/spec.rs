@@ -3,6 +3,7 @@
 //! position in the expression; the loader never panics.
 
 use super::expr::{is_identifier, is_reserved, Expr, Names, Slot};
+use super::shared::SharedFlows;
 use super::tables::{Interpolation, Table};
 use super::{Automaton, Edge, Mode, Timing};
 use hybridsim::model::{Direction, Guard, GuardKind};
@@ -461,6 +462,7 @@ impl AutomatonFields {
             modes.push(Mode {
                 name: Arc::from(spec.name.as_str()),
                 jacobian: std::sync::OnceLock::new(),
+                shared: SharedFlows::build(&flow, self.variables.len()),
                 flow,
                 guarded: Vec::new(),
                 guards: Vec::new(),
