@@ -80,7 +80,21 @@ impl Estimate {
     /// `r_p = sqrt(x_p² + y_p²)`.
     #[inline]
     pub fn r(&self) -> f64 {
-        self.x.hypot(self.y)
+        radius(self.x, self.y)
+    }
+}
+
+/// `sqrt(x² + y²)` without overflow or underflow: `f64::hypot` (which
+/// scales its arguments, and costs as much as the rest of a candidate
+/// control) only where the sum of squares leaves the range in which
+/// neither square can overflow or lose digits that matter.
+#[inline]
+pub fn radius(x: f64, y: f64) -> f64 {
+    let s = x * x + y * y;
+    if (1e-290..=1e290).contains(&s) {
+        s.sqrt()
+    } else {
+        x.hypot(y)
     }
 }
 

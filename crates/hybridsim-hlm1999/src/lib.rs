@@ -57,6 +57,7 @@ pub mod figures;
 pub mod plant;
 pub mod scenario;
 pub mod shared;
+pub mod vexp;
 
 use control::{brockett, candidate_rho, Brockett, Estimate, Regulation};
 use hybridsim::model::{Cause, Guard, HybridModel, ModelError, Transition};
@@ -434,29 +435,40 @@ impl HybridModel for GridSupervisor {
         let lt = self.params.lambda * (t - self.params.t0);
         // e^{λ(t−t0)}, used only in linear form.
         let growth = if mode.form == Form::Linear { lt.exp() } else { 0.0 };
-        for (k, &p) in self.candidates.iter().enumerate() {
-            // The estimator's forcing in error form; exactly 0 for p = p*.
-            let df = control::f_p(p, w, b.q) - u;
-            let dg = control::g_p(p, w) - v;
-            let phi = [df, dg, b.x * dg - b.y * df].map(plant::flush_subnormal);
-            let i = est(k);
-            let e = [y[i], y[i + 1], y[i + 2]];
-            let square = e[0] * e[0] + e[1] * e[1] + e[2] * e[2];
-            let perf = self.perf(k);
-            match mode.form {
-                Form::Log => {
-                    // 1/sqrt(π_p); skipped where the forcing is zero, so that
-                    // an underflowed π_p never makes 0·∞.
-                    let forcing = if phi == [0.0; 3] {
-                        [0.0; 3]
-                    } else {
-                        let ln_inv = 0.5 * (lt - y[perf]);
-                        let inv = ln_inv.exp();
-                        if inv.is_finite() {
-                            phi.map(|c| c * inv)
+        // e^{(λ(t−t0) − v_p)/2} = 1/sqrt(π_p) of CHUNK candidates at a time,
+        // evaluated together (`vexp`), used only in log form.
+        const CHUNK: usize = 16;
+        let mut inv = [0.0; CHUNK];
+        for (c0, chunk) in self.candidates.chunks(CHUNK).enumerate() {
+            let first = c0 * CHUNK;
+            if mode.form == Form::Log {
+                for (j, x) in inv[..chunk.len()].iter_mut().enumerate() {
+                    *x = 0.5 * (lt - y[self.perf(first + j)]);
+                }
+                vexp::exp_in_place(&mut inv[..chunk.len()]);
+            }
+            for (j, &p) in chunk.iter().enumerate() {
+                let k = first + j;
+                // The estimator's forcing in error form; exactly 0 for p = p*.
+                let df = control::f_p(p, w, b.q) - u;
+                let dg = control::g_p(p, w) - v;
+                let phi = [df, dg, b.x * dg - b.y * df].map(plant::flush_subnormal);
+                let i = est(k);
+                let e = [y[i], y[i + 1], y[i + 2]];
+                let square = e[0] * e[0] + e[1] * e[1] + e[2] * e[2];
+                let perf = self.perf(k);
+                match mode.form {
+                    Form::Log => {
+                        // 1/sqrt(π_p); skipped where the forcing is zero, so that
+                        // an underflowed π_p never makes 0·∞.
+                        let forcing = if phi == [0.0; 3] {
+                            [0.0; 3]
+                        } else if inv[j].is_finite() {
+                            phi.map(|c| c * inv[j])
                         } else {
                             // π_p below e^{−1418}: the product is in range
                             // while the factor is not.
+                            let ln_inv = 0.5 * (lt - y[perf]);
                             phi.map(|c| {
                                 if c == 0.0 {
                                     0.0
@@ -464,19 +476,19 @@ impl HybridModel for GridSupervisor {
                                     c.signum() * (c.abs().ln() + ln_inv).exp()
                                 }
                             })
+                        };
+                        let decay = -1.0 + 0.5 * (self.params.lambda - square);
+                        for c in 0..3 {
+                            dy[i + c] = decay * e[c] + forcing[c];
                         }
-                    };
-                    let decay = -1.0 + 0.5 * (self.params.lambda - square);
-                    for c in 0..3 {
-                        dy[i + c] = decay * e[c] + forcing[c];
+                        dy[perf] = square;
                     }
-                    dy[perf] = square;
-                }
-                Form::Linear => {
-                    for c in 0..3 {
-                        dy[i + c] = -e[c] + phi[c];
+                    Form::Linear => {
+                        for c in 0..3 {
+                            dy[i + c] = -e[c] + phi[c];
+                        }
+                        dy[perf] = growth * square;
                     }
-                    dy[perf] = growth * square;
                 }
             }
         }

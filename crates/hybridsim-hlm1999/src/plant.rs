@@ -51,7 +51,7 @@ impl Circle {
     /// Writes `D'` and `z'` for the Brockett velocities `u = x'`, `v = y'`.
     #[inline]
     pub fn flow(&self, b: &Brockett, u: f64, v: f64, dy: &mut [f64]) {
-        let r = b.x.hypot(b.y);
+        let r = control::radius(b.x, b.y);
         // |D'| ≤ |(u, v)|: bounded at R = 0, where D has a kink.
         dy[self.index] = if r > 0.0 { (b.x * u + b.y * v) / r } else { 0.0 };
         dy[self.index + 1] = b.x * v - b.y * u;
@@ -88,7 +88,7 @@ pub fn rho(e: &Estimate, b: &Brockett, y: &[f64], circle: Option<Circle>) -> f64
     match circle {
         None => 0.0,
         Some(c) => {
-            let r_plant = b.x.hypot(b.y);
+            let r_plant = control::radius(b.x, b.y);
             let r_p = e.r();
             if r_plant + r_p == 0.0 {
                 return -c.r_star;
