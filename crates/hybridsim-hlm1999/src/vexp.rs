@@ -9,10 +9,10 @@
 //!
 //! The algorithm is SLEEF's `xexp` (the 1-ulp variant): `x = n ln 2 + s`
 //! with `n = round(x / ln 2)` and `ln 2` split in two parts so that `s` is
-//! exact, `e^s` by a degree-12 polynomial on `|s| ≤ ln 2 / 2` in Horner form
-//! with fused multiply-adds, and `2^n` applied as two exact powers of two
-//! (so that subnormal results are formed correctly), all in floating point
-//! and 64-bit integer lanes that AVX2 has. Overflow gives `∞`,
+//! exact, `e^s` by a degree-12 polynomial on `|s| ≤ ln 2 / 2` evaluated by
+//! Estrin's scheme with fused multiply-adds, and `2^n` applied as two exact
+//! powers of two (so that subnormal results are formed correctly), all in
+//! floating point and 64-bit integer lanes that AVX2 has. Overflow gives `∞`,
 //! underflow `0`, NaN stays NaN. The tests hold it to within 1 ulp of
 //! `f64::exp` over the whole range and check the edge values.
 
