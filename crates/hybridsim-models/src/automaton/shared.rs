@@ -138,7 +138,9 @@ impl SharedFlows {
             Code::compile(&ops)
         };
         let shared = order.iter().map(|&id| compile(id, true)).collect::<Option<Vec<_>>>()?;
-        let flows = roots.iter().map(|&id| compile(id, true)).collect::<Option<Vec<_>>>()?;
+        // A flow that is itself a shared value (`sin(x)` as one flow and
+        // inside another) reads its slot rather than computing it again.
+        let flows = roots.iter().map(|&id| compile(id, false)).collect::<Option<Vec<_>>>()?;
         Some(SharedFlows { dim, shared, flows })
     }
 
@@ -220,6 +222,19 @@ mod tests {
             for (d, flow) in dy.iter().zip(&flows) {
                 assert_eq!(d.to_bits(), flow.eval(0.0, &y).to_bits());
             }
+        }
+    }
+
+    #[test]
+    fn a_flow_that_is_itself_a_shared_value_reads_it() {
+        let flows = flows(&["sin(x)", "sin(x) * y"]);
+        let shared = SharedFlows::build(&flows, 2).expect("sin(x) is shared");
+        assert_eq!(shared.shared_values(), 1);
+        let y = [0.7, -1.3];
+        let mut dy = [0.0; 2];
+        shared.eval(0.0, &y, &mut dy);
+        for (d, flow) in dy.iter().zip(&flows) {
+            assert_eq!(d.to_bits(), flow.eval(0.0, &y).to_bits());
         }
     }
 
